@@ -1,0 +1,43 @@
+# Bolas — one-command set-up, tests, SITL, benchmarks, lint.
+# `make test` and `make sitl` set up first: a fresh machine needs only Python >= 3.11 and make.
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed-setup
+BENCH_STAMP := $(VENV)/.installed-bench
+OUT    ?= out/sitl
+PYTEST_ARGS ?=
+
+.PHONY: setup setup-bench test sitl bench lint hil clean
+
+setup: $(STAMP)
+
+# Re-installs only when pyproject.toml changes (or the venv is missing).
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[sim,ground,dev]'
+	touch $@
+
+setup-bench: $(BENCH_STAMP)
+
+$(BENCH_STAMP): $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[sim,ground,dev,bench]'
+	touch $@
+
+test: setup
+	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
+
+sitl: setup
+	$(BIN)/bolas sitl --out $(OUT)
+
+bench: setup-bench
+	$(BIN)/bolas bench all --json --out benchmarks/results
+
+lint: setup
+	$(BIN)/ruff check .
+	$(BIN)/lint-imports
+
+clean:
+	rm -rf $(VENV) out build *.egg-info .pytest_cache .ruff_cache

@@ -1,0 +1,3 @@
+from bolas.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,196 @@
+"""The `bolas` command line: one program, one subcommand group per package.
+
+Each package owns its commands in its own ``cli.py`` with a function::
+
+    register(top: SubParsers, bench: SubParsers) -> None
+
+``top`` takes the package's groups (``bolas fsw …``), ``bench`` its benchmarks
+(``bolas bench NAME``). A leaf command sets ``handler=fn`` with ``set_defaults``;
+``fn(args) -> dict | None`` returns its results as plain JSON-able data and imports
+heavy modules lazily, so ``bolas --help`` and the flight commands need only the core
+dependencies.
+
+This module adds ``--json`` to every leaf command and renders the result: with
+``--json`` the result goes to stdout as JSON and nothing else does; without it, as
+readable text. Exit status (DESIGN.md): 0 success; 1 when the result says
+``"ok": false`` (a run that failed what it checked); 2 bad input — a handler raises
+``ValueError`` (pydantic's ``ValidationError`` is one) or ``FileNotFoundError`` with a
+message naming the field and the value.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+#: Package command modules, in the order their groups appear in ``--help``.
+COMMAND_MODULES: tuple[str, ...] = (
+    "fsw.cli",
+    "sim.cli",
+    "sim.deorbit.cli",
+    "sim.sitl.cli",
+    "sim.bench.cli",
+    "sim.campaign.cli",
+    "ground.cli",
+)
+
+#: Libraries that only an extra installs, and the extra that brings each.
+EXTRA_OF_LIBRARY: dict[str, str] = {
+    "scipy": "sim",
+    "numba": "sim",
+    "matplotlib": "sim",
+    "pymsis": "sim",
+    "PIL": "sim",
+    "tqdm": "sim",
+    "mujoco": "bench",
+    "Basilisk": "bench",
+    "coal": "dev",
+    "distributed": "sim",
+    "dask": "sim",
+}
+
+Handler = Callable[[argparse.Namespace], "dict[str, Any] | None"]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The whole command tree, with every package's commands registered."""
+    parser = argparse.ArgumentParser(
+        prog="bolas",
+        description="Bolas: flight software and plant simulation for tethered CubeSat swarms.",
+    )
+    top = parser.add_subparsers(dest="group", metavar="COMMAND")
+    bench_parser = top.add_parser("bench", help="benchmarks: run time against error, peers")
+    bench = bench_parser.add_subparsers(dest="bench", metavar="BENCHMARK")
+    for module_name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as error:
+            if error.name is not None and module_name.startswith(error.name):
+                continue  # that package has no commands yet
+            raise
+        module.register(top, bench)
+    bench_all = bench.add_parser("all", help="run every registered benchmark")
+    bench_all.add_argument("--out", default=None, help="folder for plots and JSON")
+    bench_all.set_defaults(handler=_make_bench_all(bench))
+    _add_json_flags(parser)
+    return parser
+
+
+def _make_bench_all(bench: argparse._SubParsersAction) -> Handler:
+    def run_all(args: argparse.Namespace) -> dict[str, Any]:
+        results: dict[str, Any] = {}
+        for name, sub in bench.choices.items():
+            if name == "all":
+                continue
+            sub_args = sub.parse_args(["--out", args.out] if args.out and _has_out(sub) else [])
+            sub_args.json = True
+            print(f"bench {name} …", file=sys.stderr, flush=True)
+            results[name] = sub_args.handler(sub_args)
+        return results
+
+    return run_all
+
+
+def _has_out(parser: argparse.ArgumentParser) -> bool:
+    return any("--out" in action.option_strings for action in parser._actions)
+
+
+def _add_json_flags(parser: argparse.ArgumentParser) -> None:
+    """Give every leaf command a ``--json`` flag (reporting is uniform by construction)."""
+    subactions = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subactions:
+        if not any("--json" in a.option_strings for a in parser._actions):
+            parser.add_argument(
+                "--json", action="store_true", help="machine-readable results on stdout"
+            )
+        return
+    for action in subactions:
+        for child in set(action.choices.values()):
+            _add_json_flags(child)
+
+
+def _to_jsonable(value: Any) -> Any:
+    """Plain JSON data from results that may hold numpy scalars/arrays or non-finite floats."""
+    if isinstance(value, dict):
+        return {str(k): _to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_to_jsonable(v) for v in value]
+    if hasattr(value, "tolist"):  # numpy scalar or array
+        return _to_jsonable(value.tolist())
+    if isinstance(value, float) and not math.isfinite(value):
+        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    return value
+
+
+def render_text(result: Any, indent: int = 0) -> str:
+    """Readable rendering: ``key: value`` lines, lists of dicts as aligned tables."""
+    pad = "  " * indent
+    if isinstance(result, dict):
+        lines = []
+        for key, value in result.items():
+            if isinstance(value, dict | list) and value:
+                lines.append(f"{pad}{key}:")
+                lines.append(render_text(value, indent + 1))
+            else:
+                lines.append(f"{pad}{key}: {_fmt(value)}")
+        return "\n".join(lines)
+    if isinstance(result, list) and result and all(isinstance(r, dict) for r in result):
+        columns = list(dict.fromkeys(k for row in result for k in row))
+        cells = [[_fmt(row.get(c, "")) for c in columns] for row in result]
+        widths = [max(len(c), *(len(r[i]) for r in cells)) for i, c in enumerate(columns)]
+        header = pad + "  ".join(c.rjust(w) for c, w in zip(columns, widths, strict=True))
+        body = [
+            pad + "  ".join(v.rjust(w) for v, w in zip(r, widths, strict=True)) for r in cells
+        ]
+        return "\n".join([header, *body])
+    if isinstance(result, list):
+        return "\n".join(f"{pad}- {_fmt(v)}" for v in result)
+    return f"{pad}{_fmt(result)}"
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    handler: Handler | None = getattr(args, "handler", None)
+    if handler is None:
+        parser.print_help()
+        return 0 if args.group is None else 2
+    try:
+        result = handler(args)
+    except ModuleNotFoundError as error:
+        extra = EXTRA_OF_LIBRARY.get((error.name or "").split(".")[0])
+        if extra is None:
+            raise
+        print(
+            f"bolas: error: this command needs '{error.name}', from the '{extra}' extra: "
+            f"pip install 'bolas[{extra}]'",
+            file=sys.stderr,
+        )
+        return 2
+    except (ValueError, FileNotFoundError) as error:
+        print(f"bolas: error: {error}", file=sys.stderr)
+        return 2
+    if result is None:
+        return 0
+    data = _to_jsonable(result)
+    if getattr(args, "json", False):
+        json.dump(data, sys.stdout, indent=2)
+        sys.stdout.write("\n")
+    else:
+        print(render_text(data))
+    return 1 if isinstance(data, dict) and data.get("ok") is False else 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

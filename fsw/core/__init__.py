@@ -1,0 +1,3 @@
+"""Flight-software core: scheduler, clock, software bus, commands, telemetry, events,
+parameters, modes, health. Imports nothing outside `hal`.
+"""

@@ -1,0 +1,3 @@
+"""Ground segment: radio link, CCSDS/PUS codec, command authentication, dictionary, archive,
+operator tools.
+"""
