@@ -144,9 +144,7 @@ def render_text(result: Any, indent: int = 0) -> str:
         cells = [[_fmt(row.get(c, "")) for c in columns] for row in result]
         widths = [max(len(c), *(len(r[i]) for r in cells)) for i, c in enumerate(columns)]
         header = pad + "  ".join(c.rjust(w) for c, w in zip(columns, widths, strict=True))
-        body = [
-            pad + "  ".join(v.rjust(w) for v, w in zip(r, widths, strict=True)) for r in cells
-        ]
+        body = [pad + "  ".join(v.rjust(w) for v, w in zip(r, widths, strict=True)) for r in cells]
         return "\n".join([header, *body])
     if isinstance(result, list):
         return "\n".join(f"{pad}- {_fmt(v)}" for v in result)

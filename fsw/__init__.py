@@ -1,2 +1,1 @@
-"""Flight software: what runs on the module's ARM computer (core services and mission apps).
-"""
+"""Flight software: what runs on the module's ARM computer (core services and mission apps)."""
