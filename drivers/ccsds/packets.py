@@ -1,0 +1,320 @@
+"""CCSDS Space Packets with ECSS PUS-C secondary headers, built and parsed with ``spacepackets``.
+
+Addressing: every module has one APID, :func:`module_apid` (module 1, 2, 3 → APID 1, 2,
+3). A telecommand's APID is its destination; a telemetry packet's APID is its source.
+The CCSDS sequence count (14 bit, wraps at 16384) is kept per APID and direction.
+
+Telecommand (all big-endian)::
+
+    primary header      6 B   version 0, type TC, sec-header flag 1, APID, unsegmented,
+                              seq count, data length
+    PUS-C TC header     5 B   PUS version 2 | ack flags, service, subtype, source id (u16)
+    security header    10 B   SPI (u16, = destination module), sequence number (u64)
+    service payload     n B
+    MAC                16 B   HMAC-SHA256 truncated to TAG_LEN, over everything above
+    packet CRC          2 B   CRC-16/CCITT-FALSE (PUS packet error control)
+
+The security header and MAC follow CCSDS SDLS (355.0-B) in spirit: authentication only,
+no encryption. A *plain* telecommand (no security header or MAC) is used only inside a
+service-11 schedule, which the outer authenticated packet covers.
+
+Telemetry::
+
+    primary header      6 B   type TM, APID = source module
+    PUS-C TM header    14 B   PUS version 2 | time ref, service, subtype, message
+                              counter (u16), destination id (u16), CDS short time (7 B)
+    source data         n B
+    packet CRC          2 B
+"""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import dataclass
+
+from spacepackets.ccsds.spacepacket import (
+    PacketType,
+    SequenceFlags,
+    SpacePacketHeader,
+)
+from spacepackets.ecss.tc import InvalidTcCrc16Error, PusTc
+from spacepackets.ecss.tm import InvalidTmCrc16Error, PusTm
+
+from drivers.ccsds.errors import DecodeError, DecodeReason
+from drivers.ccsds.timecode import TIMECODE_LEN, decode_time, encode_time
+
+PRIMARY_HEADER_LEN = 6
+TC_SEC_HEADER_LEN = 5
+TM_SEC_HEADER_LEN = 7 + TIMECODE_LEN
+SECURITY_HEADER_LEN = 10
+TAG_LEN = 16  #: bytes of HMAC-SHA256 kept (128 bit), as SDLS's baseline MAC length
+CRC_LEN = 2
+SEQ_COUNT_MODULO = 1 << 14
+MAX_APID = 2046  #: 2047 is the idle APID
+GROUND_ID = 0  #: PUS source id of the ground station; TM destination id
+
+
+def module_apid(module: int) -> int:
+    """APID of module ``module`` (1-based)."""
+    if isinstance(module, bool) or not isinstance(module, int) or not 1 <= module <= MAX_APID:
+        raise ValueError(f"module={module!r} is not a module number 1..{MAX_APID}")
+    return module
+
+
+@dataclass(frozen=True, slots=True)
+class TcPacket:
+    """A parsed telecommand. ``signed`` is the bytes the MAC covers (empty if plain)."""
+
+    apid: int
+    seq_count: int
+    service: int
+    subtype: int
+    source_id: int
+    ack_flags: int
+    spi: int | None
+    sequence_number: int | None
+    payload: bytes
+    mac: bytes
+    signed: bytes
+    raw: bytes
+
+
+@dataclass(frozen=True, slots=True)
+class TmPacket:
+    """A parsed telemetry packet; ``t_s`` from its CDS time code."""
+
+    apid: int
+    seq_count: int
+    service: int
+    subtype: int
+    message_counter: int
+    dest_id: int
+    t_s: float
+    source_data: bytes
+    raw: bytes
+
+
+def _check_u(name: str, value: int, bits: int) -> None:
+    if isinstance(value, bool) or not isinstance(value, int) or not 0 <= value < (1 << bits):
+        raise ValueError(f"{name}={value!r} is not an unsigned {bits}-bit integer")
+
+
+def _pus_tc(
+    apid: int,
+    seq_count: int,
+    service: int,
+    subtype: int,
+    app_data: bytes,
+    source_id: int,
+    ack_flags: int,
+) -> bytes:
+    _check_u("apid", apid, 11)
+    _check_u("seq_count", seq_count, 14)
+    _check_u("service", service, 8)
+    _check_u("subtype", subtype, 8)
+    _check_u("source_id", source_id, 16)
+    _check_u("ack_flags", ack_flags, 4)
+    tc = PusTc(
+        service=service,
+        message_subtype=subtype,
+        apid=apid,
+        seq_count=seq_count,
+        app_data=bytes(app_data),
+        source_id=source_id,
+        ack_flags=ack_flags,
+    )
+    raw = bytes(tc.pack())
+    if len(raw) > 65542:
+        raise ValueError(f"telecommand of {len(raw)} B exceeds the CCSDS packet limit")
+    return raw
+
+
+def build_plain_tc(
+    apid: int,
+    seq_count: int,
+    service: int,
+    subtype: int,
+    payload: bytes = b"",
+    source_id: int = GROUND_ID,
+    ack_flags: int = 0b1111,
+) -> bytes:
+    """An unauthenticated PUS TC (only for embedding in a service-11 schedule)."""
+    return _pus_tc(apid, seq_count, service, subtype, payload, source_id, ack_flags)
+
+
+def build_tc(
+    apid: int,
+    seq_count: int,
+    service: int,
+    subtype: int,
+    payload: bytes,
+    *,
+    key: bytes,
+    spi: int,
+    sequence_number: int,
+    source_id: int = GROUND_ID,
+    ack_flags: int = 0b1111,
+    tag_len: int = TAG_LEN,
+) -> bytes:
+    """An authenticated PUS TC (layout in the module docstring)."""
+    from drivers.ccsds.auth import compute_tag
+
+    _check_u("spi", spi, 16)
+    _check_u("sequence_number", sequence_number, 64)
+    sec = struct.pack("!HQ", spi, sequence_number)
+    placeholder = bytes(sec) + bytes(payload) + bytes(tag_len)
+    draft = _pus_tc(apid, seq_count, service, subtype, placeholder, source_id, ack_flags)
+    signed = draft[: -(tag_len + CRC_LEN)]
+    tag = compute_tag(key, signed, tag_len)
+    return _pus_tc(
+        apid, seq_count, service, subtype, sec + bytes(payload) + tag, source_id, ack_flags
+    )
+
+
+def _parse_primary(raw: bytes, expect: PacketType) -> SpacePacketHeader:
+    try:
+        header = SpacePacketHeader.unpack(raw)
+    except ValueError as error:
+        raise DecodeError(DecodeReason.TRUNCATED, str(error)) from None
+    if header.ccsds_version != 0:
+        raise DecodeError(DecodeReason.BAD_HEADER, f"packet version {header.ccsds_version} != 0")
+    if header.packet_type != expect:
+        raise DecodeError(DecodeReason.BAD_HEADER, f"packet type {header.packet_type.name}")
+    if not header.sec_header_flag:
+        raise DecodeError(DecodeReason.BAD_HEADER, "secondary header flag is 0")
+    if header.seq_flags != SequenceFlags.UNSEGMENTED:
+        raise DecodeError(DecodeReason.BAD_HEADER, f"sequence flags {header.seq_flags.name}")
+    if header.apid > MAX_APID:
+        raise DecodeError(DecodeReason.BAD_HEADER, f"APID {header.apid} is idle/out of range")
+    total = header.packet_len
+    if len(raw) < total:
+        raise DecodeError(DecodeReason.TRUNCATED, f"{len(raw)} B < packet length {total}")
+    if len(raw) > total:
+        raise DecodeError(DecodeReason.TRAILING_BYTES, f"{len(raw)} B > packet length {total}")
+    return header
+
+
+def parse_tc(raw: bytes, *, authenticated: bool = True, tag_len: int = TAG_LEN) -> TcPacket:
+    """Parse one telecommand; :class:`DecodeError` for anything malformed.
+
+    ``authenticated`` packets must hold a security header and a ``tag_len`` MAC; the MAC
+    is *not* checked here (that is :class:`~drivers.ccsds.auth.TelecommandAcceptor`'s job).
+    """
+    raw = bytes(raw)
+    header = _parse_primary(raw, PacketType.TC)
+    minimum = PRIMARY_HEADER_LEN + TC_SEC_HEADER_LEN + CRC_LEN
+    if authenticated:
+        minimum += SECURITY_HEADER_LEN + tag_len
+    if len(raw) < minimum:
+        raise DecodeError(DecodeReason.TRUNCATED, f"{len(raw)} B < minimum TC {minimum} B")
+    try:
+        tc = PusTc.unpack(raw)
+    except InvalidTcCrc16Error:
+        raise DecodeError(DecodeReason.BAD_PACKET_CRC, "PUS TC CRC-16 mismatch") from None
+    except ValueError as error:
+        raise DecodeError(DecodeReason.BAD_SECONDARY_HEADER, str(error)) from None
+    sec = tc.pus_tc_sec_header
+    app = bytes(tc.app_data)
+    if not authenticated:
+        return TcPacket(
+            header.apid,
+            header.seq_count,
+            sec.service,
+            sec.message_subtype,
+            sec.source_id,
+            sec.ack_flags,
+            None,
+            None,
+            app,
+            b"",
+            b"",
+            raw,
+        )
+    spi, seq = struct.unpack_from("!HQ", app, 0)
+    payload = app[SECURITY_HEADER_LEN : len(app) - tag_len]
+    mac = app[len(app) - tag_len :]
+    signed = raw[: len(raw) - CRC_LEN - tag_len]
+    return TcPacket(
+        header.apid,
+        header.seq_count,
+        sec.service,
+        sec.message_subtype,
+        sec.source_id,
+        sec.ack_flags,
+        spi,
+        seq,
+        payload,
+        mac,
+        signed,
+        raw,
+    )
+
+
+def build_tm(
+    apid: int,
+    seq_count: int,
+    service: int,
+    subtype: int,
+    t_s: float,
+    source_data: bytes = b"",
+    *,
+    message_counter: int = 0,
+    dest_id: int = GROUND_ID,
+) -> bytes:
+    """One PUS-C telemetry packet, time-stamped ``t_s`` (s since the mission epoch)."""
+    _check_u("apid", apid, 11)
+    _check_u("seq_count", seq_count, 14)
+    _check_u("service", service, 8)
+    _check_u("subtype", subtype, 8)
+    _check_u("message_counter", message_counter, 16)
+    _check_u("dest_id", dest_id, 16)
+    tm = PusTm(
+        service=service,
+        message_subtype=subtype,
+        timestamp=encode_time(t_s),
+        source_data=bytes(source_data),
+        apid=apid,
+        seq_count=seq_count,
+        message_counter=message_counter,
+        destination_id=dest_id,
+    )
+    raw = bytes(tm.pack())
+    if len(raw) > 65542:
+        raise ValueError(f"telemetry packet of {len(raw)} B exceeds the CCSDS packet limit")
+    return raw
+
+
+def parse_tm(raw: bytes) -> TmPacket:
+    """Parse one telemetry packet; :class:`DecodeError` for anything malformed."""
+    raw = bytes(raw)
+    header = _parse_primary(raw, PacketType.TM)
+    minimum = PRIMARY_HEADER_LEN + TM_SEC_HEADER_LEN + CRC_LEN
+    if len(raw) < minimum:
+        raise DecodeError(DecodeReason.TRUNCATED, f"{len(raw)} B < minimum TM {minimum} B")
+    try:
+        tm = PusTm.unpack(raw, timestamp_len=TIMECODE_LEN)
+    except InvalidTmCrc16Error:
+        raise DecodeError(DecodeReason.BAD_PACKET_CRC, "PUS TM CRC-16 mismatch") from None
+    except ValueError as error:
+        raise DecodeError(DecodeReason.BAD_SECONDARY_HEADER, str(error)) from None
+    sec = tm.pus_tm_sec_header
+    t_s = decode_time(bytes(sec.timestamp))
+    return TmPacket(
+        header.apid,
+        header.seq_count,
+        sec.service,
+        sec.message_subtype,
+        sec.message_counter,
+        sec.dest_id,
+        t_s,
+        bytes(tm.source_data),
+        raw,
+    )
+
+
+def request_id(tc_raw_or_packet: TcPacket | bytes) -> bytes:
+    """The PUS request id of a TC: its first 4 primary-header bytes (packet id + seq ctrl)."""
+    raw = tc_raw_or_packet.raw if isinstance(tc_raw_or_packet, TcPacket) else tc_raw_or_packet
+    if len(raw) < 4:
+        raise ValueError("a request id needs the 4 first header bytes")
+    return bytes(raw[:4])
