@@ -1,0 +1,415 @@
+"""Exact signed-distance queries against a compiled convex polyhedron, in the target frame T.
+
+Sign convention (everywhere in this package): ``signed_distance > 0`` is a gap, ``< 0`` a
+penetration whose depth is ``-signed_distance``; ``normal_T`` is a unit vector pointing from the
+target to the other shape; the witness points satisfy
+``witness_other - witness_target == signed_distance * normal`` (to rounding).
+
+Methods (exact for convex polytopes, no iteration tolerance):
+
+* point vs polytope, outside: if the projection of the point on the face plane it is furthest
+  outside of lies in the polytope, the distance is that plane distance (the distance to a convex
+  set is at least every face-plane distance); otherwise the closest point lies on an edge, and
+  the minimum over all edge segments is exact. Inside: depth = min_f (d_f - n_f·p), attained at
+  a face normal (exact penetration depth of a point in a convex polytope).
+* sphere = point query minus the radius (the Minkowski sum of the polytope and a ball).
+* box vs polytope: separating-axis test over the face normals of both and all edge × edge
+  cross products. Overlapping: the penetration depth is the minimum overlap over those axes —
+  exact, because the Minkowski difference's faces have normals among them and any other axis
+  gives a larger overlap. Separated: the minimum over vertex–polytope (both ways) and
+  edge–edge segment distances, which contains every closest-feature pair.
+
+``*_kernel`` functions are ``numba.njit`` and take plain arrays so they can be called from other
+compiled code; the plain functions are the Python entry points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from numpy.typing import ArrayLike, NDArray
+
+from sim.physics.contact.polyhedron import Polyhedron
+from sim.physics.contact.segments import seg_closest_kernel
+
+# Relative tolerance (times the polytope's scale) for "the face projection lies in the polytope".
+# Accepting a projection up to this far outside changes the distance by at most tol²/(2·dist).
+INSIDE_TOL_REL = 1e-12
+
+
+@njit(cache=True)
+def point_polytope_kernel(px, py, pz, verts, normals, offsets, edges, tol):
+    """Signed distance of the point p to the polytope and its closest boundary point.
+
+    Returns (sd, nx, ny, nz, cx, cy, cz, fmax): sd in m (< 0 inside, = -depth), n the unit normal
+    from the polytope towards p (inside: the face normal of least depth), c the closest boundary
+    point, fmax the face p is furthest outside of (inside: the face of least depth).
+    """
+    nf = offsets.shape[0]
+    smax = -np.inf
+    fmax = 0
+    for f in range(nf):
+        s = normals[f, 0] * px + normals[f, 1] * py + normals[f, 2] * pz - offsets[f]
+        if s > smax:
+            smax = s
+            fmax = f
+    nx, ny, nz = normals[fmax, 0], normals[fmax, 1], normals[fmax, 2]
+    qx, qy, qz = px - smax * nx, py - smax * ny, pz - smax * nz
+    if smax <= 0.0:
+        return smax, nx, ny, nz, qx, qy, qz, fmax
+    inside = True
+    for g in range(nf):
+        if g == fmax:
+            continue
+        if normals[g, 0] * qx + normals[g, 1] * qy + normals[g, 2] * qz - offsets[g] > tol:
+            inside = False
+            break
+    if inside:
+        return smax, nx, ny, nz, qx, qy, qz, fmax
+    best = np.inf
+    bx, by, bz = qx, qy, qz
+    for e in range(edges.shape[0]):
+        a = edges[e, 0]
+        b = edges[e, 1]
+        ax, ay, az = verts[a, 0], verts[a, 1], verts[a, 2]
+        ex, ey, ez = verts[b, 0] - ax, verts[b, 1] - ay, verts[b, 2] - az
+        ee = ex * ex + ey * ey + ez * ez
+        t = ((px - ax) * ex + (py - ay) * ey + (pz - az) * ez) / ee
+        t = min(max(t, 0.0), 1.0)
+        cx, cy, cz = ax + t * ex, ay + t * ey, az + t * ez
+        dx, dy, dz = px - cx, py - cy, pz - cz
+        d2 = dx * dx + dy * dy + dz * dz
+        if d2 < best:
+            best = d2
+            bx, by, bz = cx, cy, cz
+    dist = np.sqrt(best)
+    if dist > 0.0:
+        nx, ny, nz = (px - bx) / dist, (py - by) / dist, (pz - bz) / dist
+    return dist, nx, ny, nz, bx, by, bz, fmax
+
+
+@njit(cache=True)
+def sphere_polytope_kernel(
+    centers, radius, idx, verts, normals, offsets, edges, tol, out_sd, out_n, out_c
+):
+    """For each k, sphere ``centers[idx[k]]`` of ``radius`` vs the polytope, written to row k."""
+    for k in range(idx.shape[0]):
+        i = idx[k]
+        sd, nx, ny, nz, cx, cy, cz, _ = point_polytope_kernel(
+            centers[i, 0], centers[i, 1], centers[i, 2], verts, normals, offsets, edges, tol
+        )
+        out_sd[k] = sd - radius
+        out_n[k, 0], out_n[k, 1], out_n[k, 2] = nx, ny, nz
+        out_c[k, 0], out_c[k, 1], out_c[k, 2] = cx, cy, cz
+
+
+@njit(cache=True)
+def broad_phase_kernel(centers, reach, sphere_center, sphere_radius, aabb_min, aabb_max, out_idx):
+    """Indices of centres within ``reach`` (m) of the bounding sphere and of the AABB.
+
+    Writes candidate indices to ``out_idx[:count]`` and returns count. A culled point is
+    farther than ``reach`` from the polytope (both volumes contain it), so culling is exact.
+    """
+    count = 0
+    rr = (sphere_radius + reach) ** 2
+    for i in range(centers.shape[0]):
+        dx = centers[i, 0] - sphere_center[0]
+        dy = centers[i, 1] - sphere_center[1]
+        dz = centers[i, 2] - sphere_center[2]
+        if dx * dx + dy * dy + dz * dz > rr:
+            continue
+        out = False
+        for j in range(3):
+            if centers[i, j] < aabb_min[j] - reach or centers[i, j] > aabb_max[j] + reach:
+                out = True
+                break
+        if out:
+            continue
+        out_idx[count] = i
+        count += 1
+    return count
+
+
+def broad_phase_spheres(
+    centers_T: ArrayLike, radius_m: float, poly: Polyhedron, margin_m: float = 0.0
+) -> NDArray[np.int64]:
+    """Indices (K,) of spheres that may be within ``margin_m`` of the target (others cannot)."""
+    c = _as_points(centers_T, "centers_T")
+    out = np.empty(c.shape[0], dtype=np.int64)
+    n = broad_phase_kernel(
+        c,
+        float(radius_m) + float(margin_m),
+        poly.sphere_center,
+        poly.sphere_radius,
+        poly.aabb_min,
+        poly.aabb_max,
+        out,
+    )
+    return out[:n].copy()
+
+
+def sphere_vs_polyhedron(
+    centers_T: ArrayLike,
+    radius_m: float,
+    poly: Polyhedron,
+    idx: ArrayLike | None = None,
+) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Exact signed distance of spheres to the polyhedron (target frame T).
+
+    centers_T (N, 3) m; radius_m >= 0; idx optional (K,) indices to evaluate (e.g. from
+    ``broad_phase_spheres``), default all. Returns, one row per evaluated sphere,
+    ``signed_distance_m (K,)``, ``normal_T (K, 3)`` (unit, target → sphere) and
+    ``closest_point_T (K, 3)`` (on the target surface; the sphere's witness point is
+    ``center - radius * normal``).
+    """
+    c = _as_points(centers_T, "centers_T")
+    r = float(radius_m)
+    if not np.isfinite(r) or r < 0.0:
+        raise ValueError(f"radius_m: expected a finite length >= 0 in m, got {radius_m!r}")
+    ii = np.arange(c.shape[0]) if idx is None else np.asarray(idx, dtype=np.int64)
+    k = ii.shape[0]
+    sd, n, cp = np.empty(k), np.empty((k, 3)), np.empty((k, 3))
+    sphere_polytope_kernel(
+        c,
+        r,
+        ii,
+        poly.vertices,
+        poly.normals,
+        poly.offsets,
+        poly.edges,
+        INSIDE_TOL_REL * poly.scale,
+        sd,
+        n,
+        cp,
+    )
+    return sd, n, cp
+
+
+@njit(cache=True)
+def box_polytope_kernel(half, R, p, verts, normals, offsets, edges, tol):
+    """Box (half extents, rotation R_TB, centre p_T) vs polytope. See ``box_vs_polyhedron``.
+
+    Returns (sd, normal (3,), witness_box (3,), witness_target (3,)).
+    """
+    # Box vertices and edges in T.
+    bv = np.empty((8, 3))
+    k = 0
+    for sx in (-1.0, 1.0):
+        for sy in (-1.0, 1.0):
+            for sz in (-1.0, 1.0):
+                for j in range(3):
+                    bv[k, j] = (
+                        p[j]
+                        + R[j, 0] * sx * half[0]
+                        + R[j, 1] * sy * half[1]
+                        + R[j, 2] * sz * half[2]
+                    )
+                k += 1
+    # Box edges: vertex k = 4*ix + 2*iy + iz; an edge flips one bit.
+    bedges = np.empty((12, 2), dtype=np.int64)
+    m = 0
+    for a in range(8):
+        for bit in (4, 2, 1):
+            if a & bit == 0:
+                bedges[m, 0] = a
+                bedges[m, 1] = a | bit
+                m += 1
+    nv = verts.shape[0]
+    Rt = np.ascontiguousarray(R.T)  # rows are the box axes in T
+
+    # --- Separating-axis test over all candidate axes; track the least overlap.
+    best_ov = np.inf
+    best_n = np.zeros(3)
+    best_kind = 0  # 0 target face, 1 box face, 2 edge-edge
+    best_a = 0
+    best_b = 0
+    n_axes = offsets.shape[0] + 3 + 3 * edges.shape[0]
+    for ax_i in range(n_axes):
+        u = np.empty(3)
+        kind = 0
+        ia = 0
+        ib = 0
+        if ax_i < offsets.shape[0]:
+            u[:] = normals[ax_i]
+            kind = 0
+            ia = ax_i
+        elif ax_i < offsets.shape[0] + 3:
+            u[:] = Rt[ax_i - offsets.shape[0]]
+            kind = 1
+            ia = ax_i - offsets.shape[0]
+        else:
+            j = ax_i - offsets.shape[0] - 3
+            ia = j // 3  # target edge
+            ib = j % 3  # box axis
+            e = verts[edges[ia, 1]] - verts[edges[ia, 0]]
+            bax = Rt[ib]
+            u[0] = e[1] * bax[2] - e[2] * bax[1]
+            u[1] = e[2] * bax[0] - e[0] * bax[2]
+            u[2] = e[0] * bax[1] - e[1] * bax[0]
+            nn = np.sqrt(u @ u)
+            if nn <= 1e-10 * np.sqrt(e @ e):
+                continue
+            u /= nn
+            kind = 2
+        tmax = -np.inf
+        tmin = np.inf
+        for v in range(nv):
+            s = verts[v, 0] * u[0] + verts[v, 1] * u[1] + verts[v, 2] * u[2]
+            tmax = max(tmax, s)
+            tmin = min(tmin, s)
+        bc = p @ u
+        br = abs(half[0] * (Rt[0] @ u)) + abs(half[1] * (Rt[1] @ u)) + abs(half[2] * (Rt[2] @ u))
+        ov_pos = tmax - (bc - br)  # box on the +u side of the target
+        ov_neg = (bc + br) - tmin  # box on the -u side
+        if ov_pos <= ov_neg:
+            ov = ov_pos
+            sgn = 1.0
+        else:
+            ov = ov_neg
+            sgn = -1.0
+        if ov < best_ov:
+            best_ov = ov
+            best_n[:] = sgn * u
+            best_kind = kind
+            best_a = ia
+            best_b = ib
+        if ov < 0.0:
+            break  # separated: exact distance below
+
+    wb = np.zeros(3)
+    wt = np.zeros(3)
+    if best_ov >= 0.0:
+        # Penetration (or touching): depth = best_ov along best_n.
+        n = best_n
+        depth = best_ov
+        if best_kind == 0:
+            # deepest box vertex along -n; target witness on the face plane
+            kmin = 0
+            vmin = np.inf
+            for k in range(8):
+                s = bv[k] @ n
+                if s < vmin:
+                    vmin = s
+                    kmin = k
+            wb[:] = bv[kmin]
+            wt[:] = wb + depth * n
+        elif best_kind == 1:
+            kmax = 0
+            vmax = -np.inf
+            for v in range(nv):
+                s = verts[v] @ n
+                if s > vmax:
+                    vmax = s
+                    kmax = v
+            wt[:] = verts[kmax]
+            wb[:] = wt - depth * n
+        else:
+            # supporting edges: target edge best_a, box edge parallel to axis best_b that is
+            # deepest along -n; closest points of the two edge lines.
+            ea = verts[edges[best_a, 1]] - verts[edges[best_a, 0]]
+            ea2 = ea @ ea
+            vmax = -np.inf
+            ka = best_a
+            for e in range(edges.shape[0]):
+                ee = verts[edges[e, 1]] - verts[edges[e, 0]]
+                c = np.cross(ee, ea)
+                if c @ c <= 1e-20 * ea2 * (ee @ ee):
+                    s = (verts[edges[e, 0]] + verts[edges[e, 1]]) @ n
+                    if s > vmax:
+                        vmax = s
+                        ka = e
+            t0 = verts[edges[ka, 0]]
+            t1 = verts[edges[ka, 1]]
+            bit = 4 if best_b == 0 else (2 if best_b == 1 else 1)
+            vmin = np.inf
+            kk = 0
+            for m in range(12):
+                if bedges[m, 1] - bedges[m, 0] == bit:
+                    s = (bv[bedges[m, 0]] + bv[bedges[m, 1]]) @ n
+                    if s < vmin:
+                        vmin = s
+                        kk = m
+            b0 = bv[bedges[kk, 0]]
+            b1 = bv[bedges[kk, 1]]
+            s, t, _ = seg_closest_kernel(t0, t1, b0, b1)
+            wt[:] = t0 + s * (t1 - t0)
+            wb[:] = wt - depth * n
+        return -depth, n, wb, wt
+
+    # --- Separated: exact distance over feature pairs.
+    best = np.inf
+    n = np.zeros(3)
+    for k in range(8):
+        sd, nx, ny, nz, cx, cy, cz, _ = point_polytope_kernel(
+            bv[k, 0], bv[k, 1], bv[k, 2], verts, normals, offsets, edges, tol
+        )
+        if sd < best:
+            best = sd
+            wb[:] = bv[k]
+            wt[0], wt[1], wt[2] = cx, cy, cz
+            n[0], n[1], n[2] = nx, ny, nz
+    for v in range(nv):
+        # target vertex vs box: clamp in box coordinates
+        d = verts[v] - p
+        loc = Rt @ d
+        cl = np.empty(3)
+        for j in range(3):
+            cl[j] = min(max(loc[j], -half[j]), half[j])
+        diff = loc - cl
+        dist = np.sqrt(diff @ diff)
+        if dist < best:
+            best = dist
+            wt[:] = verts[v]
+            wb[:] = p + R @ cl
+            n[:] = (wb - wt) / dist
+    for e in range(edges.shape[0]):
+        t0 = verts[edges[e, 0]]
+        t1 = verts[edges[e, 1]]
+        for m in range(12):
+            b0 = bv[bedges[m, 0]]
+            b1 = bv[bedges[m, 1]]
+            s, t, d2 = seg_closest_kernel(t0, t1, b0, b1)
+            dist = np.sqrt(d2)
+            if dist < best:
+                best = dist
+                wt[:] = t0 + s * (t1 - t0)
+                wb[:] = b0 + t * (b1 - b0)
+                n[:] = (wb - wt) / dist
+    return best, n, wb, wt
+
+
+def box_vs_polyhedron(
+    half_extents: ArrayLike, R_TB: ArrayLike, p_T: ArrayLike, poly: Polyhedron
+) -> tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Exact signed distance between a box and the polyhedron (target frame T).
+
+    half_extents (3,) m > 0; R_TB (3, 3) rotates box-frame vectors into T; p_T (3,) box centre.
+    Returns ``(signed_distance_m, normal_T (3,), witness_box_T (3,), witness_target_T (3,))``:
+    normal from target to box; ``witness_box - witness_target = signed_distance * normal``.
+    In penetration the witnesses are a deepest point of one shape and its image moved by the
+    depth along the normal (one point of the contact region, not its centroid).
+    """
+    h = np.asarray(half_extents, dtype=np.float64)
+    if h.shape != (3,) or not np.all(np.isfinite(h)) or np.any(h <= 0.0):
+        raise ValueError(f"half_extents: expected 3 finite positive lengths in m, got {h!r}")
+    R = np.ascontiguousarray(R_TB, dtype=np.float64)
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        raise ValueError(f"R_TB: expected a finite (3, 3) rotation matrix, got shape {R.shape}")
+    if not np.allclose(R.T @ R, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0.0:
+        raise ValueError("R_TB: expected a proper rotation (R^T R = I, det R = +1)")
+    p = np.asarray(p_T, dtype=np.float64)
+    if p.shape != (3,) or not np.all(np.isfinite(p)):
+        raise ValueError(f"p_T: expected a finite (3,) position in m, got {p!r}")
+    sd, n, wb, wt = box_polytope_kernel(
+        h, R, p, poly.vertices, poly.normals, poly.offsets, poly.edges, INSIDE_TOL_REL * poly.scale
+    )
+    return float(sd), n, wb, wt
+
+
+def _as_points(x: ArrayLike, name: str) -> NDArray[np.float64]:
+    a = np.ascontiguousarray(x, dtype=np.float64)
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise ValueError(f"{name}: expected an array of shape (N, 3) in m, got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name}: expected finite coordinates, found NaN or inf")
+    return a

@@ -1,0 +1,109 @@
+"""Polyhedron compilation, input validation, broad phase and geometric consistency.
+
+References: the geometry of a cube (closed form), the definition of the signed distance
+(hypothesis: random polyhedra and points), and exhaustive evaluation for the broad phase.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
+
+from sim.physics.contact.polyhedron import box_vertices, compile_polyhedron
+from sim.physics.contact.queries import broad_phase_spheres, sphere_vs_polyhedron
+
+
+def test_cube_compiles_to_six_faces_twelve_edges() -> None:
+    """A box's 12 hull triangles merge into 6 faces; extra face/interior points change nothing."""
+    extra = np.array([[0.5, 0.0, 0.0], [0.0, 0.0, 0.0], [0.2, 0.3, 0.4]])
+    poly = compile_polyhedron(np.vstack([box_vertices([0.5, 0.3, 0.4]), extra]))
+    assert poly.normals.shape == (6, 3) and poly.edges.shape == (12, 2)
+    assert len(poly.vertices) == 8
+    np.testing.assert_allclose(np.sort(poly.offsets), [0.3, 0.3, 0.4, 0.4, 0.5, 0.5])
+    np.testing.assert_allclose(poly.aabb_max, [0.5, 0.3, 0.4])
+    assert poly.sphere_radius == pytest.approx(np.sqrt(0.5**2 + 0.3**2 + 0.4**2))
+
+
+@pytest.mark.parametrize(
+    ("pts", "match"),
+    [
+        (np.zeros((3, 3)), "at least 4"),
+        (np.zeros((5, 2)), "shape"),
+        (np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.0]]), "coplanar"),
+        (np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [0, 0, np.nan]]), "finite"),
+    ],
+)
+def test_bad_vertices_rejected_with_field_name(pts: np.ndarray, match: str) -> None:
+    """Degenerate or non-finite input raises ValueError naming ``vertices_T``."""
+    with pytest.raises(ValueError, match=match) as err:
+        compile_polyhedron(pts)
+    assert "vertices_T" in str(err.value)
+
+
+def test_bad_half_extents_and_radius_rejected() -> None:
+    """box_vertices and sphere_vs_polyhedron name the bad field."""
+    with pytest.raises(ValueError, match="half_extents"):
+        box_vertices([1.0, -1.0, 1.0])
+    poly = compile_polyhedron(box_vertices([1.0, 1.0, 1.0]))
+    with pytest.raises(ValueError, match="radius_m"):
+        sphere_vs_polyhedron(np.zeros((1, 3)), -1.0, poly)
+    with pytest.raises(ValueError, match="centers_T"):
+        sphere_vs_polyhedron(np.zeros((1, 2)), 0.1, poly)
+
+
+def test_cube_closed_form_distances() -> None:
+    """Face, edge, vertex regions and the inside of a cube: closed-form signed distances."""
+    poly = compile_polyhedron(box_vertices([0.575] * 3))
+    c = np.array([[1.0, 0.1, 0.2], [1.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.5, 0.1, 0.0]])
+    sd, n, cp = sphere_vs_polyhedron(c, 0.01, poly)
+    a = 0.425
+    np.testing.assert_allclose(sd, [a - 0.01, a * np.sqrt(2) - 0.01, a * np.sqrt(3) - 0.01, -0.085])
+    np.testing.assert_allclose(n[1], [2**-0.5, 2**-0.5, 0.0])
+    np.testing.assert_allclose(cp[3], [0.575, 0.1, 0.0])
+
+
+def test_broad_phase_culls_only_far_nodes() -> None:
+    """Every culled sphere is farther than the margin (exhaustive check over 2,000 points)."""
+    rng = np.random.default_rng(3)
+    poly = compile_polyhedron(box_vertices([0.575] * 3))
+    c = rng.uniform(-3.0, 3.0, (2000, 3))
+    idx = broad_phase_spheres(c, 0.0005, poly, margin_m=0.01)
+    sd, _, _ = sphere_vs_polyhedron(c, 0.0005, poly)
+    culled = np.setdiff1d(np.arange(len(c)), idx)
+    assert len(culled) > 1500
+    assert np.all(sd[culled] > 0.01)
+
+
+finite = st.floats(-2.0, 2.0, allow_nan=False, width=64)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    pts=arrays(np.float64, (12, 3), elements=st.floats(-1.0, 1.0, allow_nan=False)),
+    q=arrays(np.float64, (8, 3), elements=finite),
+)
+def test_signed_distance_is_consistent(pts: np.ndarray, q: np.ndarray) -> None:
+    """Outside: sd = |p - closest| and closest is on the boundary; inside: moving p by the
+    depth along the normal lands on the surface (definition of signed distance)."""
+    try:
+        poly = compile_polyhedron(pts)
+    except ValueError:
+        return  # degenerate hull (rejected by validation, tested above)
+    sd, n, cp = sphere_vs_polyhedron(q, 0.0, poly)
+    tol = 1e-9 * poly.scale
+    for i in range(len(q)):
+        # the closest point lies on the boundary: inside all faces, on at least one
+        s = poly.normals @ cp[i] - poly.offsets
+        assert s.max() == pytest.approx(0.0, abs=tol)
+        np.testing.assert_allclose(np.linalg.norm(n[i]), 1.0, atol=1e-12)
+        if sd[i] > 0:
+            assert np.linalg.norm(q[i] - cp[i]) == pytest.approx(sd[i], abs=tol)
+            # no vertex is closer than the claimed distance
+            assert np.min(np.linalg.norm(poly.vertices - q[i], axis=1)) >= sd[i] - tol
+        else:
+            moved = q[i] - sd[i] * n[i]
+            assert (poly.normals @ moved - poly.offsets).max() == pytest.approx(0.0, abs=tol)
+            assert -sd[i] >= 0.0
