@@ -147,7 +147,7 @@ def _altitudes_m(altitude_m: ArrayLike) -> NDArray[np.float64]:
     h = np.asarray(altitude_m, dtype=np.float64)
     bad = ~np.isfinite(h) | (h < 0.0)
     if np.any(bad):
-        first = h[bad].flat[0]
+        first = float(h[bad].flat[0])
         raise ValueError(
             f"altitude_m must be finite and >= 0 m (above the reference sphere), got {first!r}"
         )
