@@ -8,7 +8,8 @@ payloads, CDS time codes and KISS framing with a CRC-16/X.25 frame check. Import
 Modules: :mod:`.packets` (TC/TM layout), :mod:`.pus` (services 1, 3, 5, 8, 11, 17),
 :mod:`.auth` (tags, anti-replay, :class:`TelecommandAcceptor`), :mod:`.keys` (key files
 and environment), :mod:`.framing` (KISS), :mod:`.values` (typed values),
-:mod:`.timecode` (CDS short), :mod:`.errors` (typed decode errors and counters).
+:mod:`.timecode` (CDS short), :mod:`.errors` (typed decode errors and counters),
+:mod:`.source` (the flight side's TM packetizer, :class:`TelemetrySource`).
 """
 
 from drivers.ccsds.auth import (
@@ -32,6 +33,7 @@ from drivers.ccsds.packets import (
     parse_tc,
     parse_tm,
 )
+from drivers.ccsds.source import TelemetrySource
 
 __all__ = [
     "TAG_LEN",
@@ -45,6 +47,7 @@ __all__ = [
     "ReplayWindow",
     "TcPacket",
     "TelecommandAcceptor",
+    "TelemetrySource",
     "TmPacket",
     "build_plain_tc",
     "build_tc",

@@ -30,10 +30,11 @@ class DecodeReason(enum.Enum):
 class DecodeError(ValueError):
     """Bad bytes from the link: ``reason`` says which check failed, ``detail`` says how."""
 
-    def __init__(self, reason: DecodeReason, detail: str) -> None:
+    def __init__(self, reason: DecodeReason, detail: str, raw: bytes = b"") -> None:
         super().__init__(f"{reason.value}: {detail}")
         self.reason = reason
         self.detail = detail
+        self.raw = raw  #: the offending bytes where the decoder has them (for archiving)
 
 
 class DecodeCounters:

@@ -122,6 +122,7 @@ class KissDeframer:
                     try:
                         _, packet = decode_frame_body(body)
                     except DecodeError as error:
+                        error.raw = body
                         self.counters.count(error)
                         yield error
                     else:
@@ -133,8 +134,10 @@ class KissDeframer:
                 continue
             self._buf.append(b)
             if len(self._buf) > 2 * MAX_PACKET_LEN:
+                error = DecodeError(
+                    DecodeReason.BAD_FRAME, "frame longer than the maximum", bytes(self._buf)
+                )
                 self._buf.clear()
                 self._in_frame = False
-                error = DecodeError(DecodeReason.BAD_FRAME, "frame longer than the maximum")
                 self.counters.count(error)
                 yield error

@@ -1,0 +1,329 @@
+"""The telemetry archive: every received frame and packet, raw and decoded, in SQLite.
+
+Schema (version 1; ``PRAGMA user_version``)::
+
+    frames   every frame the ground received, whether or not it decoded
+      id INTEGER PRIMARY KEY, rx_t_s REAL (ground receive time, s), module INTEGER
+      (the link it came in on; NULL if unknown), raw BLOB (the packet bytes, or the
+      undecodable frame), status TEXT ('ok' or a DecodeReason value), detail TEXT
+    packets  every telemetry packet that decoded (one row per 'ok' frame)
+      id, frame_id → frames.id, module, apid, seq_count (CCSDS, 14 bit), service,
+      subtype, t_s REAL (on-board time from the CDS time code), rx_t_s,
+      late INTEGER (1: duplicate or behind the highest count seen — kept, not merged),
+      decoded TEXT (JSON of the decoded service payload)
+    samples  one row per housekeeping sample
+      packet_id, module, channel TEXT, channel_id, t_s, value REAL (numbers and bools;
+      NULL otherwise), value_json TEXT (the value as JSON, always), units TEXT
+    events   one row per event report
+      packet_id, module, event_id, name, severity, t_s, text, args_json
+    gaps     a jump in a CCSDS sequence count: packets that never arrived
+      id, module, apid, after_seq (last count seen), next_seq (the count that arrived),
+      missing INTEGER (counts skipped, mod 16384), rx_t_s
+    seq_state  module, apid, last_seq: the highest count seen, so a reopened archive
+      goes on detecting gaps
+
+Indexes: samples (module, channel, t_s), samples (channel, t_s), events (module, t_s),
+packets (module, apid, seq_count), frames (module, rx_t_s).
+
+Nothing received is dropped: an undecodable frame is stored raw with its reason; a
+duplicate or late packet is stored with ``late = 1``. Gaps are recorded, never filled:
+no row is ever invented for a missing count. A jump forward of ``d`` counts
+(``1 <= d < 8192``, mod 16384) records a gap of ``d - 1``; ``d = 0`` or ``d >= 8192`` is
+a late/duplicate packet. With ``first_seq`` given (SITL: the flight side starts at 0),
+a first packet above it records the gap before it.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import sqlite3
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any
+
+from drivers.ccsds.packets import SEQ_COUNT_MODULO, TmPacket
+
+SCHEMA_VERSION = 1
+HALF = SEQ_COUNT_MODULO // 2
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS frames (
+    id INTEGER PRIMARY KEY, rx_t_s REAL NOT NULL, module INTEGER, raw BLOB NOT NULL,
+    status TEXT NOT NULL, detail TEXT);
+CREATE TABLE IF NOT EXISTS packets (
+    id INTEGER PRIMARY KEY, frame_id INTEGER NOT NULL REFERENCES frames(id),
+    module INTEGER NOT NULL, apid INTEGER NOT NULL, seq_count INTEGER NOT NULL,
+    service INTEGER NOT NULL, subtype INTEGER NOT NULL, t_s REAL NOT NULL,
+    rx_t_s REAL NOT NULL, late INTEGER NOT NULL DEFAULT 0, decoded TEXT);
+CREATE TABLE IF NOT EXISTS samples (
+    packet_id INTEGER NOT NULL REFERENCES packets(id), module INTEGER NOT NULL,
+    channel TEXT NOT NULL, channel_id INTEGER NOT NULL, t_s REAL NOT NULL, value REAL,
+    value_json TEXT NOT NULL, units TEXT);
+CREATE TABLE IF NOT EXISTS events (
+    packet_id INTEGER NOT NULL REFERENCES packets(id), module INTEGER NOT NULL,
+    event_id INTEGER NOT NULL, name TEXT, severity TEXT, t_s REAL NOT NULL, text TEXT,
+    args_json TEXT);
+CREATE TABLE IF NOT EXISTS gaps (
+    id INTEGER PRIMARY KEY, module INTEGER NOT NULL, apid INTEGER NOT NULL,
+    after_seq INTEGER, next_seq INTEGER NOT NULL, missing INTEGER NOT NULL,
+    rx_t_s REAL NOT NULL);
+CREATE TABLE IF NOT EXISTS seq_state (
+    module INTEGER NOT NULL, apid INTEGER NOT NULL, last_seq INTEGER NOT NULL,
+    PRIMARY KEY (module, apid));
+CREATE INDEX IF NOT EXISTS samples_module_channel_t ON samples (module, channel, t_s);
+CREATE INDEX IF NOT EXISTS samples_channel_t ON samples (channel, t_s);
+CREATE INDEX IF NOT EXISTS events_module_t ON events (module, t_s);
+CREATE INDEX IF NOT EXISTS packets_module_apid_seq ON packets (module, apid, seq_count);
+CREATE INDEX IF NOT EXISTS frames_module_t ON frames (module, rx_t_s);
+"""
+
+
+def _json(value: Any) -> str:
+    def default(v: Any) -> Any:
+        if isinstance(v, bytes | bytearray):
+            return v.hex()
+        if hasattr(v, "tolist"):
+            return v.tolist()
+        return str(v)
+
+    def clean(v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            return str(v)
+        if isinstance(v, dict):
+            return {str(k): clean(x) for k, x in v.items()}
+        if isinstance(v, list | tuple):
+            return [clean(x) for x in v]
+        return v
+
+    return json.dumps(clean(value), default=default, allow_nan=False)
+
+
+def _number(value: Any) -> float | None:
+    if isinstance(value, bool | int | float):
+        return float(value)
+    return None
+
+
+class Archive:
+    """SQLite archive (``":memory:"`` for tests). Use as a context manager or ``close()``."""
+
+    def __init__(self, path: str | Path = ":memory:", *, first_seq: int | None = None) -> None:
+        if first_seq is not None and not 0 <= first_seq < SEQ_COUNT_MODULO:
+            raise ValueError(f"first_seq={first_seq} is not a 14-bit sequence count")
+        self.path = str(path)
+        self.first_seq = first_seq
+        self.db = sqlite3.connect(self.path)
+        version = self.db.execute("PRAGMA user_version").fetchone()[0]
+        if version not in (0, SCHEMA_VERSION):
+            raise ValueError(f"archive {self.path!r} has schema {version}, expected 1")
+        self.db.executescript(_SCHEMA)
+        self.db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
+        self.db.commit()
+
+    def __enter__(self) -> Archive:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self.db.commit()
+        self.db.close()
+
+    def commit(self) -> None:
+        self.db.commit()
+
+    # ------------------------------------------------------------ writing
+    def record_frame(
+        self, rx_t_s: float, module: int | None, raw: bytes, status: str = "ok", detail: str = ""
+    ) -> int:
+        """Store one received frame (always, before any decoding is trusted)."""
+        cur = self.db.execute(
+            "INSERT INTO frames (rx_t_s, module, raw, status, detail) VALUES (?, ?, ?, ?, ?)",
+            (rx_t_s, module, bytes(raw), status, detail),
+        )
+        return int(cur.lastrowid)  # type: ignore[arg-type]
+
+    def _sequence(self, module: int, apid: int, seq: int, rx_t_s: float) -> bool:
+        """Update the count state; record a gap if counts were skipped. Returns ``late``."""
+        row = self.db.execute(
+            "SELECT last_seq FROM seq_state WHERE module = ? AND apid = ?", (module, apid)
+        ).fetchone()
+        if row is None:
+            self.db.execute("INSERT INTO seq_state VALUES (?, ?, ?)", (module, apid, seq))
+            if self.first_seq is not None:
+                missing = (seq - self.first_seq) % SEQ_COUNT_MODULO
+                if 0 < missing < HALF:
+                    self.db.execute(
+                        "INSERT INTO gaps (module, apid, after_seq, next_seq, missing, rx_t_s) "
+                        "VALUES (?, ?, NULL, ?, ?, ?)",
+                        (module, apid, seq, missing, rx_t_s),
+                    )
+            return False
+        last = row[0]
+        d = (seq - last) % SEQ_COUNT_MODULO
+        if d == 0 or d >= HALF:
+            return True
+        if d > 1:
+            self.db.execute(
+                "INSERT INTO gaps (module, apid, after_seq, next_seq, missing, rx_t_s) "
+                "VALUES (?, ?, ?, ?, ?, ?)",
+                (module, apid, last, seq, d - 1, rx_t_s),
+            )
+        self.db.execute(
+            "UPDATE seq_state SET last_seq = ? WHERE module = ? AND apid = ?", (seq, module, apid)
+        )
+        return False
+
+    def record_packet(
+        self,
+        frame_id: int,
+        module: int,
+        tm: TmPacket,
+        rx_t_s: float,
+        decoded: dict[str, Any],
+        samples: Iterable[tuple[str, int, Any, str]] = (),
+        events: Iterable[tuple[int, str, str, str, list[Any]]] = (),
+    ) -> int:
+        """Store one decoded TM packet with its samples ``(channel, id, value, units)`` and
+        events ``(event_id, name, severity, text, args)``."""
+        late = self._sequence(module, tm.apid, tm.seq_count, rx_t_s)
+        cur = self.db.execute(
+            "INSERT INTO packets (frame_id, module, apid, seq_count, service, subtype, t_s, "
+            "rx_t_s, late, decoded) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+            (
+                frame_id,
+                module,
+                tm.apid,
+                tm.seq_count,
+                tm.service,
+                tm.subtype,
+                tm.t_s,
+                rx_t_s,
+                int(late),
+                _json(decoded),
+            ),
+        )
+        packet_id = int(cur.lastrowid)  # type: ignore[arg-type]
+        self.db.executemany(
+            "INSERT INTO samples VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+            [
+                (packet_id, module, name, cid, tm.t_s, _number(v), _json(v), units)
+                for name, cid, v, units in samples
+            ],
+        )
+        self.db.executemany(
+            "INSERT INTO events VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+            [
+                (packet_id, module, eid, name, sev, tm.t_s, text, _json(args))
+                for eid, name, sev, text, args in events
+            ],
+        )
+        return packet_id
+
+    # ------------------------------------------------------------ reading
+    def count(self, table: str, module: int | None = None) -> int:
+        if table not in ("frames", "packets", "samples", "events", "gaps"):
+            raise ValueError(f"table {table!r} is not an archive table")
+        sql, params = f"SELECT COUNT(*) FROM {table}", ()
+        if module is not None:
+            sql, params = sql + " WHERE module = ?", (module,)
+        return int(self.db.execute(sql, params).fetchone()[0])
+
+    def missing_total(self, module: int | None = None) -> int:
+        sql, params = "SELECT COALESCE(SUM(missing), 0) FROM gaps", ()
+        if module is not None:
+            sql, params = sql + " WHERE module = ?", (module,)
+        return int(self.db.execute(sql, params).fetchone()[0])
+
+    def gaps(self, module: int | None = None) -> list[dict[str, Any]]:
+        sql = "SELECT module, apid, after_seq, next_seq, missing, rx_t_s FROM gaps"
+        params: tuple[Any, ...] = ()
+        if module is not None:
+            sql, params = sql + " WHERE module = ?", (module,)
+        keys = ("module", "apid", "after_seq", "next_seq", "missing", "rx_t_s")
+        return [
+            dict(zip(keys, r, strict=True)) for r in self.db.execute(sql + " ORDER BY id", params)
+        ]
+
+    def samples(
+        self,
+        channel: str,
+        *,
+        module: int | None = None,
+        since_s: float | None = None,
+        until_s: float | None = None,
+    ) -> list[dict[str, Any]]:
+        """Samples of ``channel`` in on-board time order."""
+        sql = "SELECT module, t_s, value_json, units FROM samples WHERE channel = ?"
+        params: list[Any] = [channel]
+        if module is not None:
+            sql += " AND module = ?"
+            params.append(module)
+        if since_s is not None:
+            sql += " AND t_s >= ?"
+            params.append(since_s)
+        if until_s is not None:
+            sql += " AND t_s <= ?"
+            params.append(until_s)
+        rows = self.db.execute(sql + " ORDER BY t_s, rowid", params)
+        return [
+            {"module": m, "t_s": t, "channel": channel, "value": json.loads(v), "units": u}
+            for m, t, v, u in rows
+        ]
+
+    def channels(self) -> list[str]:
+        return [r[0] for r in self.db.execute("SELECT DISTINCT channel FROM samples ORDER BY 1")]
+
+    def events(
+        self, *, module: int | None = None, since_s: float | None = None
+    ) -> list[dict[str, Any]]:
+        sql = "SELECT module, t_s, event_id, name, severity, text FROM events WHERE 1 = 1"
+        params: list[Any] = []
+        if module is not None:
+            sql += " AND module = ?"
+            params.append(module)
+        if since_s is not None:
+            sql += " AND t_s >= ?"
+            params.append(since_s)
+        keys = ("module", "t_s", "event_id", "name", "severity", "text")
+        rows = self.db.execute(sql + " ORDER BY t_s, rowid", params)
+        return [dict(zip(keys, r, strict=True)) for r in rows]
+
+    def packets(self, module: int | None = None) -> list[dict[str, Any]]:
+        sql = "SELECT module, apid, seq_count, service, subtype, t_s, rx_t_s, late FROM packets"
+        params: tuple[Any, ...] = ()
+        if module is not None:
+            sql, params = sql + " WHERE module = ?", (module,)
+        keys = ("module", "apid", "seq_count", "service", "subtype", "t_s", "rx_t_s", "late")
+        return [
+            dict(zip(keys, r, strict=True)) for r in self.db.execute(sql + " ORDER BY id", params)
+        ]
+
+    def export_csv(self, path: str | Path, channels: Iterable[str] | None = None) -> int:
+        """Samples as CSV (module, t_s, channel, value, units); returns the row count."""
+        wanted = list(channels) if channels else None
+        sql = "SELECT module, t_s, channel, value_json, units FROM samples"
+        params: list[Any] = []
+        if wanted:
+            sql += f" WHERE channel IN ({', '.join('?' * len(wanted))})"
+            params = wanted
+        n = 0
+        with open(path, "w", newline="") as handle:
+            writer = csv.writer(handle)
+            writer.writerow(["module", "t_s", "channel", "value", "units"])
+            for m, t, ch, v, u in self.db.execute(sql + " ORDER BY t_s, rowid", params):
+                value = json.loads(v)
+                writer.writerow(
+                    [
+                        m,
+                        repr(t),
+                        ch,
+                        value if not isinstance(value, list | dict) else json.dumps(value),
+                        u,
+                    ]
+                )
+                n += 1
+        return n
