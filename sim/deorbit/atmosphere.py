@@ -137,6 +137,10 @@ class Atmosphere(Protocol):
         """Mass density (kg/m³) at altitudes above the reference sphere (m), same shape."""
         ...
 
+    def __hash__(self) -> int:
+        """Hashable (by identity is fine): lifetime tables are cached per atmosphere."""
+        ...
+
     def describe(self) -> dict[str, object]:
         """Provenance for results: model, preset and indices."""
         ...

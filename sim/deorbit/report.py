@@ -81,10 +81,12 @@ def lifetime_report(
             "current_a": tether_current_a,
             "inclination_deg": inclination_deg,
             "emf_v": float(tether.emf_v(h, inclination_deg)),
+            "inclination_at_reentry_deg": float(tether.inclination_deg(100e3, h, inclination_deg)),
             "lifetime_years_with_tether": with_s / YEAR_S,
             "lifetime_years_without_tether": life_s / YEAR_S,
             "speed_up": life_s / with_s,
-            "field_model": "untilted dipole, M = 7.71e22 A m^2 (IGRF-13 2020)",
+            "field_model": "untilted dipole, M = 7.71e22 A m^2 (IGRF-13 2020); "
+            "constant mean current (assumed)",
         }
     return out
 

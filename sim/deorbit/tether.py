@@ -21,9 +21,21 @@ same all round a circular orbit of inclination i, so the averaged decay is exact
 
     da/dt_EDT = 2 a² (F·v) / (μ m_sc) = -2 I L B_eq(a) |cos i| a^{3/2} / (m_sc sqrt(μ)).
 
+The same force has an out-of-plane part, F·ĥ = I L B_eq sin i cos u (u the argument of
+latitude), which turns the orbit plane: di/dt = r cos u F·ĥ / (m_sc sqrt(μ a)), averaged
+⟨cos² u⟩ = 1/2. Divided by da/dt_EDT this gives di/da = -tan i / (4a), i.e.
+
+    sin i · a^{1/4} = const       (the inclination grows as the orbit decays),
+
+so cos i, and with it the EDT drag, weakens on the way down (at 51.6° from 700 km i gains
+~1.6° by re-entry and the lifetime is ~2 % longer than with a frozen i; the propagation in
+:mod:`sim.deorbit.propagate` confirms it). Atmospheric drag does not turn the plane (in a
+non-rotating atmosphere), so the law holds with drag too.
+
 It adds to the drag decay (a polar orbit gets nothing from an untilted dipole). The total
-is not proportional to b_c, so a lifetime with a tether is one quadrature of
-dt = da / |da/dt_drag + da/dt_EDT| on the lifetime grid (milliseconds).
+is not proportional to b_c and i(a) depends on the start, so a lifetime with a tether is one
+quadrature of dt = da / |da/dt_drag + da/dt_EDT| per start altitude on a 250 m grid
+(milliseconds).
 """
 
 from __future__ import annotations
@@ -111,13 +123,16 @@ class ElectrodynamicTether:
         )
 
     def decay_rate_m_s(
-        self, altitude_m: ArrayLike, mass_kg: float, inclination_deg: float
+        self, altitude_m: ArrayLike, mass_kg: float, inclination_deg: ArrayLike
     ) -> NDArray[np.float64]:
-        """Orbit-averaged da/dt from the tether alone (m/s, ≤ 0), module docstring."""
+        """Orbit-averaged da/dt from the tether alone (m/s, ≤ 0), module docstring.
+
+        ``inclination_deg`` may be an array broadcasting with ``altitude_m``.
+        """
         if not (math.isfinite(mass_kg) and mass_kg > 0.0):
             raise ValueError(f"mass_kg must be finite and > 0 kg, got {mass_kg!r}")
         a = R_EARTH_M + np.asarray(altitude_m, dtype=np.float64)
-        cos_i = abs(math.cos(math.radians(inclination_deg)))
+        cos_i = np.abs(np.cos(np.radians(np.asarray(inclination_deg, dtype=np.float64))))
         return (
             -2.0
             * self.current_a
@@ -127,6 +142,21 @@ class ElectrodynamicTether:
             * a**1.5
             / (mass_kg * math.sqrt(MU_EARTH_M3_S2))
         )
+
+    @staticmethod
+    def inclination_deg(
+        altitude_m: ArrayLike, start_altitude_m: float, start_inclination_deg: float
+    ) -> NDArray[np.float64]:
+        """Inclination (deg) after EDT decay to ``altitude_m``: sin i a^{1/4} = const.
+
+        Folded about 90° (prograde stays < 90°, retrograde > 90°), capped at polar.
+        """
+        a = R_EARTH_M + np.asarray(altitude_m, dtype=np.float64)
+        a0 = R_EARTH_M + start_altitude_m
+        i0 = math.radians(start_inclination_deg)
+        s = np.minimum(1.0, abs(math.sin(i0)) * (a0 / a) ** 0.25)
+        i = np.degrees(np.arcsin(s))
+        return i if math.cos(i0) >= 0.0 else 180.0 - i
 
     def emf_v(self, altitude_m: ArrayLike, inclination_deg: float) -> NDArray[np.float64]:
         """Orbit-mean motional EMF V·B·L (V) along the tether (inertial speed, for scale)."""
@@ -144,11 +174,25 @@ def lifetime_with_tether_s(
     inclination_deg: float = 0.0,
     reentry_altitude_m: float = REENTRY_ALTITUDE_M,
 ) -> NDArray[np.float64]:
-    """Orbit-averaged lifetime (s) with drag plus, if given, the tether's Lorentz drag."""
-    n = math.ceil((TABLE_TOP_M - reentry_altitude_m) / TABLE_STEP_M) + 1
-    grid = np.linspace(reentry_altitude_m, TABLE_TOP_M, n)
-    rate = decay_rate_m_s(grid, ballistic_coefficient, atmosphere)
-    if tether is not None:
-        rate = rate + tether.decay_rate_m_s(grid, mass_kg, inclination_deg)
-    table = LifetimeTable.from_integrand(grid, -1.0 / rate, atmosphere.describe())
-    return table.tau(altitude_m)
+    """Orbit-averaged lifetime (s) with drag plus, if given, the tether's Lorentz drag.
+
+    ``inclination_deg`` is the start inclination; it evolves as sin i a^{1/4} = const.
+    Altitudes (m) any shape; each is one quadrature on a 250 m grid.
+    """
+    h = np.asarray(altitude_m, dtype=np.float64)
+    if np.any(~np.isfinite(h) | (h <= reentry_altitude_m) | (h > TABLE_TOP_M)):
+        raise ValueError(
+            f"altitude must be in ({reentry_altitude_m / 1e3:g}, {TABLE_TOP_M / 1e3:g}] km, "
+            f"got {h.ravel().tolist()!r} m"
+        )
+    out = np.empty(h.shape)
+    for index, h0 in np.ndenumerate(h):
+        n = math.ceil((h0 - reentry_altitude_m) / TABLE_STEP_M) + 1
+        grid = np.linspace(reentry_altitude_m, h0, max(n, 2))
+        rate = decay_rate_m_s(grid, ballistic_coefficient, atmosphere)
+        if tether is not None:
+            inc = ElectrodynamicTether.inclination_deg(grid, float(h0), inclination_deg)
+            rate = rate + tether.decay_rate_m_s(grid, mass_kg, inc)
+        table = LifetimeTable.from_integrand(grid, -1.0 / rate, atmosphere.describe())
+        out[index] = table.tau_s_m2_per_kg[-1]
+    return out

@@ -88,7 +88,7 @@ def test_describe_names_model_preset_and_indices() -> None:
     d = get_atmosphere("msis", "high").describe()
     assert d["atmosphere"] == "msis" and d["activity"] == "high"
     assert d["f107_sfu"] == 250.0 and d["ap"] == ACTIVITY_PRESETS["high"].ap
-    assert get_atmosphere("exponential").describe()["source"].startswith("Vallado")
+    assert str(get_atmosphere("exponential").describe()["source"]).startswith("Vallado")
 
 
 def test_unknown_model_and_activity_are_rejected_by_name() -> None:

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from numpy.typing import ArrayLike, NDArray
 
 from sim.deorbit.atmosphere import get_atmosphere
 from sim.deorbit.constants import J2_EARTH, MU_EARTH_M3_S2, OMEGA_EARTH_RAD_S, R_EARTH_M
@@ -50,8 +51,9 @@ class _CorotationScaled:
         self.base = get_atmosphere()
         self.sign = sign
 
-    def density(self, h: object) -> np.ndarray:
-        a = R_EARTH_M + np.asarray(h, dtype=float)
+    def density(self, altitude_m: ArrayLike) -> NDArray[np.float64]:
+        h = np.asarray(altitude_m, dtype=np.float64)
+        a = R_EARTH_M + h
         factor = (1.0 - self.sign * OMEGA_EARTH_RAD_S * a**1.5 / math.sqrt(MU_EARTH_M3_S2)) ** 2
         return self.base.density(h) * factor
 
@@ -103,9 +105,12 @@ def test_j2_with_mean_start_keeps_the_lifetime(inclination_deg: float) -> None:
     the lifetime stays within 2 % of the J2-free run (b_c = 2 kg/m² for speed)."""
     atm = get_atmosphere()
     dens = ScalarDensity(atm)
-    kw = {"rtol": 1e-8, "inclination_deg": inclination_deg, "density": dens}
-    with_j2 = propagate_lifetime(400e3, 2.0, atm, j2=True, **kw).lifetime_s
-    without = propagate_lifetime(400e3, 2.0, atm, **kw).lifetime_s
+    with_j2, without = (
+        propagate_lifetime(
+            400e3, 2.0, atm, j2=j2, rtol=1e-8, inclination_deg=inclination_deg, density=dens
+        ).lifetime_s
+        for j2 in (True, False)
+    )
     assert with_j2 == pytest.approx(without, rel=0.02)
 
 
