@@ -250,6 +250,52 @@ def bench(quick: bool = False) -> dict[str, Any]:
                     "rhs_evals": None,
                 }
             )
+    # electrodynamic tether: 3U alone at 700 km, 51.6°, 500 m, 0.5 A, exponential moderate
+    from sim.deorbit.tether import ElectrodynamicTether, lifetime_with_tether_s
+
+    m3, a3, cd3 = CONFIGURATIONS["3U alone"]
+    bc3 = m3 / (cd3 * a3)
+    atm = get_atmosphere("exponential", "moderate")
+    tether = ElectrodynamicTether(500.0, 0.5)
+    numeric = [
+        (
+            rtol,
+            propagate_lifetime(
+                700e3, bc3, atm, tether=tether, mass_kg=m3, inclination_deg=51.6, rtol=rtol
+            ),
+        )
+        for rtol in rtols
+    ]
+    ref = numeric[-1][1].lifetime_s
+    for rtol, r in numeric:
+        rows.append(
+            {
+                "atmosphere": "exponential + EDT 500 m 0.5 A, i=51.6 deg, 3U alone",
+                "activity": "moderate",
+                "altitude_km": 700.0,
+                "method": "numerical DOP853",
+                "setting": f"rtol={rtol:g}",
+                "lifetime_days": r.lifetime_s / 86400.0,
+                "rel_diff_vs_reference": r.lifetime_s / ref - 1.0,
+                "wall_s": r.wall_s,
+                "rhs_evals": r.n_rhs,
+            }
+        )
+    t0 = time.perf_counter()
+    life = float(lifetime_with_tether_s(700e3, bc3, m3, atm, tether, 51.6))
+    rows.append(
+        {
+            "atmosphere": "exponential + EDT 500 m 0.5 A, i=51.6 deg, 3U alone",
+            "activity": "moderate",
+            "altitude_km": 700.0,
+            "method": "orbit-averaged (drag + EDT, inclination drift)",
+            "setting": "grid=250 m",
+            "lifetime_days": life / 86400.0,
+            "rel_diff_vs_reference": life / ref - 1.0,
+            "wall_s": time.perf_counter() - t0,
+            "rhs_evals": None,
+        }
+    )
     # a whole sweep with a warm table: 401 altitudes x 2 configurations x 3 presets
     sweep_h = np.linspace(400e3, 800e3, 401)
     atms = [get_atmosphere("exponential", act) for act in ACTIVITY_PRESETS]
