@@ -55,7 +55,9 @@ def alpha_simply_supported_circular(poisson_ratio: float) -> float:
     return (5.0 + nu) / (64.0 * (1.0 + nu))
 
 
-def drag_deceleration_m_s2(density_kg_m3: float, speed_m_s: float, ballistic_coefficient: float):
+def drag_deceleration_m_s2(
+    density_kg_m3: float, speed_m_s: float, ballistic_coefficient: float
+) -> float:
     """Drag deceleration a = ρ V² / (2 b_c) (m/s²) of a body with b_c = m/(C_D A)."""
     rho = _check("density_kg_m3", density_kg_m3, allow_zero=True)
     v = _check("speed_m_s", speed_m_s, allow_zero=True)
@@ -82,7 +84,9 @@ def shield_pressure_pa(mass_kg: float, deceleration_m_s2: float, area_m2: float)
     return m * acc / area
 
 
-def flexural_rigidity_n_m(youngs_modulus_pa: float, thickness_m: float, poisson_ratio: float):
+def flexural_rigidity_n_m(
+    youngs_modulus_pa: float, thickness_m: float, poisson_ratio: float
+) -> float:
     """Plate bending stiffness D = E t³ / (12 (1 - ν²)) (N·m)."""
     e = _check("youngs_modulus_pa", youngs_modulus_pa)
     t = _check("thickness_m", thickness_m)
