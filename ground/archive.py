@@ -274,6 +274,24 @@ class Archive:
             for m, t, v, u in rows
         ]
 
+    def latest(
+        self, channel: str, *, module: int | None = None, received_by_s: float | None = None
+    ) -> tuple[float, Any] | None:
+        """(on-board t_s, value) of the newest sample of ``channel`` received by then."""
+        sql = (
+            "SELECT s.t_s, s.value_json FROM samples s JOIN packets p ON p.id = s.packet_id "
+            "WHERE s.channel = ?"
+        )
+        params: list[Any] = [channel]
+        if module is not None:
+            sql += " AND s.module = ?"
+            params.append(module)
+        if received_by_s is not None:
+            sql += " AND p.rx_t_s <= ?"
+            params.append(received_by_s)
+        row = self.db.execute(sql + " ORDER BY s.t_s DESC, s.rowid DESC LIMIT 1", params).fetchone()
+        return None if row is None else (float(row[0]), json.loads(row[1]))
+
     def channels(self) -> list[str]:
         return [r[0] for r in self.db.execute("SELECT DISTINCT channel FROM samples ORDER BY 1")]
 

@@ -1,0 +1,305 @@
+"""``bolas ground …``: operator commands (keys, commanding, archive queries, XTCE, procedures).
+
+Files the commands read:
+
+* the dictionary: ``--dictionary PATH`` or ``$BOLAS_DICTIONARY`` (JSON written by
+  ``bolas fsw dictionary --json``);
+* keys: ``--key-file PATH`` or the environment (``BOLAS_KEY_<m>`` hex,
+  ``BOLAS_KEY_FILE_<m>``, ``BOLAS_KEY_DIR``), see :mod:`drivers.ccsds.keys`;
+* the telecommand sequence state: ``--seq-file PATH`` or ``$BOLAS_GROUND_STATE`` or
+  ``~/.local/state/bolas/tc_sequence.json``;
+* the archive: ``--archive PATH`` (SQLite, see :mod:`ground.archive`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+from typing import Any
+
+DEFAULT_SEQ_FILE = "~/.local/state/bolas/tc_sequence.json"
+
+
+def register(top: Any, bench: Any) -> None:
+    ground = top.add_parser("ground", help="ground segment: commanding, archive, XTCE")
+    sub = ground.add_subparsers(dest="ground_command", metavar="COMMAND")
+
+    p = sub.add_parser("keygen", help="write new per-module HMAC keys (mode 0600)")
+    p.add_argument("--out", required=True, help="folder for module_<m>.key (outside git)")
+    p.add_argument("--modules", type=int, nargs="+", default=[1, 2, 3])
+    p.add_argument("--force", action="store_true", help="replace existing key files")
+    p.set_defaults(handler=_keygen)
+
+    p = sub.add_parser("send", help="validate, authenticate and send one telecommand")
+    p.add_argument("module", type=int, help="destination module (1, 2, 3)")
+    p.add_argument("command", help="command name from the dictionary, or 'ping'")
+    p.add_argument("args", nargs="*", help="arguments: name=value or positional")
+    p.add_argument("--dictionary", default=None, help="flight dictionary JSON")
+    p.add_argument("--key-file", default=None, help="the module's key file")
+    p.add_argument("--seq-file", default=None, help="telecommand sequence state (JSON)")
+    p.add_argument(
+        "--link",
+        default=None,
+        help="where the frame goes: a pyserial URL (/dev/ttyUSB0, socket://h:p, "
+        "loop://) or file:PATH (appends)",
+    )
+    p.add_argument("--baud", type=int, default=9600)
+    p.add_argument("--arm", action="store_true", help="send the arm of a critical command")
+    p.add_argument("--dry-run", action="store_true", help="print the frame as hex, send nothing")
+    p.set_defaults(handler=_send)
+
+    p = sub.add_parser("ingest", help="archive a received downlink byte stream (KISS)")
+    p.add_argument("input", help="file holding the bytes received from the radio")
+    p.add_argument("--module", type=int, required=True)
+    p.add_argument("--archive", required=True)
+    p.add_argument("--dictionary", default=None)
+    p.add_argument("--rx-t", type=float, default=0.0, help="receive time stamp, s")
+    p.set_defaults(handler=_ingest)
+
+    p = sub.add_parser("tlm", help="samples of one telemetry channel from the archive")
+    p.add_argument("channel")
+    p.add_argument("--archive", required=True)
+    p.add_argument("--module", type=int, default=None)
+    p.add_argument("--since", type=float, default=None, help="on-board t_s from, s")
+    p.add_argument("--limit", type=int, default=50, help="last N samples (0: all)")
+    p.set_defaults(handler=_tlm)
+
+    p = sub.add_parser("events", help="event reports from the archive")
+    p.add_argument("--archive", required=True)
+    p.add_argument("--module", type=int, default=None)
+    p.add_argument("--since", type=float, default=None)
+    p.set_defaults(handler=_events)
+
+    p = sub.add_parser("gaps", help="sequence-count gaps recorded in the archive")
+    p.add_argument("--archive", required=True)
+    p.add_argument("--module", type=int, default=None)
+    p.set_defaults(handler=_gaps)
+
+    p = sub.add_parser("plot", help="plot telemetry channels to a PNG")
+    p.add_argument("channels", nargs="+")
+    p.add_argument("--archive", required=True)
+    p.add_argument("--out", required=True)
+    p.add_argument("--module", type=int, default=None)
+    p.add_argument("--since", type=float, default=None)
+    p.set_defaults(handler=_plot)
+
+    p = sub.add_parser("export", help="export archived samples")
+    p.add_argument("--csv", required=True, help="output CSV path")
+    p.add_argument("--archive", required=True)
+    p.add_argument("--channel", action="append", default=None, help="only these channels")
+    p.set_defaults(handler=_export)
+
+    p = sub.add_parser("xtce", help="export the dictionary as XTCE XML")
+    p.add_argument("--dictionary", default=None)
+    p.add_argument("--out", required=True)
+    p.add_argument("--system", default="Bolas")
+    p.set_defaults(handler=_xtce)
+
+    p = sub.add_parser("procedure", help="validate an operator procedure (TOML)")
+    p.add_argument("file")
+    p.add_argument("--dictionary", default=None, help="also check names and arguments")
+    p.set_defaults(handler=_procedure)
+
+
+# ------------------------------------------------------------------ helpers
+def _dictionary(path: str | None) -> Any:
+    from ground.dictionary import Dictionary
+
+    path = path or os.environ.get("BOLAS_DICTIONARY")
+    if not path:
+        raise ValueError(
+            "--dictionary: no dictionary given; pass --dictionary PATH or set BOLAS_DICTIONARY "
+            "(write one with: bolas fsw dictionary --json > dictionary.json)"
+        )
+    return Dictionary.load(path)
+
+
+def _archive(path: str, must_exist: bool = True) -> Any:
+    from ground.archive import Archive
+
+    if must_exist and not Path(path).is_file():
+        raise FileNotFoundError(f"--archive: {path!r} does not exist")
+    return Archive(path)
+
+
+def _write_link(url: str, frame: bytes, baud: int) -> str:
+    if url.startswith("file:"):
+        path = Path(url[5:])
+        with open(path, "ab") as handle:
+            handle.write(frame)
+        return str(path)
+    import serial
+
+    try:
+        port = serial.serial_for_url(url, baudrate=baud, timeout=1.0, write_timeout=5.0)
+    except (serial.SerialException, ValueError) as error:
+        raise ValueError(f"--link {url!r}: {error}") from None
+    try:
+        port.write(frame)
+        port.flush()
+    finally:
+        port.close()
+    return url
+
+
+# ------------------------------------------------------------------ handlers
+def _keygen(args: argparse.Namespace) -> dict[str, Any]:
+    from drivers.ccsds.keys import generate_key, key_file_name, write_key_file
+
+    out = Path(args.out).expanduser()
+    out.mkdir(parents=True, exist_ok=True)
+    os.chmod(out, 0o700)
+    written = []
+    for m in args.modules:
+        if not 1 <= m <= 2046:
+            raise ValueError(f"--modules: {m} is not a module number 1..2046")
+        path = write_key_file(out / key_file_name(m), generate_key(), overwrite=args.force)
+        written.append(str(path))
+    return {
+        "ok": True,
+        "written": written,
+        "install": f"export BOLAS_KEY_DIR={out}  (ground); copy module_<m>.key to module m",
+    }
+
+
+def _send(args: argparse.Namespace) -> dict[str, Any]:
+    from drivers.ccsds.keys import load_key
+    from ground.dictionary import Dictionary
+    from ground.station import GroundStation, SequenceStore
+
+    if not args.dry_run and not args.link:
+        raise ValueError("--link: no link given; pass --link URL or --dry-run")
+    if args.command.lower() == "ping":
+        dictionary = Dictionary([], [])
+    else:
+        dictionary = _dictionary(args.dictionary)
+    key = load_key(args.module, key_file=args.key_file)
+    seq_path = args.seq_file or os.environ.get("BOLAS_GROUND_STATE") or DEFAULT_SEQ_FILE
+    station = GroundStation(
+        dictionary, {args.module: key}, sequences=SequenceStore(Path(seq_path).expanduser())
+    )
+    if args.command.lower() == "ping":
+        if args.args:
+            raise ValueError("ping takes no arguments")
+        uplink = station.ping(args.module)
+    else:
+        uplink = station.command(args.module, args.command, args.args, arm=args.arm)
+    result: dict[str, Any] = {
+        "ok": True,
+        "module": uplink.module,
+        "kind": uplink.kind,
+        "command": uplink.command,
+        "args": [v for _, v in uplink.args],
+        "sequence_number": uplink.sequence_number,
+        "frame_bytes": len(uplink.frame),
+        "airtime_s_at_9600": len(uplink.frame) * 8 / 9600,
+        "frame_hex": uplink.frame.hex(),
+    }
+    if not args.dry_run:
+        result["sent_to"] = _write_link(args.link, uplink.frame, args.baud)
+    return result
+
+
+def _ingest(args: argparse.Namespace) -> dict[str, Any]:
+    from ground.station import GroundStation
+
+    data = Path(args.input).read_bytes() if Path(args.input).is_file() else None
+    if data is None:
+        raise FileNotFoundError(f"input: {args.input!r} does not exist")
+    with _archive(args.archive, must_exist=False) as archive:
+        station = GroundStation(_dictionary(args.dictionary), {}, archive)
+        out = station.receive(args.module, args.rx_t, data)
+        return {
+            "ok": True,
+            "frames": len(out),
+            "decode": station.decode_counters(),
+            "packets_in_archive": archive.count("packets"),
+            "gaps_in_archive": archive.count("gaps"),
+        }
+
+
+def _tlm(args: argparse.Namespace) -> dict[str, Any]:
+    with _archive(args.archive) as archive:
+        rows = archive.samples(args.channel, module=args.module, since_s=args.since)
+        if not rows and args.channel not in archive.channels():
+            raise ValueError(
+                f"channel {args.channel!r} has no samples; archived: {archive.channels()[:20]}"
+            )
+        shown = rows[-args.limit :] if args.limit else rows
+        return {"channel": args.channel, "count": len(rows), "samples": shown}
+
+
+def _events(args: argparse.Namespace) -> dict[str, Any]:
+    with _archive(args.archive) as archive:
+        rows = archive.events(module=args.module, since_s=args.since)
+        return {"count": len(rows), "events": rows}
+
+
+def _gaps(args: argparse.Namespace) -> dict[str, Any]:
+    with _archive(args.archive) as archive:
+        gaps = archive.gaps(module=args.module)
+        return {"count": len(gaps), "missing": archive.missing_total(args.module), "gaps": gaps}
+
+
+def _plot(args: argparse.Namespace) -> dict[str, Any]:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with _archive(args.archive) as archive:
+        series = {
+            c: archive.samples(c, module=args.module, since_s=args.since) for c in args.channels
+        }
+    empty = [c for c, rows in series.items() if not rows]
+    if empty:
+        raise ValueError(f"channels {empty} have no samples in {args.archive!r}")
+    fig, axes = plt.subplots(
+        len(series), 1, sharex=True, figsize=(8, 2.5 * len(series)), squeeze=False
+    )
+    for ax, (channel, rows) in zip(axes[:, 0], series.items(), strict=True):
+        for module in sorted({r["module"] for r in rows}):
+            pts = [
+                (r["t_s"], r["value"])
+                for r in rows
+                if r["module"] == module and isinstance(r["value"], int | float)
+            ]
+            if pts:
+                ax.plot(*zip(*pts, strict=True), ".-", ms=3, label=f"module {module}")
+        units = rows[0]["units"]
+        ax.set_ylabel(f"{channel}" + (f" [{units}]" if units else ""))
+        ax.grid(True, alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    axes[-1, 0].set_xlabel("on-board time t_s [s]")
+    fig.tight_layout()
+    fig.savefig(args.out, dpi=110)
+    plt.close(fig)
+    return {"ok": True, "out": args.out, "samples": {c: len(r) for c, r in series.items()}}
+
+
+def _export(args: argparse.Namespace) -> dict[str, Any]:
+    with _archive(args.archive) as archive:
+        n = archive.export_csv(args.csv, args.channel)
+    return {"ok": True, "csv": args.csv, "rows": n}
+
+
+def _xtce(args: argparse.Namespace) -> dict[str, Any]:
+    from ground.xtce import write_xtce
+
+    dictionary = _dictionary(args.dictionary)
+    path = write_xtce(dictionary, args.out, args.system)
+    return {"ok": True, "out": str(path), **dictionary.summary()}
+
+
+def _procedure(args: argparse.Namespace) -> dict[str, Any]:
+    from ground.procedures import check_procedure, load_procedure
+
+    proc = load_procedure(args.file)
+    problems = check_procedure(proc, _dictionary(args.dictionary)) if args.dictionary else []
+    return {
+        "ok": not problems,
+        "procedure": proc.name,
+        "steps": len(proc.steps),
+        "problems": problems,
+    }

@@ -1,0 +1,117 @@
+"""Dictionary loading/validation and the XTCE export.
+
+References: the loader schema in ground/dictionary.py; XTCE 1.2 (OMG, namespace
+http://www.omg.org/spec/XTCE/20180204) element names; well-formedness checked by
+re-parsing with the stdlib XML parser (an independent reader of the bytes written).
+"""
+
+import xml.etree.ElementTree as ET
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from ground.dictionary import Dictionary
+from ground.xtce import XTCE_NS, write_xtce
+from tests.ground.conftest import DICTIONARY
+
+NS = {"x": XTCE_NS}
+
+
+def test_commands_validate_and_encode(dictionary):
+    cmd, wire = dictionary.encode_args("modes.SET_MODE", ["CAPTURE", "dwell_s=2.5"])
+    assert cmd.opcode == 257 and wire == [("str", "CAPTURE"), ("f64", 2.5)]
+    _, wire = dictionary.encode_args("modes.SET_MODE", {"mode": "SAFE"})
+    assert wire == [("str", "SAFE"), ("f64", 1.0)]  # default filled in
+    _, wire = dictionary.encode_args("disposal.inflate", ["valve=2"])  # case-insensitive
+    assert wire == [("u8", 2)]
+
+
+@pytest.mark.parametrize(
+    ("name", "args", "match"),
+    [
+        ("modes.SET_MODE", ["CRUISE"], r"'mode' = 'CRUISE': expected one of"),
+        ("modes.SET_MODE", ["SAFE", "dwell_s=7.5"], r"'dwell_s' = '7.5': out of range \[0, 5\] s"),
+        ("adcs.SET_GAIN", ["kp=10", "axis=0"], r"'kp' = '10': out of range \[0, 10\)"),
+        ("adcs.SET_GAIN", ["kp=1", "axis=x"], r"'axis' = 'x': expected an integer"),
+        ("adcs.SET_GAIN", ["kp=1"], r"'axis' is required"),
+        ("adcs.SET_GAIN", ["kp=1", "axis=1", "roll=2"], r"unknown argument\(s\) \['roll'\]"),
+        ("disposal.INFLATE", ["valve=300"], r"outside the u8 range \[0, 255\]"),
+        ("disposal.INFLATE", ["valve=3"], r"out of range \[1, 2\]"),
+        ("adcs.SET_GAIN", ["kp=nan", "axis=1"], r"finite"),
+        ("nope.CMD", [], r"'nope.CMD' is not in the dictionary"),
+    ],
+)
+def test_bad_commands_are_refused_with_named_errors(dictionary, name, args, match):
+    with pytest.raises(ValueError, match=match):
+        dictionary.encode_args(name, args)
+
+
+@given(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 5))
+def test_argument_validator_accepts_exactly_the_declared_ranges(kp, axis):
+    """Property: SET_GAIN is accepted iff 0 <= kp < 10 (finite) and 0 <= axis <= 2."""
+    d = Dictionary.from_data(DICTIONARY)
+    expected = (0 <= kp < 10) and 0 <= axis <= 2
+    try:
+        d.encode_args("adcs.SET_GAIN", {"kp": kp, "axis": axis})
+    except ValueError:
+        assert not expected
+    else:
+        assert expected
+
+
+def test_telemetry_decoded_with_names_and_units(dictionary):
+    s = dictionary.decode_sample(769, "f64", 7.2)
+    assert (s.channel, s.units, s.value, s.known) == ("power.battery_v", "V", 7.2, True)
+    with pytest.raises(ValueError, match="is f64, received str"):
+        dictionary.decode_sample(769, "str", "x")
+    assert dictionary.event_text(3, ["adcs", 0.5]) == (
+        "sched.OVERRUN",
+        "WARNING",
+        "task adcs overran by 0.500 s",
+    )
+
+
+def test_alternative_layouts_and_bad_dictionaries():
+    d = Dictionary.from_data(
+        {
+            "dictionary": {
+                "commands": {"a.X": {"id": 5, "args": []}},
+                "channels": {"a.y": {"id": 1, "type": "F64"}},
+            }
+        }
+    )
+    assert d.command("a.X").opcode == 5 and d.channel("a.y").type == "f64"
+    with pytest.raises(ValueError, match="duplicate command opcode 5"):
+        Dictionary.from_data({"commands": [{"name": "a", "opcode": 5}, {"name": "b", "opcode": 5}]})
+    with pytest.raises(ValueError, match="quaternion"):
+        Dictionary.from_data({"telemetry": [{"name": "q", "id": 1, "type": "quaternion"}]})
+
+
+def test_xtce_is_well_formed_and_complete(dictionary, tmp_path):
+    path = write_xtce(dictionary, tmp_path / "bolas.xtce.xml")
+    root = ET.parse(path).getroot()
+    assert root.tag == f"{{{XTCE_NS}}}SpaceSystem"
+    params = {
+        p.get("name") for p in root.findall("x:TelemetryMetaData/x:ParameterSet/x:Parameter", NS)
+    }
+    assert params == set(dictionary.telemetry)
+    cmds = root.findall("x:CommandMetaData/x:MetaCommandSet/x:MetaCommand", NS)
+    assert {c.get("name") for c in cmds} == set(dictionary.commands)
+    types = {t.get("name"): t for t in root.find("x:TelemetryMetaData/x:ParameterTypeSet", NS)}
+    for p in root.findall("x:TelemetryMetaData/x:ParameterSet/x:Parameter", NS):
+        assert p.get("parameterTypeRef") in types
+    battery = types["power.battery_v_Type"]
+    assert battery.find("x:UnitSet/x:Unit", NS).text == "V"
+    set_mode = next(c for c in cmds if c.get("name") == "modes.SET_MODE")
+    assert [a.get("name") for a in set_mode.findall("x:ArgumentList/x:Argument", NS)] == [
+        "mode",
+        "dwell_s",
+    ]
+    inflate = next(c for c in cmds if c.get("name") == "disposal.INFLATE")
+    anc = {a.get("name"): a.text for a in inflate.findall("x:AncillaryDataSet/x:AncillaryData", NS)}
+    assert anc["critical"] == "true" and anc["opcode"] == "1281"
+    arg_types = {t.get("name") for t in root.find("x:CommandMetaData/x:ArgumentTypeSet", NS)}
+    for c in cmds:
+        for a in c.findall("x:ArgumentList/x:Argument", NS):
+            assert a.get("argumentTypeRef") in arg_types
