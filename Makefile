@@ -9,7 +9,7 @@ BENCH_STAMP := $(VENV)/.installed-bench
 OUT    ?= out/sitl
 PYTEST_ARGS ?=
 
-.PHONY: setup setup-bench test sitl bench lint hil clean
+.PHONY: setup setup-bench test sitl bench lint hil arm-check clean
 
 setup: $(STAMP)
 
@@ -42,3 +42,8 @@ lint: setup
 
 clean:
 	rm -rf $(VENV) out build *.egg-info .pytest_cache .ruff_cache
+
+# Flight-side tests under an emulated aarch64 Python (qemu-user-static + a Debian arm64
+# chroot). Slow the first time (~5 min), cached in .cache/arm afterwards. Not part of CI.
+arm-check:
+	bash deploy/arm/arm-check.sh

@@ -67,6 +67,10 @@ class RejectReason(enum.Enum):
     CRITICAL_IN_SCHEDULE = "critical_in_schedule"  #: critical opcode in a TC[11,4]
 
 
+#: PUS TM[1,2] failure code of each rejection (stable: append only)
+FAILURE_CODES: dict[RejectReason, int] = {r: i + 1 for i, r in enumerate(RejectReason)}
+
+
 @dataclass(frozen=True, slots=True)
 class Accepted:
     """An authenticated, fresh, well-formed command for this module: execute it."""

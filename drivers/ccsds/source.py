@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from drivers.ccsds import pus
+from drivers.ccsds.auth import FAILURE_CODES, Accepted, Rejected
 from drivers.ccsds.framing import encode_frame
 from drivers.ccsds.packets import SEQ_COUNT_MODULO, TcPacket, build_tm, module_apid, request_id
 
@@ -73,6 +74,22 @@ class TelemetrySource:
             stage, request_id(tc), tc.sequence_number or 0, failure_code, failure_data
         )
         return self.packet(1, int(stage), t_s, data)
+
+    def acceptance(self, t_s: float, result: Accepted | Rejected) -> bytes | None:
+        """TM[1,1] for an accepted TC, TM[1,2] (failure code from
+        :data:`~drivers.ccsds.auth.FAILURE_CODES`, the detail as a str) for a rejected one;
+        ``None`` for bytes that did not even parse (there is no request id to report)."""
+        if isinstance(result, Accepted):
+            return self.verification(t_s, pus.Verification.ACCEPTANCE_SUCCESS, result.packet)
+        if result.packet is None:
+            return None
+        return self.verification(
+            t_s,
+            pus.Verification.ACCEPTANCE_FAILURE,
+            result.packet,
+            FAILURE_CODES[result.reason],
+            [("str", result.reason.value)],
+        )
 
     def ping_reply(self, t_s: float) -> bytes:
         """TM[17,2]."""

@@ -31,9 +31,10 @@ unconditionally stable for any dt: ``0 <= s <= |v*_t|`` so friction never revers
 the slip (no chatter, however stiff ``k_t`` is), and the damped normal velocity lies between
 ``v_pred·n`` and the undamped value, so damping only removes energy. When the Stribeck drop makes
 the scalar equation non-monotone (``dt f_N/m · max(-g') >= 1``, e.g. light tether nodes) it can
-have up to three roots; the one nearest the slip speed at the start of the step (``v_prev``) is
-taken — a sticking node stays stuck, a sliding one keeps sliding — found by scanning a grid on
-the scales ``1/k_t`` and ``v_s`` and refining each sign change with safeguarded Newton.
+have up to three roots; the one reached by continuation from the slip speed at the start of
+the step (``v_prev``) is taken — a sticking node stays stuck, a sliding one keeps sliding (see
+``slip_speed_solve_kernel``; two roots closer than a factor 2 apart, i.e. near a fold, may be
+stepped over). Cost: closed form on the saturated sliding branch, a few Newton steps otherwise.
 """
 
 from __future__ import annotations
@@ -77,15 +78,22 @@ def friction_mu_derivative_kernel(v, mu_s, mu_d, v_s, p, k_t):
 
 @njit(cache=True)
 def _phi(s, a, c, prm):
-    g = friction_mu_kernel(s, prm.mu_s, prm.mu_d, prm.v_s, prm.p, prm.k_t)
-    dg = friction_mu_derivative_kernel(s, prm.mu_s, prm.mu_d, prm.v_s, prm.p, prm.k_t)
-    return s + a * g - c, 1.0 + a * dg
+    """phi(s) = s + a g(s) - c and phi'(s), with g and g' fused (one exp, one tanh)."""
+    x = s / prm.v_s
+    xp = x * x if prm.p == 2.0 else x**prm.p
+    ex = math.exp(-xp)
+    mu = prm.mu_d + (prm.mu_s - prm.mu_d) * ex
+    th = math.tanh(prm.k_t * s)
+    dmu = 0.0 if s <= 0.0 else -(prm.mu_s - prm.mu_d) * ex * prm.p * xp / s
+    dg = dmu * th + mu * prm.k_t * (1.0 - th * th)
+    return s + a * mu * th - c, 1.0 + a * dg
 
 
 @njit(cache=True)
-def _refine(lo, hi, flo, a, c, prm):
-    """Root of phi in [lo, hi] (phi(lo), phi(hi) of opposite signs): safeguarded Newton."""
-    x = 0.5 * (lo + hi)
+def _refine(lo, hi, flo, x, a, c, prm):
+    """Root of phi in [lo, hi] (phi(lo) = flo and phi(hi) of opposite signs), safeguarded
+    Newton from x (bisection whenever a Newton step leaves the bracket)."""
+    tol = 1e-13 * c
     for _ in range(_NEWTON_MAX_IT):
         f, df = _phi(x, a, c, prm)
         if f == 0.0:
@@ -95,10 +103,10 @@ def _refine(lo, hi, flo, a, c, prm):
             flo = f
         else:
             hi = x
-        xn = x - f / df if df != 0.0 else 0.5 * (lo + hi)
+        xn = x - f / df if df > 0.0 else 0.5 * (lo + hi)
         if not (lo < xn < hi):
             xn = 0.5 * (lo + hi)
-        if abs(xn - x) <= 1e-15 * max(c, 1e-300) or hi - lo <= 1e-15 * max(c, 1e-300):
+        if abs(xn - x) <= tol or hi - lo <= tol:
             return xn
         x = xn
     return x
@@ -106,57 +114,56 @@ def _refine(lo, hi, flo, a, c, prm):
 
 @njit(cache=True)
 def slip_speed_solve_kernel(c, a, s_prev, prm):
-    """Solve ``s + a g(s) = c`` for s in [0, c] (c >= 0, a >= 0); root nearest ``s_prev``."""
+    """Solve ``s + a g(s) = c`` for s in [0, c] (c >= 0, a >= 0) by continuation from s_prev.
+
+    Starting at s0 = clip(s_prev, 0, c), the sign of phi(s0) says which way the slip speed
+    moves (phi > 0: friction wins, the speed falls; phi < 0: it rises); the first root met
+    that way is taken — the root nearest the previous slip speed on its side. Brackets are
+    found on a geometric grid (factor 2, from 0.25/k_t), then refined by safeguarded Newton.
+    Exact closed form on the saturated branch, where g is mu_d to double precision.
+    """
     if c <= 0.0 or a <= 0.0:
         return c
-    # Unique root when a * max(-g') < 1 (g' >= -(mu_s-mu_d) p/v_s * max_x x^(p-1) e^(-x^p)).
-    q = (prm.p - 1.0) / prm.p
-    bound = (prm.mu_s - prm.mu_d) * prm.p / prm.v_s * (q**q) * math.exp(-q) if q > 0 else 0.0
-    if prm.p < 1.0:
-        bound = np.inf
-    if a * bound < 1.0:
-        f0, _ = _phi(0.0, a, c, prm)
-        return _refine(0.0, c, f0, a, c, prm)
-    grid = np.array(
-        [
-            0.0,
-            0.5 / prm.k_t,
-            1.0 / prm.k_t,
-            2.0 / prm.k_t,
-            4.0 / prm.k_t,
-            0.25 * prm.v_s,
-            0.5 * prm.v_s,
-            0.75 * prm.v_s,
-            prm.v_s,
-            1.5 * prm.v_s,
-            2.0 * prm.v_s,
-            3.0 * prm.v_s,
-            c,
-        ]
-    )
-    grid = np.sort(grid)
-    best = c
-    best_gap = np.inf
-    flo, _ = _phi(0.0, a, c, prm)
-    lo = 0.0
-    for k in range(1, grid.shape[0]):
-        hi = grid[k]
-        if hi > c:
+    s0 = min(max(s_prev, 0.0), c)
+    # saturated branch: exp(-(s/v_s)^p) < 1e-17 and tanh(k_t s) == 1.0 in double precision
+    s_sat = max(prm.v_s * 39.2 ** (1.0 / prm.p), 19.1 / prm.k_t)
+    cand = c - a * prm.mu_d
+    if cand >= s_sat and s0 >= s_sat:
+        return cand
+    f0, _ = _phi(s0, a, c, prm)
+    if f0 == 0.0:
+        return s0
+    s_lo = 0.25 / prm.k_t
+    if f0 > 0.0:  # root below s0: phi(0) = -c < 0
+        hi = s0
+        lo = s0 * 0.5
+        while True:
+            if lo < s_lo:
+                lo = 0.0
+            flo, _ = _phi(lo, a, c, prm)
+            if flo <= 0.0 or lo == 0.0:
+                break
+            hi = lo
+            lo *= 0.5
+        if flo == 0.0:
+            return lo
+        return _refine(lo, hi, flo, hi, a, c, prm)
+    # root above s0: phi(c) = a g(c) > 0
+    lo = s0
+    flo = f0
+    hi = max(2.0 * s0, s_lo)
+    while True:
+        if hi >= c:
             hi = c
-        if hi <= lo:
-            continue
         fhi, _ = _phi(hi, a, c, prm)
-        if (flo < 0.0) != (fhi < 0.0) or fhi == 0.0:
-            r = hi if fhi == 0.0 else _refine(lo, hi, flo, a, c, prm)
-            gap = abs(r - s_prev)
-            if gap < best_gap:
-                best_gap = gap
-                best = r
+        if fhi >= 0.0 or hi == c:
+            break
         lo = hi
         flo = fhi
-        if lo >= c:
-            break
-    return best
+        hi *= 2.0
+    if fhi == 0.0:
+        return hi
+    return _refine(lo, hi, flo, lo, a, c, prm)
 
 
 @njit(cache=True)

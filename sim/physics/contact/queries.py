@@ -30,7 +30,7 @@ from numba import njit
 from numpy.typing import ArrayLike, NDArray
 
 from sim.physics.contact.polyhedron import Polyhedron
-from sim.physics.contact.segments import seg_closest_kernel
+from sim.physics.contact.segments import seg_closest_scalar
 
 # Relative tolerance (times the polytope's scale) for "the face projection lies in the polytope".
 # Accepting a projection up to this far outside changes the distance by at most tol²/(2·dist).
@@ -191,74 +191,65 @@ def box_polytope_kernel(half, R, p, verts, normals, offsets, edges, tol):
 
     Returns (sd, normal (3,), witness_box (3,), witness_target (3,)).
     """
-    # Box vertices and edges in T.
+    # Box vertices in T; vertex k = 4 ix + 2 iy + iz, an edge flips one bit.
     bv = np.empty((8, 3))
-    k = 0
-    for sx in (-1.0, 1.0):
-        for sy in (-1.0, 1.0):
-            for sz in (-1.0, 1.0):
-                for j in range(3):
-                    bv[k, j] = (
-                        p[j]
-                        + R[j, 0] * sx * half[0]
-                        + R[j, 1] * sy * half[1]
-                        + R[j, 2] * sz * half[2]
-                    )
-                k += 1
-    # Box edges: vertex k = 4*ix + 2*iy + iz; an edge flips one bit.
-    bedges = np.empty((12, 2), dtype=np.int64)
-    m = 0
-    for a in range(8):
-        for bit in (4, 2, 1):
-            if a & bit == 0:
-                bedges[m, 0] = a
-                bedges[m, 1] = a | bit
-                m += 1
+    for k in range(8):
+        sx = 1.0 if k & 4 else -1.0
+        sy = 1.0 if k & 2 else -1.0
+        sz = 1.0 if k & 1 else -1.0
+        for j in range(3):
+            bv[k, j] = (
+                p[j] + R[j, 0] * sx * half[0] + R[j, 1] * sy * half[1] + R[j, 2] * sz * half[2]
+            )
     nv = verts.shape[0]
-    Rt = np.ascontiguousarray(R.T)  # rows are the box axes in T
+    nf = offsets.shape[0]
+    ne = edges.shape[0]
 
     # --- Separating-axis test over all candidate axes; track the least overlap.
     best_ov = np.inf
-    best_n = np.zeros(3)
+    bnx = bny = bnz = 0.0
     best_kind = 0  # 0 target face, 1 box face, 2 edge-edge
     best_a = 0
     best_b = 0
-    n_axes = offsets.shape[0] + 3 + 3 * edges.shape[0]
-    for ax_i in range(n_axes):
-        u = np.empty(3)
+    for ax_i in range(nf + 3 + 3 * ne):
         kind = 0
         ia = 0
         ib = 0
-        if ax_i < offsets.shape[0]:
-            u[:] = normals[ax_i]
-            kind = 0
+        if ax_i < nf:
+            ux, uy, uz = normals[ax_i, 0], normals[ax_i, 1], normals[ax_i, 2]
             ia = ax_i
-        elif ax_i < offsets.shape[0] + 3:
-            u[:] = Rt[ax_i - offsets.shape[0]]
+        elif ax_i < nf + 3:
+            ia = ax_i - nf
+            ux, uy, uz = R[0, ia], R[1, ia], R[2, ia]
             kind = 1
-            ia = ax_i - offsets.shape[0]
         else:
-            j = ax_i - offsets.shape[0] - 3
+            j = ax_i - nf - 3
             ia = j // 3  # target edge
             ib = j % 3  # box axis
-            e = verts[edges[ia, 1]] - verts[edges[ia, 0]]
-            bax = Rt[ib]
-            u[0] = e[1] * bax[2] - e[2] * bax[1]
-            u[1] = e[2] * bax[0] - e[0] * bax[2]
-            u[2] = e[0] * bax[1] - e[1] * bax[0]
-            nn = np.sqrt(u @ u)
-            if nn <= 1e-10 * np.sqrt(e @ e):
-                continue
-            u /= nn
+            ex = verts[edges[ia, 1], 0] - verts[edges[ia, 0], 0]
+            ey = verts[edges[ia, 1], 1] - verts[edges[ia, 0], 1]
+            ez = verts[edges[ia, 1], 2] - verts[edges[ia, 0], 2]
+            bx, by, bz = R[0, ib], R[1, ib], R[2, ib]
+            ux = ey * bz - ez * by
+            uy = ez * bx - ex * bz
+            uz = ex * by - ey * bx
+            nn = np.sqrt(ux * ux + uy * uy + uz * uz)
+            if nn <= 1e-10 * np.sqrt(ex * ex + ey * ey + ez * ez):
+                continue  # parallel edges: no new axis
+            ux, uy, uz = ux / nn, uy / nn, uz / nn
             kind = 2
         tmax = -np.inf
         tmin = np.inf
         for v in range(nv):
-            s = verts[v, 0] * u[0] + verts[v, 1] * u[1] + verts[v, 2] * u[2]
+            s = verts[v, 0] * ux + verts[v, 1] * uy + verts[v, 2] * uz
             tmax = max(tmax, s)
             tmin = min(tmin, s)
-        bc = p @ u
-        br = abs(half[0] * (Rt[0] @ u)) + abs(half[1] * (Rt[1] @ u)) + abs(half[2] * (Rt[2] @ u))
+        bc = p[0] * ux + p[1] * uy + p[2] * uz
+        br = (
+            abs(half[0] * (R[0, 0] * ux + R[1, 0] * uy + R[2, 0] * uz))
+            + abs(half[1] * (R[0, 1] * ux + R[1, 1] * uy + R[2, 1] * uz))
+            + abs(half[2] * (R[0, 2] * ux + R[1, 2] * uy + R[2, 2] * uz))
+        )
         ov_pos = tmax - (bc - br)  # box on the +u side of the target
         ov_neg = (bc + br) - tmin  # box on the -u side
         if ov_pos <= ov_neg:
@@ -269,112 +260,147 @@ def box_polytope_kernel(half, R, p, verts, normals, offsets, edges, tol):
             sgn = -1.0
         if ov < best_ov:
             best_ov = ov
-            best_n[:] = sgn * u
+            bnx, bny, bnz = sgn * ux, sgn * uy, sgn * uz
             best_kind = kind
             best_a = ia
             best_b = ib
         if ov < 0.0:
             break  # separated: exact distance below
 
-    wb = np.zeros(3)
-    wt = np.zeros(3)
+    n = np.empty(3)
+    wb = np.empty(3)
+    wt = np.empty(3)
     if best_ov >= 0.0:
-        # Penetration (or touching): depth = best_ov along best_n.
-        n = best_n
+        # Penetration (or touching): depth = best_ov along the best axis.
         depth = best_ov
+        n[0], n[1], n[2] = bnx, bny, bnz
         if best_kind == 0:
             # deepest box vertex along -n; target witness on the face plane
             kmin = 0
             vmin = np.inf
             for k in range(8):
-                s = bv[k] @ n
+                s = bv[k, 0] * bnx + bv[k, 1] * bny + bv[k, 2] * bnz
                 if s < vmin:
                     vmin = s
                     kmin = k
-            wb[:] = bv[kmin]
-            wt[:] = wb + depth * n
+            for j in range(3):
+                wb[j] = bv[kmin, j]
+                wt[j] = wb[j] + depth * n[j]
         elif best_kind == 1:
             kmax = 0
             vmax = -np.inf
             for v in range(nv):
-                s = verts[v] @ n
+                s = verts[v, 0] * bnx + verts[v, 1] * bny + verts[v, 2] * bnz
                 if s > vmax:
                     vmax = s
                     kmax = v
-            wt[:] = verts[kmax]
-            wb[:] = wt - depth * n
+            for j in range(3):
+                wt[j] = verts[kmax, j]
+                wb[j] = wt[j] - depth * n[j]
         else:
-            # supporting edges: target edge best_a, box edge parallel to axis best_b that is
-            # deepest along -n; closest points of the two edge lines.
-            ea = verts[edges[best_a, 1]] - verts[edges[best_a, 0]]
-            ea2 = ea @ ea
+            # supporting edges: the target edge parallel to edge best_a that is highest along
+            # n, the box edge along axis best_b lowest along n; closest points of the two.
+            a0, a1 = edges[best_a, 0], edges[best_a, 1]
+            ax_ = verts[a1, 0] - verts[a0, 0]
+            ay_ = verts[a1, 1] - verts[a0, 1]
+            az_ = verts[a1, 2] - verts[a0, 2]
+            ea2 = ax_ * ax_ + ay_ * ay_ + az_ * az_
             vmax = -np.inf
             ka = best_a
-            for e in range(edges.shape[0]):
-                ee = verts[edges[e, 1]] - verts[edges[e, 0]]
-                c = np.cross(ee, ea)
-                if c @ c <= 1e-20 * ea2 * (ee @ ee):
-                    s = (verts[edges[e, 0]] + verts[edges[e, 1]]) @ n
+            for e in range(ne):
+                e0, e1 = edges[e, 0], edges[e, 1]
+                fx = verts[e1, 0] - verts[e0, 0]
+                fy = verts[e1, 1] - verts[e0, 1]
+                fz = verts[e1, 2] - verts[e0, 2]
+                cx = fy * az_ - fz * ay_
+                cy = fz * ax_ - fx * az_
+                cz = fx * ay_ - fy * ax_
+                if cx * cx + cy * cy + cz * cz <= 1e-20 * ea2 * (fx * fx + fy * fy + fz * fz):
+                    s = (
+                        (verts[e0, 0] + verts[e1, 0]) * bnx
+                        + (verts[e0, 1] + verts[e1, 1]) * bny
+                        + (verts[e0, 2] + verts[e1, 2]) * bnz
+                    )
                     if s > vmax:
                         vmax = s
                         ka = e
-            t0 = verts[edges[ka, 0]]
-            t1 = verts[edges[ka, 1]]
             bit = 4 if best_b == 0 else (2 if best_b == 1 else 1)
             vmin = np.inf
-            kk = 0
-            for m in range(12):
-                if bedges[m, 1] - bedges[m, 0] == bit:
-                    s = (bv[bedges[m, 0]] + bv[bedges[m, 1]]) @ n
+            kb = 0
+            for k in range(8):
+                if k & bit == 0:
+                    s = (
+                        (bv[k, 0] + bv[k | bit, 0]) * bnx
+                        + (bv[k, 1] + bv[k | bit, 1]) * bny
+                        + (bv[k, 2] + bv[k | bit, 2]) * bnz
+                    )
                     if s < vmin:
                         vmin = s
-                        kk = m
-            b0 = bv[bedges[kk, 0]]
-            b1 = bv[bedges[kk, 1]]
-            s, t, _ = seg_closest_kernel(t0, t1, b0, b1)
-            wt[:] = t0 + s * (t1 - t0)
-            wb[:] = wt - depth * n
+                        kb = k
+            t0, t1 = edges[ka, 0], edges[ka, 1]
+            s, _, _ = seg_closest_scalar(
+                verts[t0, 0], verts[t0, 1], verts[t0, 2], verts[t1, 0], verts[t1, 1], verts[t1, 2],
+                bv[kb, 0], bv[kb, 1], bv[kb, 2],
+                bv[kb | bit, 0], bv[kb | bit, 1], bv[kb | bit, 2],
+            )  # fmt: skip
+            for j in range(3):
+                wt[j] = verts[t0, j] + s * (verts[t1, j] - verts[t0, j])
+                wb[j] = wt[j] - depth * n[j]
         return -depth, n, wb, wt
 
     # --- Separated: exact distance over feature pairs.
     best = np.inf
-    n = np.zeros(3)
     for k in range(8):
         sd, nx, ny, nz, cx, cy, cz, _ = point_polytope_kernel(
             bv[k, 0], bv[k, 1], bv[k, 2], verts, normals, offsets, edges, tol
         )
         if sd < best:
             best = sd
-            wb[:] = bv[k]
+            for j in range(3):
+                wb[j] = bv[k, j]
             wt[0], wt[1], wt[2] = cx, cy, cz
             n[0], n[1], n[2] = nx, ny, nz
     for v in range(nv):
         # target vertex vs box: clamp in box coordinates
-        d = verts[v] - p
-        loc = Rt @ d
-        cl = np.empty(3)
+        dx, dy, dz = verts[v, 0] - p[0], verts[v, 1] - p[1], verts[v, 2] - p[2]
+        d2 = 0.0
+        c0 = c1 = c2 = 0.0
         for j in range(3):
-            cl[j] = min(max(loc[j], -half[j]), half[j])
-        diff = loc - cl
-        dist = np.sqrt(diff @ diff)
+            loc = R[0, j] * dx + R[1, j] * dy + R[2, j] * dz
+            cl = min(max(loc, -half[j]), half[j])
+            d2 += (loc - cl) ** 2
+            if j == 0:
+                c0 = cl
+            elif j == 1:
+                c1 = cl
+            else:
+                c2 = cl
+        dist = np.sqrt(d2)
         if dist < best:
             best = dist
-            wt[:] = verts[v]
-            wb[:] = p + R @ cl
-            n[:] = (wb - wt) / dist
-    for e in range(edges.shape[0]):
-        t0 = verts[edges[e, 0]]
-        t1 = verts[edges[e, 1]]
-        for m in range(12):
-            b0 = bv[bedges[m, 0]]
-            b1 = bv[bedges[m, 1]]
-            s, t, d2 = seg_closest_kernel(t0, t1, b0, b1)
-            dist = np.sqrt(d2)
-            if dist < best:
-                best = dist
-                wt[:] = t0 + s * (t1 - t0)
-                wb[:] = b0 + t * (b1 - b0)
-                n[:] = (wb - wt) / dist
+            for j in range(3):
+                wt[j] = verts[v, j]
+                wb[j] = p[j] + R[j, 0] * c0 + R[j, 1] * c1 + R[j, 2] * c2
+                n[j] = (wb[j] - wt[j]) / dist
+    for e in range(ne):
+        t0, t1 = edges[e, 0], edges[e, 1]
+        for k in range(8):
+            for bit in (4, 2, 1):
+                if k & bit:
+                    continue
+                kk = k | bit
+                s, t, d2 = seg_closest_scalar(
+                    verts[t0, 0], verts[t0, 1], verts[t0, 2],
+                    verts[t1, 0], verts[t1, 1], verts[t1, 2],
+                    bv[k, 0], bv[k, 1], bv[k, 2], bv[kk, 0], bv[kk, 1], bv[kk, 2],
+                )  # fmt: skip
+                if d2 < best * best:
+                    dist = np.sqrt(d2)
+                    best = dist
+                    for j in range(3):
+                        wt[j] = verts[t0, j] + s * (verts[t1, j] - verts[t0, j])
+                        wb[j] = bv[k, j] + t * (bv[kk, j] - bv[k, j])
+                        n[j] = (wb[j] - wt[j]) / dist
     return best, n, wb, wt
 
 
@@ -395,7 +421,7 @@ def box_vs_polyhedron(
     R = np.ascontiguousarray(R_TB, dtype=np.float64)
     if R.shape != (3, 3) or not np.all(np.isfinite(R)):
         raise ValueError(f"R_TB: expected a finite (3, 3) rotation matrix, got shape {R.shape}")
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0.0:
+    if np.abs(R.T @ R - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0.0:
         raise ValueError("R_TB: expected a proper rotation (R^T R = I, det R = +1)")
     p = np.asarray(p_T, dtype=np.float64)
     if p.shape != (3,) or not np.all(np.isfinite(p)):

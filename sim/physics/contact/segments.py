@@ -12,19 +12,19 @@ from numpy.typing import ArrayLike, NDArray
 
 
 @njit(cache=True)
-def seg_closest_kernel(p0, p1, q0, q1):
+def seg_closest_scalar(p0x, p0y, p0z, p1x, p1y, p1z, q0x, q0y, q0z, q1x, q1y, q1z):
     """Closest points of segments p0p1 and q0q1 (Ericson, Real-Time Collision Detection §5.1.9).
 
-    p0, p1, q0, q1: (3,) arrays. Returns (s, t, d2): the parameters in [0, 1] of the closest
+    Scalar coordinates in m. Returns (s, t, d2): the parameters in [0, 1] of the closest
     points p0 + s (p1 - p0) and q0 + t (q1 - q0), and their squared distance (m²).
     Parallel segments (a·e - b² <= 1e-14 a·e) take s = 0, which still gives a closest pair.
     """
-    d1 = p1 - p0
-    d2v = q1 - q0
-    r = p0 - q0
-    a = d1 @ d1
-    e = d2v @ d2v
-    f = d2v @ r
+    d1x, d1y, d1z = p1x - p0x, p1y - p0y, p1z - p0z
+    d2x, d2y, d2z = q1x - q0x, q1y - q0y, q1z - q0z
+    rx, ry, rz = p0x - q0x, p0y - q0y, p0z - q0z
+    a = d1x * d1x + d1y * d1y + d1z * d1z
+    e = d2x * d2x + d2y * d2y + d2z * d2z
+    f = d2x * rx + d2y * ry + d2z * rz
     eps = 1e-300
     if a <= eps and e <= eps:
         s = 0.0
@@ -33,12 +33,12 @@ def seg_closest_kernel(p0, p1, q0, q1):
         s = 0.0
         t = min(max(f / e, 0.0), 1.0)
     else:
-        c = d1 @ r
+        c = d1x * rx + d1y * ry + d1z * rz
         if e <= eps:
             t = 0.0
             s = min(max(-c / a, 0.0), 1.0)
         else:
-            b = d1 @ d2v
+            b = d1x * d2x + d1y * d2y + d1z * d2z
             denom = a * e - b * b
             s = min(max((b * f - c * e) / denom, 0.0), 1.0) if denom > 1e-14 * a * e else 0.0
             t = (b * s + f) / e
@@ -48,8 +48,18 @@ def seg_closest_kernel(p0, p1, q0, q1):
             elif t > 1.0:
                 t = 1.0
                 s = min(max((b - c) / a, 0.0), 1.0)
-    w = (p0 + s * d1) - (q0 + t * d2v)
-    return s, t, w @ w
+    wx = rx + s * d1x - t * d2x
+    wy = ry + s * d1y - t * d2y
+    wz = rz + s * d1z - t * d2z
+    return s, t, wx * wx + wy * wy + wz * wz
+
+
+@njit(cache=True)
+def seg_closest_kernel(p0, p1, q0, q1):
+    """``seg_closest_scalar`` on (3,) arrays; returns (s, t, d2)."""
+    return seg_closest_scalar(
+        p0[0], p0[1], p0[2], p1[0], p1[1], p1[2], q0[0], q0[1], q0[2], q1[0], q1[1], q1[2]
+    )
 
 
 @njit(cache=True)

@@ -185,3 +185,21 @@ def test_replay_window_accepts_each_number_at_most_once(seqs, size):
             window.commit(s)
             seen.add(s)
             highest = max(highest, s)
+
+
+def test_acceptance_reports_carry_the_reason(acceptor):
+    """TM[1,1] for an accepted TC; TM[1,2] with the reason's failure code for a rejected one
+    (ECSS-E-ST-70-41C service 1); nothing for bytes without a request id."""
+    from drivers.ccsds.auth import FAILURE_CODES
+    from drivers.ccsds.packets import parse_tm
+    from drivers.ccsds.source import TelemetrySource
+
+    src = TelemetrySource(1)
+    ok = pus.decode_tm_payload(parse_tm(src.acceptance(0.0, acceptor.accept(tc(1), 0.0))))
+    assert ok.kind == pus.Verification.ACCEPTANCE_SUCCESS and ok.sequence_number == 1
+    bad = acceptor.accept(tc(1), 0.0)
+    rep = pus.decode_tm_payload(parse_tm(src.acceptance(0.0, bad)))
+    assert rep.kind == pus.Verification.ACCEPTANCE_FAILURE
+    assert rep.failure_code == FAILURE_CODES[RejectReason.REPLAYED]
+    assert rep.failure_data == [("str", "replayed")]
+    assert src.acceptance(0.0, acceptor.accept(b"junk", 0.0)) is None
