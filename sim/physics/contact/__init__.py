@@ -1,4 +1,50 @@
 """Contact for the plant (SPEC.md §3.2–3.3): exact signed distance against a convex target,
 persistent contact normals, Hertz normal force, Anderson friction with an implicit per-node
 update, reaction wrench on the target. See README.md in this folder for the API.
+
+The Python entry points are re-exported here; the ``*_kernel`` functions (numba, plain
+arrays) live in the submodules for callers that are themselves compiled.
 """
+
+from sim.physics.contact.forces import (
+    friction_force,
+    hertz_normal_force,
+    implicit_contact_velocity_update,
+)
+from sim.physics.contact.params import TETHER_CONTACT, ContactParams, validate_contact_params
+from sim.physics.contact.persistence import (
+    ContactState,
+    SphereContacts,
+    new_contact_state,
+    update_sphere_contacts,
+)
+from sim.physics.contact.polyhedron import Polyhedron, box_vertices, compile_polyhedron
+from sim.physics.contact.queries import (
+    box_vs_polyhedron,
+    broad_phase_spheres,
+    sphere_vs_polyhedron,
+)
+from sim.physics.contact.reaction import reaction_wrench
+from sim.physics.contact.segments import segment_vs_segment, self_contact_candidates
+
+__all__ = [
+    "TETHER_CONTACT",
+    "ContactParams",
+    "ContactState",
+    "Polyhedron",
+    "SphereContacts",
+    "box_vertices",
+    "box_vs_polyhedron",
+    "broad_phase_spheres",
+    "compile_polyhedron",
+    "friction_force",
+    "hertz_normal_force",
+    "implicit_contact_velocity_update",
+    "new_contact_state",
+    "reaction_wrench",
+    "segment_vs_segment",
+    "self_contact_candidates",
+    "sphere_vs_polyhedron",
+    "update_sphere_contacts",
+    "validate_contact_params",
+]
