@@ -124,8 +124,10 @@ class CommandDispatcher(Component):
 
     def table(self) -> list[tuple[int, str, CommandSpec]]:
         """(opcode, name, spec) of every registered command, by opcode."""
-        return [(e.opcode, e.name, e.spec) for e in sorted(self._by_opcode.values(),
-                                                            key=lambda e: e.opcode)]  # fmt: skip
+        return [
+            (e.opcode, e.name, e.spec)
+            for e in sorted(self._by_opcode.values(), key=lambda e: e.opcode)
+        ]
 
     @command(1, NoArgs)
     def noop(self, args: NoArgs) -> str:

@@ -312,10 +312,15 @@ class Health(Component):
 
     def watchpoint_state(self) -> list[dict[str, Any]]:
         return [
-            {"id": wp.config.id, "channel": wp.channel.name, "count": wp.count,
-             "tripped": wp.tripped, "evaluations": wp.evaluations}
+            {
+                "id": wp.config.id,
+                "channel": wp.channel.name,
+                "count": wp.count,
+                "tripped": wp.tripped,
+                "evaluations": wp.evaluations,
+            }
             for wp in self._watchpoints
-        ]  # fmt: skip
+        ]
 
     # -------------------------------------------------------------- commands
     @command(1, ActionpointArgs)

@@ -255,8 +255,15 @@ class Task:
         "wait_sub",
     )
 
-    def __init__(self, config: TaskConfig, fn: Callable[..., Any], group_index: int,
-                 rate_hz: float, order: int, budget_ns: int) -> None:  # fmt: skip
+    def __init__(
+        self,
+        config: TaskConfig,
+        fn: Callable[..., Any],
+        group_index: int,
+        rate_hz: float,
+        order: int,
+        budget_ns: int,
+    ) -> None:
         self.name = config.name
         self.group = config.group
         self.group_index = group_index
