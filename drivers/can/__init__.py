@@ -1,0 +1,1 @@
+"""CAN wire format: ``bolas.dbc`` and its cantools codec (``drivers.can.codec``)."""

@@ -1,0 +1,89 @@
+"""What the CAN drivers share: the link set-up and turning replies into readings."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from drivers.can.codec import CanCodec, DecodedFrame
+from drivers.link import CanLink, Clock, LinkPolicy
+from hal.health import CommandResult, DeviceHealth, Fault
+from hal.transport import CanBus
+
+NAN = float("nan")
+
+
+@dataclass(frozen=True, slots=True)
+class Checked:
+    """A reply checked against the DBC ranges: ``signals`` with the flagged ones NaN."""
+
+    t_s: float
+    signals: dict[str, float]
+    flags: tuple[str, ...]
+    fault: Fault
+
+    @property
+    def valid(self) -> bool:
+        """No flag and no fault."""
+        return self.fault is Fault.NONE
+
+
+class CanDriver:
+    """Base of the CAN drivers: one ``CanLink`` to one node."""
+
+    REPLIES: tuple[str, ...] = ()
+
+    def __init__(
+        self,
+        bus: CanBus,
+        node: int,
+        clock: Clock,
+        policy: LinkPolicy | None = None,
+        configure_filters: bool = True,
+        codec: CanCodec | None = None,
+    ) -> None:
+        self.link = CanLink(bus, node, clock, policy, self.REPLIES, codec, configure_filters)
+
+    @property
+    def health(self) -> DeviceHealth:
+        """Link counters and state."""
+        return self.link.health
+
+    def _now(self) -> float:
+        return self.link.tracker.clock()
+
+    def _check(self, result: DecodedFrame | Fault, fault_signals: tuple[str, ...] = ()) -> Checked:
+        """Range-check a reply (DBC [min|max]); NaN the flagged signals.
+
+        ``fault_signals``: signals that, non-zero, mean the device reports an error.
+        """
+        if isinstance(result, Fault):
+            return Checked(self._now(), {}, (), result)
+        t = self.link.health.last_reply_t_s
+        signals = dict(result.signals)
+        flags = self.link.codec.out_of_range(result.name, signals)
+        fault = Fault.NONE
+        if flags:
+            fault = Fault.OUT_OF_RANGE
+            for f in flags:
+                signals[f] = NAN
+            self.link.tracker.flag(fault)
+        elif any(signals.get(s, 0) for s in fault_signals):
+            fault = Fault.DEVICE_ERROR
+            self.link.tracker.flag(fault)
+        return Checked(t, signals, flags, fault)
+
+    def _rejected(self, detail: str) -> CommandResult:
+        return CommandResult(False, self._now(), Fault.REJECTED, detail)
+
+    @staticmethod
+    def _result(checked: Checked) -> CommandResult:
+        """A command's outcome from its reply: ok when the device answered in range."""
+        if checked.fault in (Fault.NONE, Fault.OUT_OF_RANGE):
+            return CommandResult(True, checked.t_s)
+        return CommandResult(False, checked.t_s, checked.fault)
+
+
+def finite(value: float) -> bool:
+    """``value`` is a finite number."""
+    return isinstance(value, int | float) and math.isfinite(value)

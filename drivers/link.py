@@ -1,0 +1,277 @@
+"""Request/response engines shared by the drivers: retries, timeouts, link health.
+
+Policy (``LinkPolicy``), the documented behaviour of every driver:
+
+- an exchange sends the request and waits for the matching reply (same sequence number
+  on serial, same ``Counter`` and node on CAN); each wait is one transport read with
+  ``timeout_s`` (an in-memory transport answers at once or not at all: no sleeping);
+- a reply to an earlier request is dropped (``stale_replies``); a frame that fails its
+  CRC or does not decode is dropped (``corrupt_frames``, ``garbage_bytes``) and the wait
+  goes on; at most ``max_reads`` reads per attempt, so a babbling line cannot hang it;
+- no matching reply: retry, up to ``retries`` more attempts (``retries``, ``timeouts``);
+  then the exchange fails with ``Fault.TIMEOUT`` (``Fault.CORRUPT`` when only corrupt
+  frames came back) — a value, never an exception;
+- after ``not_responding_after`` consecutive failed exchanges the link is
+  ``LinkState.NOT_RESPONDING`` and exchanges make a single attempt (no retries, to spare
+  the bus) until a reply arrives, which restores ``LinkState.OK``;
+- a transport error (port gone) fails the exchange with ``Fault.TRANSPORT``.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+
+from drivers.can.codec import CanCodec, DecodedFrame, default_codec
+from drivers.framing import StreamDecoder, encode_frame
+from hal.health import DeviceHealth, Fault, LinkState
+from hal.transport import ByteStream, CanBus, TransportError
+
+Clock = Callable[[], float]
+
+
+@dataclass(frozen=True, slots=True)
+class LinkPolicy:
+    """Retry and timeout policy of one link (see module docstring)."""
+
+    timeout_s: float = 0.05
+    retries: int = 2
+    not_responding_after: int = 3
+    max_reads: int = 64
+
+    def __post_init__(self) -> None:
+        if not self.timeout_s >= 0.0:
+            raise ValueError(f"timeout_s {self.timeout_s} must be >= 0")
+        if self.retries < 0:
+            raise ValueError(f"retries {self.retries} must be >= 0")
+        if self.not_responding_after < 1:
+            raise ValueError(f"not_responding_after {self.not_responding_after} must be >= 1")
+        if self.max_reads < 1:
+            raise ValueError(f"max_reads {self.max_reads} must be >= 1")
+
+
+class HealthTracker:
+    """Keeps a ``DeviceHealth`` up to date from the outcomes of exchanges."""
+
+    __slots__ = ("clock", "health", "policy")
+
+    def __init__(self, clock: Clock, policy: LinkPolicy) -> None:
+        self.clock = clock
+        self.policy = policy
+        self.health = DeviceHealth()
+
+    @property
+    def attempts(self) -> int:
+        """Attempts the next exchange may make."""
+        if self.health.state is LinkState.NOT_RESPONDING:
+            return 1
+        return 1 + self.policy.retries
+
+    def succeeded(self) -> float:
+        """Record a good reply; returns its time."""
+        h = self.health
+        t = self.clock()
+        h.replies += 1
+        h.consecutive_failures = 0
+        h.state = LinkState.OK
+        h.last_reply_t_s = t
+        return t
+
+    def failed(self, fault: Fault) -> float:
+        """Record a failed exchange; returns the time."""
+        h = self.health
+        h.last_fault = fault
+        h.consecutive_failures += 1
+        if h.consecutive_failures >= self.policy.not_responding_after:
+            h.state = LinkState.NOT_RESPONDING
+        else:
+            h.state = LinkState.DEGRADED
+        return self.clock()
+
+    def flag(self, fault: Fault) -> None:
+        """Record a reply that arrived but was bad (out of range, device error)."""
+        h = self.health
+        h.last_fault = fault
+        if fault is Fault.OUT_OF_RANGE:
+            h.out_of_range += 1
+        elif fault is Fault.DEVICE_ERROR:
+            h.device_errors += 1
+
+
+@dataclass(frozen=True, slots=True)
+class SerialReply:
+    """One reply payload on a COBS link: message ``kind``, ``seq``, ``body``."""
+
+    kind: int
+    seq: int
+    body: bytes
+
+
+class SerialLink:
+    """Request/response over a ``ByteStream`` with COBS + CRC-16 framing.
+
+    Payload layout (both directions): ``kind`` (1 byte), ``seq`` (1 byte), body. A
+    reply carries the ``seq`` of its request.
+    """
+
+    def __init__(self, stream: ByteStream, clock: Clock, policy: LinkPolicy | None = None):
+        self.stream = stream
+        self.tracker = HealthTracker(clock, policy or LinkPolicy())
+        self.decoder = StreamDecoder()
+        self._seq = 0
+        self._pending: deque[SerialReply] = deque()
+        self._counted = (0, 0)
+
+    @property
+    def health(self) -> DeviceHealth:
+        """Link health."""
+        return self.tracker.health
+
+    def _sync_counters(self) -> None:
+        s = self.decoder.stats
+        dropped, garbage = s.dropped, s.garbage_bytes
+        self.health.corrupt_frames += dropped - self._counted[0]
+        self.health.garbage_bytes += garbage - self._counted[1]
+        self._counted = (dropped, garbage)
+
+    def _fill(self) -> bool:
+        """One transport read into the pending queue; False on a timeout (nothing read)."""
+        data = self.stream.read(4096, self.tracker.policy.timeout_s)
+        if not data:
+            return False
+        for payload in self.decoder.feed(data):
+            if len(payload) >= 2:
+                self._pending.append(SerialReply(payload[0], payload[1], payload[2:]))
+            else:
+                self.decoder.stats.framing_errors += 1
+        self._sync_counters()
+        return True
+
+    def send(self, kind: int, body: bytes = b"") -> int:
+        """Send one request; returns its sequence number."""
+        self._seq = (self._seq + 1) & 0xFF
+        self.stream.write(encode_frame(bytes([kind, self._seq]) + body))
+        self.health.requests += 1
+        return self._seq
+
+    def collect(
+        self,
+        seq: int,
+        done: Callable[[list[SerialReply]], bool],
+        max_reads: int | None = None,
+    ) -> list[SerialReply]:
+        """Replies with ``seq`` until ``done(replies)``, a read times out, or ``max_reads``
+        reads (default: the policy's)."""
+        got: list[SerialReply] = []
+        for _ in range(max_reads or self.tracker.policy.max_reads):
+            while self._pending:
+                r = self._pending.popleft()
+                if r.seq == seq:
+                    got.append(r)
+                    if done(got):
+                        return got
+                else:
+                    self.health.stale_replies += 1
+            if not self._fill():
+                break
+        return got
+
+    def exchange(
+        self,
+        kind: int,
+        body: bytes,
+        accept: Callable[[SerialReply], bool],
+    ) -> SerialReply | Fault:
+        """Send and wait for one reply that ``accept`` takes, with the retry policy.
+
+        Returns the reply (health updated as a success) or the ``Fault`` (health updated
+        as a failure).
+        """
+        corrupt_before = self.health.corrupt_frames
+        for attempt in range(self.tracker.attempts):
+            if attempt:
+                self.health.retries += 1
+            try:
+                seq = self.send(kind, body)
+                replies = self.collect(seq, lambda rs: accept(rs[-1]))
+            except TransportError:
+                self.tracker.failed(Fault.TRANSPORT)
+                return Fault.TRANSPORT
+            if replies and accept(replies[-1]):
+                self.tracker.succeeded()
+                return replies[-1]
+            self.health.timeouts += 1
+        fault = Fault.CORRUPT if self.health.corrupt_frames > corrupt_before else Fault.TIMEOUT
+        self.tracker.failed(fault)
+        return fault
+
+
+class CanLink:
+    """Request/response with one CAN device node, messages from the DBC.
+
+    ``configure_filters``: set the bus's acceptance filters to this device's reply
+    messages (do so when the driver owns its bus object, e.g. one python-can socket or
+    one ``MemoryCanHub`` node per driver; pass False when several drivers share one).
+    """
+
+    def __init__(
+        self,
+        bus: CanBus,
+        node: int,
+        clock: Clock,
+        policy: LinkPolicy | None = None,
+        replies: tuple[str, ...] = (),
+        codec: CanCodec | None = None,
+        configure_filters: bool = True,
+    ) -> None:
+        self.bus = bus
+        self.node = node
+        self.codec = codec or default_codec()
+        self.tracker = HealthTracker(clock, policy or LinkPolicy())
+        self._counter = 0
+        if not 0 <= node <= 15:
+            raise ValueError(f"CAN node {node} outside 0..15")
+        if configure_filters and replies:
+            bus.set_filters([self.codec.filter_for(name, node) for name in replies])
+
+    @property
+    def health(self) -> DeviceHealth:
+        """Link health."""
+        return self.tracker.health
+
+    def exchange(self, request: str, signals: dict[str, float], reply: str) -> DecodedFrame | Fault:
+        """Send ``request`` (its ``Counter`` set here) and wait for ``reply`` echoing it."""
+        corrupt_before = self.health.corrupt_frames
+        policy = self.tracker.policy
+        for attempt in range(self.tracker.attempts):
+            if attempt:
+                self.health.retries += 1
+            self._counter = (self._counter + 1) & 0xF
+            frame = self.codec.encode(request, self.node, {**signals, "Counter": self._counter})
+            try:
+                self.bus.send(frame)
+                self.health.requests += 1
+                for _ in range(policy.max_reads):
+                    got = self.bus.receive(policy.timeout_s)
+                    if got is None:
+                        break
+                    try:
+                        decoded = self.codec.decode(got)
+                    except ValueError:
+                        self.health.corrupt_frames += 1
+                        continue
+                    if decoded.name != reply or decoded.node != self.node:
+                        continue  # other traffic on the bus
+                    if int(decoded.signals["Counter"]) != self._counter:
+                        self.health.stale_replies += 1
+                        continue
+                    self.tracker.succeeded()
+                    return decoded
+            except TransportError:
+                self.tracker.failed(Fault.TRANSPORT)
+                return Fault.TRANSPORT
+            self.health.timeouts += 1
+        fault = Fault.CORRUPT if self.health.corrupt_frames > corrupt_before else Fault.TIMEOUT
+        self.tracker.failed(fault)
+        return fault

@@ -1,0 +1,1 @@
+"""Message layouts of the serial devices, shared by drivers and emulators."""

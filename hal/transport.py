@@ -1,0 +1,103 @@
+"""Transports a driver talks through: a byte stream (UART-like) and a CAN frame bus.
+
+Implementations live in ``drivers.transports`` (pyserial, python-can, in-memory pipes);
+a driver only ever sees these protocols, so the same driver runs against a real board,
+a bench emulator on a real port, or an in-process emulator.
+
+Timeouts are the transport's business: ``read``/``receive`` return empty (``b""`` /
+``None``) when nothing arrived within ``timeout_s`` seconds. In-memory transports never
+sleep: they return at once when nothing is pending (a simulated clock does not move
+while a driver waits).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+
+class TransportError(OSError):
+    """The port itself failed (closed, unplugged, OS error) — not a timeout."""
+
+
+@runtime_checkable
+class ByteStream(Protocol):
+    """A bidirectional byte stream (UART, pty, TCP socket, in-memory pipe)."""
+
+    def write(self, data: bytes) -> None:
+        """Queue ``data`` for sending. Raises ``TransportError`` when the port failed."""
+        ...
+
+    def read(self, max_bytes: int, timeout_s: float) -> bytes:
+        """Up to ``max_bytes`` bytes; ``b""`` when none arrived within ``timeout_s`` s."""
+        ...
+
+    def flush(self) -> None:
+        """Block until queued output has been handed to the wire (no-op in memory)."""
+        ...
+
+    def discard_input(self) -> None:
+        """Drop whatever input is buffered but not yet read."""
+        ...
+
+    def close(self) -> None:
+        """Release the port; further use raises ``TransportError``."""
+        ...
+
+
+@dataclass(frozen=True, slots=True)
+class CanFrame:
+    """One CAN (or CAN FD) frame.
+
+    ``arbitration_id``: 11-bit (standard) or 29-bit (``is_extended_id``) identifier.
+    ``data``: payload, at most 8 bytes for classic CAN, 64 for CAN FD (``is_fd``).
+    ``bitrate_switch``: CAN FD BRS flag. ``timestamp_s``: receive time (transport clock,
+    seconds; 0.0 on frames built for sending).
+    """
+
+    arbitration_id: int
+    data: bytes
+    is_extended_id: bool = False
+    is_fd: bool = False
+    bitrate_switch: bool = False
+    timestamp_s: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class CanFilter:
+    """Accept frames with ``(arbitration_id & can_mask) == (can_id & can_mask)``.
+
+    ``extended``: when not None, also require the frame's ``is_extended_id`` to equal it.
+    """
+
+    can_id: int
+    can_mask: int
+    extended: bool | None = None
+
+    def matches(self, frame: CanFrame) -> bool:
+        """Whether ``frame`` passes this filter."""
+        if self.extended is not None and frame.is_extended_id != self.extended:
+            return False
+        return (frame.arbitration_id & self.can_mask) == (self.can_id & self.can_mask)
+
+
+@runtime_checkable
+class CanBus(Protocol):
+    """One node's view of a CAN bus (its own receive queue and acceptance filters)."""
+
+    def send(self, frame: CanFrame) -> None:
+        """Transmit ``frame``. Raises ``TransportError`` when the bus failed."""
+        ...
+
+    def receive(self, timeout_s: float) -> CanFrame | None:
+        """The next accepted frame, or ``None`` when none arrived within ``timeout_s`` s."""
+        ...
+
+    def set_filters(self, filters: Sequence[CanFilter] | None) -> None:
+        """Accept only frames matching any of ``filters`` (``None``: accept all)."""
+        ...
+
+    def close(self) -> None:
+        """Leave the bus."""
+        ...

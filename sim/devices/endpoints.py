@@ -1,0 +1,261 @@
+"""Device-side transports: decode requests, let the emulator answer, apply faults, send.
+
+Three endpoints, one per wire format, all reusing ``drivers``' encoders so both ends of
+every wire share one definition:
+
+- ``CobsEndpoint``: COBS + CRC-16 frames (vision board);
+- ``KissEndpoint``: KISS + SMACK frames (UHF radio), also pushes unsolicited packets;
+- ``CanEndpoint``: DBC messages of one device node.
+
+``service()`` does all pending work and returns; nothing sleeps. In process, attach it
+as the service hook of the device's end of an in-memory transport
+(``endpoint.attach()``) and the driver's request is answered before its read returns.
+On a real port (pty, ``loop://`` bench, python-can ``virtual``), run ``serve_forever`` on a
+thread. Delayed replies (``FaultConfig.delay_s``) wait in a queue until the endpoint's
+clock (default: the emulator's plant time) reaches their release time.
+"""
+
+from __future__ import annotations
+
+import threading
+from collections import deque
+from collections.abc import Callable
+from typing import Any, Protocol
+
+from drivers import kiss
+from drivers.can.codec import CanCodec, default_codec
+from drivers.framing import StreamDecoder, encode_frame
+from hal.transport import ByteStream, CanBus, CanFrame
+from sim.devices.faults import FaultConfig, FaultInjector
+
+
+class StreamDevice(Protocol):
+    """An emulator answering COBS requests."""
+
+    def advance(self) -> None:
+        """Bring the device model up to plant time."""
+        ...
+
+    def handle(self, kind: int, body: bytes) -> list[tuple[int, bytes]]:
+        """Replies ``(kind, body)`` to one request."""
+        ...
+
+
+class CanDevice(Protocol):
+    """An emulator answering CAN requests."""
+
+    node: int
+    REQUESTS: tuple[str, ...]
+
+    def advance(self) -> None:
+        """Bring the device model up to plant time."""
+        ...
+
+    def handle(self, name: str, signals: dict[str, float]) -> list[tuple[str, dict[str, Any]]]:
+        """Replies ``(message name, signals)`` to one request (Counter added by the
+        endpoint)."""
+        ...
+
+
+class _Endpoint:
+    """Fault application and the delayed-reply queue."""
+
+    def __init__(self, faults: FaultConfig | None, clock: Callable[[], float]) -> None:
+        self.faults = FaultInjector(faults)
+        self.clock = clock
+        self._delayed: deque[tuple[float, Any]] = deque()
+        self.requests = 0
+        self.bad_requests = 0
+        self.replies_sent = 0
+
+    def _emit(self, item: Any, send: Callable[[Any], None]) -> None:
+        delay = self.faults.config.delay_s
+        if delay > 0.0:
+            self._delayed.append((self.clock() + delay, item))
+        else:
+            send(item)
+            self.replies_sent += 1
+
+    def _release(self, send: Callable[[Any], None]) -> None:
+        now = self.clock()
+        while self._delayed and self._delayed[0][0] <= now:
+            send(self._delayed.popleft()[1])
+            self.replies_sent += 1
+
+    def service(self, timeout_s: float = 0.0) -> None:
+        """Do all pending work (subclasses)."""
+        raise NotImplementedError
+
+    def serve_forever(self, stop: threading.Event, poll_s: float = 0.005) -> None:
+        """Service until ``stop`` is set (for a thread on a real port)."""
+        while not stop.is_set():
+            self.service(poll_s)
+
+
+class CobsEndpoint(_Endpoint):
+    """Device side of a COBS link on ``stream``."""
+
+    def __init__(
+        self,
+        stream: ByteStream,
+        device: StreamDevice,
+        faults: FaultConfig | None = None,
+        clock: Callable[[], float] | None = None,
+    ) -> None:
+        super().__init__(faults, clock or _plant_clock(device))
+        self.stream = stream
+        self.device = device
+        self.decoder = StreamDecoder()
+        if hasattr(device, "telemetry_filter"):
+            device.telemetry_filter = self.faults.telemetry
+
+    def attach(self) -> CobsEndpoint:
+        """Make this the service hook of an in-memory ``stream``."""
+        self.stream.set_service(self.service)  # type: ignore[attr-defined]
+        return self
+
+    def _write(self, data: bytes) -> None:
+        out = self.faults.outgoing(data)
+        if out is not None:
+            self.stream.write(out)
+
+    def service(self, timeout_s: float = 0.0) -> None:
+        """Answer every complete request waiting on the stream."""
+        self._release(self._write)
+        data = self.stream.read(65536, timeout_s)
+        if not data or self.faults.dead:
+            return
+        for payload in self.decoder.feed(data):
+            if len(payload) < 2:
+                self.bad_requests += 1
+                continue
+            self.requests += 1
+            kind, seq, body = payload[0], payload[1], payload[2:]
+            self.device.advance()
+            for rkind, rbody in self.device.handle(kind, body):
+                self._emit(encode_frame(bytes([rkind, seq]) + rbody), self._write)
+
+
+class KissDevice(Protocol):
+    """An emulator behind a KISS link (the radio)."""
+
+    def advance(self) -> None:
+        """Bring the device model up to plant time."""
+        ...
+
+    def handle_frame(self, frame: kiss.KissFrame) -> list[tuple[int, bytes]]:
+        """Replies ``(kiss command, data)`` to one host frame."""
+        ...
+
+    def take_unsolicited(self) -> list[tuple[int, bytes]]:
+        """Frames the device sends on its own (received packets)."""
+        ...
+
+
+class KissEndpoint(_Endpoint):
+    """Device side of a KISS + SMACK link on ``stream``."""
+
+    def __init__(
+        self,
+        stream: ByteStream,
+        device: KissDevice,
+        faults: FaultConfig | None = None,
+        clock: Callable[[], float] | None = None,
+    ) -> None:
+        super().__init__(faults, clock or _plant_clock(device))
+        self.stream = stream
+        self.device = device
+        self.decoder = kiss.KissDecoder(require_crc=True)
+        if hasattr(device, "telemetry_filter"):
+            device.telemetry_filter = self.faults.telemetry
+
+    def attach(self) -> KissEndpoint:
+        """Make this the service hook of an in-memory ``stream``."""
+        self.stream.set_service(self.service)  # type: ignore[attr-defined]
+        return self
+
+    def _write(self, data: bytes) -> None:
+        out = self.faults.outgoing(data)
+        if out is not None:
+            self.stream.write(out)
+
+    def service(self, timeout_s: float = 0.0) -> None:
+        """Handle host frames, then push what the device sends on its own."""
+        self._release(self._write)
+        data = self.stream.read(65536, timeout_s)
+        if self.faults.dead:
+            return
+        self.device.advance()
+        for frame in self.decoder.feed(data) if data else []:
+            self.requests += 1
+            for cmd, out in self.device.handle_frame(frame):
+                self._emit(kiss.encode(out, cmd, crc=True), self._write)
+        for cmd, out in self.device.take_unsolicited():
+            self._emit(kiss.encode(out, cmd, crc=True), self._write)
+
+
+class CanEndpoint(_Endpoint):
+    """Device side of one CAN node: answers the emulator's ``REQUESTS`` for its node.
+
+    ``configure_filters``: accept only those requests on ``bus`` (do so when the endpoint
+    owns its bus object).
+    """
+
+    def __init__(
+        self,
+        bus: CanBus,
+        device: CanDevice,
+        faults: FaultConfig | None = None,
+        clock: Callable[[], float] | None = None,
+        codec: CanCodec | None = None,
+        configure_filters: bool = True,
+    ) -> None:
+        super().__init__(faults, clock or _plant_clock(device))
+        self.bus = bus
+        self.device = device
+        self.codec = codec or default_codec()
+        if configure_filters:
+            bus.set_filters([self.codec.filter_for(n, device.node) for n in device.REQUESTS])
+
+    def attach(self) -> CanEndpoint:
+        """Make this the service hook of an in-memory CAN node."""
+        self.bus.set_service(self.service)  # type: ignore[attr-defined]
+        return self
+
+    def _send(self, frame: CanFrame) -> None:
+        out = self.faults.outgoing(frame.data)
+        if out is not None:
+            self.bus.send(CanFrame(frame.arbitration_id, out[-len(frame.data) :], False,
+                                   frame.is_fd))  # fmt: skip
+
+    def service(self, timeout_s: float = 0.0) -> None:
+        """Answer every request queued on the bus."""
+        self._release(self._send)
+        wait = timeout_s
+        while (frame := self.bus.receive(wait)) is not None:
+            wait = 0.0
+            if self.faults.dead:
+                continue
+            try:
+                decoded = self.codec.decode(frame)
+            except ValueError:
+                self.bad_requests += 1
+                continue
+            if decoded.node != self.device.node or decoded.name not in self.device.REQUESTS:
+                continue
+            self.requests += 1
+            self.device.advance()
+            counter = int(decoded.signals["Counter"])
+            for name, signals in self.device.handle(decoded.name, decoded.signals):
+                signals = self.faults.telemetry(signals)
+                reply = self.codec.encode(
+                    name, self.device.node, {**signals, "Counter": counter}, strict=False
+                )
+                self._emit(reply, self._send)
+
+
+def _plant_clock(device: Any) -> Callable[[], float]:
+    plant = getattr(device, "plant", None)
+    if plant is None:
+        raise ValueError("device has no plant: pass clock= to the endpoint")
+    return plant.t_s  # type: ignore[no-any-return]

@@ -1,0 +1,57 @@
+"""IMU emulator (CAN FD): gyro and magnetometer with bias and white noise.
+
+gyro = ω_B + b_g + N(0, σ_g²), magnetometer = B_B + b_m + N(0, σ_m²), per sample.
+Defaults *(assumed, MEMS class)*: σ_g = 1e-4 rad/s, σ_m = 5e-8 T, zero biases.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+
+from sim.devices.base import Emulator
+from sim.devices.plant import Plant
+
+
+class ImuParams(BaseModel):
+    """Sensor errors."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    gyro_noise_radps: float = Field(default=1.0e-4, ge=0.0)
+    gyro_bias_radps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    mag_noise_t: float = Field(default=5.0e-8, ge=0.0)
+    mag_bias_t: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    temperature_k: float = 293.15
+    seed: int = 0
+
+
+class ImuEmulator(Emulator):
+    """Answers IMU_REQ with IMU_TLM."""
+
+    REQUESTS = ("IMU_REQ",)
+
+    def __init__(self, plant: Plant, params: ImuParams | None = None, node: int = 0) -> None:
+        super().__init__(plant)
+        self.node = node
+        self.p = params or ImuParams()
+        self.rng = np.random.default_rng(self.p.seed)
+
+    def sample(self) -> tuple[np.ndarray, np.ndarray]:
+        """One (gyro rad/s, field T) sample."""
+        p = self.p
+        w = self.plant.w_B_radps() + np.array(p.gyro_bias_radps)
+        b = self.plant.b_B_t() + np.array(p.mag_bias_t)
+        return (w + self.rng.normal(0.0, p.gyro_noise_radps, 3),
+                b + self.rng.normal(0.0, p.mag_noise_t, 3))  # fmt: skip
+
+    def handle(self, name: str, s: dict[str, float]) -> list[tuple[str, dict[str, Any]]]:
+        """One sample."""
+        w, b = self.sample()
+        return [("IMU_TLM", {
+            "RateX": w[0], "RateY": w[1], "RateZ": w[2],
+            "FieldX": b[0], "FieldY": b[1], "FieldZ": b[2],
+            "Temperature": self.p.temperature_k, "Status": 0,
+        })]  # fmt: skip

@@ -1,0 +1,1 @@
+"""Device physics used by the emulators (pure numpy; no wire formats here)."""

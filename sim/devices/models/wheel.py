@@ -1,0 +1,76 @@
+"""Reaction wheel motor controller and bearing friction.
+
+Controller: speed mode τ_m = clip(k_p (ω_set − ω), ±τ_max); torque mode τ_m =
+clip(τ_set, ±τ_max); idle τ_m = 0. Speed limit: no motor torque that would drive |ω|
+beyond ω_max (flag ``speed_limited``). Friction on the wheel: τ_f = −(c tanh(ω/ω_c) + b ω)
+(Coulomb, smoothed over ω_c, plus viscous). Net torque the body applies to the wheel:
+τ_m + τ_f. Motor current I = I_0 + |τ_m| / k_t.
+Defaults *(assumed, 1U-class wheel)*: τ_max 2 mN·m, ω_max 600 rad/s, c 10 µN·m,
+b 1e-8 N·m·s, k_t 5 mN·m/A.
+"""
+
+from __future__ import annotations
+
+import math
+
+from pydantic import BaseModel, ConfigDict, Field
+
+IDLE, SPEED, TORQUE = 0, 1, 2
+
+
+class WheelParams(BaseModel):
+    """Wheel and controller parameters."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    max_torque_nm: float = Field(default=0.002, gt=0.0)
+    max_speed_radps: float = Field(default=600.0, gt=0.0)
+    coulomb_nm: float = Field(default=1.0e-5, ge=0.0)
+    coulomb_smoothing_radps: float = Field(default=0.1, gt=0.0)
+    viscous_nms: float = Field(default=1.0e-8, ge=0.0)
+    speed_gain_nms: float = Field(default=1.0e-4, gt=0.0)
+    kt_nm_per_a: float = Field(default=0.005, gt=0.0)
+    idle_current_a: float = Field(default=0.02, ge=0.0)
+
+
+class WheelController:
+    """The wheel's controller state; the wheel speed itself lives in the plant."""
+
+    def __init__(self, params: WheelParams | None = None) -> None:
+        self.p = params or WheelParams()
+        self.mode = IDLE
+        self.speed_set = 0.0
+        self.torque_set = 0.0
+        self.max_torque_nm = self.p.max_torque_nm
+        self.max_speed_radps = self.p.max_speed_radps
+        self.motor_torque_nm = 0.0
+        self.speed_limited = False
+        self.torque_limited = False
+
+    def friction_nm(self, speed_radps: float) -> float:
+        """Bearing friction torque on the wheel, N·m."""
+        p = self.p
+        return -(p.coulomb_nm * math.tanh(speed_radps / p.coulomb_smoothing_radps)
+                 + p.viscous_nms * speed_radps)  # fmt: skip
+
+    def update(self, speed_radps: float) -> float:
+        """Motor torque for the current speed; returns the net torque on the wheel."""
+        if self.mode == SPEED:
+            set_w = max(min(self.speed_set, self.max_speed_radps), -self.max_speed_radps)
+            raw = self.p.speed_gain_nms * (set_w - speed_radps)
+        elif self.mode == TORQUE:
+            raw = self.torque_set
+        else:
+            raw = 0.0
+        tau = max(min(raw, self.max_torque_nm), -self.max_torque_nm)
+        self.torque_limited = tau != raw
+        self.speed_limited = abs(speed_radps) >= self.max_speed_radps and tau * speed_radps > 0
+        if self.speed_limited:
+            tau = 0.0
+        self.motor_torque_nm = tau
+        return tau + self.friction_nm(speed_radps)
+
+    def current_a(self) -> float:
+        """Motor current, A (sign of the torque)."""
+        tau = self.motor_torque_nm
+        return math.copysign(self.p.idle_current_a + abs(tau) / self.p.kt_nm_per_a, tau or 1.0)

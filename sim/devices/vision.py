@@ -1,0 +1,91 @@
+"""Vision board emulator (serial COBS): pose with noise, depth frames ray-cast from the
+target polyhedron (``models.raycast``) with noise, point clouds, chunked transfers."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field
+from scipy.spatial.transform import Rotation
+
+from drivers.errors import ProtocolError
+from drivers.protocols import vision as vp
+from drivers.transfer import make_transfer
+from sim.devices.base import Emulator
+from sim.devices.models.raycast import CameraParams, depth_image, depth_to_points
+from sim.devices.plant import Plant
+
+
+class VisionParams(BaseModel):
+    """Camera and noise *(assumed)*."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    camera: CameraParams = CameraParams()
+    depth_noise_m: float = Field(default=0.002, ge=0.0)
+    position_noise_m: float = Field(default=0.005, ge=0.0)
+    attitude_noise_rad: float = Field(default=0.002, ge=0.0)
+    seed: int = 0
+
+
+class VisionEmulator(Emulator):
+    """Answers GET_POSE / GET_FRAME / GET_CHUNKS."""
+
+    def __init__(self, plant: Plant, params: VisionParams | None = None) -> None:
+        super().__init__(plant)
+        self.p = params or VisionParams()
+        self.rng = np.random.default_rng(self.p.seed)
+        self.frame_id = 0
+        self.transfer_id = 0
+        self._last: dict[int, list[bytes]] = {}
+
+    def pose(self) -> vp.PoseMsg:
+        """Noisy pose, or no lock when the target centre is behind or out of view."""
+        r, q = self.plant.target_pose_C()
+        cam = self.p.camera
+        seen = (
+            r[2] > 0
+            and abs(r[0] / r[2]) * cam.fx_px <= cam.width_px / 2
+            and (abs(r[1] / r[2]) * cam.fx_px <= cam.height_px / 2)
+        )
+        f = self.telemetry_filter({"r_C_m": r, "q_CT": q})
+        r = np.asarray(f["r_C_m"]) + self.rng.normal(0.0, self.p.position_noise_m, 3)
+        dq = Rotation.from_rotvec(self.rng.normal(0.0, self.p.attitude_noise_rad, 3))
+        q = (dq * Rotation.from_quat(np.asarray(f["q_CT"]))).as_quat()
+        return vp.PoseMsg(bool(seen), tuple(r), tuple(q), 0.95 if seen else 0.0)
+
+    def _frame(self, kind: int) -> list[tuple[int, bytes]]:
+        cam = self.p.camera
+        depth = depth_image(cam, self.plant.target_vertices_C_m(), self.p.depth_noise_m, self.rng)
+        depth = np.asarray(self.telemetry_filter({"depth_m": depth})["depth_m"])
+        self.frame_id += 1
+        self.transfer_id = (self.transfer_id + 1) & 0xFFFF
+        if kind == vp.FRAME_DEPTH:
+            blob = vp.depth_to_blob(depth)
+        else:
+            blob = vp.points_to_blob(depth_to_points(cam, depth))
+        header, chunks = make_transfer(self.transfer_id, blob, vp.CHUNK_SIZE)
+        self._last = {self.transfer_id: chunks}
+        start = vp.StartMsg(header, kind, cam.width_px, cam.height_px, self.frame_id,
+                            (cam.fx_px, cam.fx_px, cam.cx_px, cam.cy_px))  # fmt: skip
+        out = [(vp.XFER_START, vp.encode_start(start))]
+        out += [(vp.CHUNK, vp.encode_chunk(self.transfer_id, i, c)) for i, c in enumerate(chunks)]
+        return out
+
+    def handle(self, kind: int, body: bytes) -> list[tuple[int, bytes]]:
+        """One request."""
+        try:
+            if kind == vp.GET_POSE:
+                return [(vp.POSE, vp.encode_pose(self.pose()))]
+            if kind == vp.GET_FRAME:
+                if len(body) != 1 or body[0] not in (vp.FRAME_DEPTH, vp.FRAME_POINTS):
+                    return [(vp.NACK, bytes([kind, vp.NACK_BAD_ARGS]))]
+                return self._frame(body[0])
+            if kind == vp.GET_CHUNKS:
+                tid, indexes = vp.decode_get_chunks(body)
+                chunks = self._last.get(tid)
+                if chunks is None or any(i >= len(chunks) for i in indexes):
+                    return [(vp.NACK, bytes([kind, vp.NACK_NO_TRANSFER]))]
+                return [(vp.CHUNK, vp.encode_chunk(tid, i, chunks[i])) for i in indexes]
+        except ProtocolError:
+            return [(vp.NACK, bytes([kind, vp.NACK_BAD_ARGS]))]
+        return [(vp.NACK, bytes([kind, vp.NACK_UNKNOWN]))]
