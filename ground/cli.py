@@ -96,6 +96,11 @@ def register(top: Any, bench: Any) -> None:
     p.add_argument("--system", default="Bolas")
     p.set_defaults(handler=_xtce)
 
+    b = bench.add_parser("ground", help="packet layer, acceptor and archive costs; link capacity")
+    b.add_argument("--n", type=int, default=2000, help="iterations per timed batch")
+    b.add_argument("--out", default=None, help="folder for the JSON result")
+    b.set_defaults(handler=_bench)
+
     p = sub.add_parser("procedure", help="validate an operator procedure (TOML)")
     p.add_argument("file")
     p.add_argument("--dictionary", default=None, help="also check names and arguments")
@@ -303,3 +308,18 @@ def _procedure(args: argparse.Namespace) -> dict[str, Any]:
         "steps": len(proc.steps),
         "problems": problems,
     }
+
+
+def _bench(args: argparse.Namespace) -> dict[str, Any]:
+    import json
+
+    from ground.bench import run
+
+    if args.n < 10:
+        raise ValueError(f"--n={args.n}: expected at least 10 iterations")
+    result = run(n=args.n)
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "ground.json").write_text(json.dumps(result, indent=2))
+    return result

@@ -60,25 +60,21 @@ def decode_frame_body(body: bytes) -> tuple[int, bytes]:
     """(port, packet) from the bytes between two FENDs; DecodeError if broken."""
     if len(body) < 1:
         raise DecodeError(DecodeReason.BAD_FRAME, "empty frame")
-    out = bytearray()
-    i = 0
-    n = len(body)
-    while i < n:
-        b = body[i]
-        if b == FESC:
-            if i + 1 >= n:
-                raise DecodeError(DecodeReason.BAD_FRAME, "FESC at end of frame")
-            nxt = body[i + 1]
-            if nxt == TFEND:
+    if FESC in body:
+        pieces = body.split(bytes((FESC,)))
+        out = bytearray(pieces[0])
+        for piece in pieces[1:]:
+            if not piece:
+                raise DecodeError(DecodeReason.BAD_FRAME, "FESC at end of frame or doubled")
+            if piece[0] == TFEND:
                 out.append(FEND)
-            elif nxt == TFESC:
+            elif piece[0] == TFESC:
                 out.append(FESC)
             else:
-                raise DecodeError(DecodeReason.BAD_FRAME, f"FESC followed by {nxt:#04x}")
-            i += 2
-        else:
-            out.append(b)
-            i += 1
+                raise DecodeError(DecodeReason.BAD_FRAME, f"FESC followed by {piece[0]:#04x}")
+            out += piece[1:]
+    else:
+        out = bytearray(body)
     command = out[0]
     if command & 0x0F != 0:
         raise DecodeError(DecodeReason.BAD_FRAME, f"command byte {command:#04x} is not data")
@@ -114,30 +110,34 @@ class KissDeframer:
         self.counters = DecodeCounters()
 
     def feed(self, chunk: bytes) -> Iterator[bytes | DecodeError]:
-        for b in bytes(chunk):
-            if b == FEND:
-                if self._in_frame and self._buf:
-                    body = bytes(self._buf)
+        parts = bytes(chunk).split(bytes((FEND,)))
+        for i, part in enumerate(parts):
+            closed = i < len(parts) - 1  # a FEND follows this part
+            if self._in_frame:
+                self._buf += part
+                if len(self._buf) > 2 * MAX_PACKET_LEN:
+                    error = DecodeError(
+                        DecodeReason.BAD_FRAME, "frame longer than the maximum", bytes(self._buf)
+                    )
                     self._buf.clear()
-                    try:
-                        _, packet = decode_frame_body(body)
-                    except DecodeError as error:
-                        error.raw = body
-                        self.counters.count(error)
-                        yield error
-                    else:
-                        self.counters.ok += 1
-                        yield packet
-                self._in_frame = True
+                    self._in_frame = False
+                    self.counters.count(error)
+                    yield error
+                    if closed:
+                        self._in_frame = True
+                    continue
+            if not closed:
                 continue
-            if not self._in_frame:
-                continue
-            self._buf.append(b)
-            if len(self._buf) > 2 * MAX_PACKET_LEN:
-                error = DecodeError(
-                    DecodeReason.BAD_FRAME, "frame longer than the maximum", bytes(self._buf)
-                )
+            if self._in_frame and self._buf:
+                body = bytes(self._buf)
                 self._buf.clear()
-                self._in_frame = False
-                self.counters.count(error)
-                yield error
+                try:
+                    _, packet = decode_frame_body(body)
+                except DecodeError as error:
+                    error.raw = body
+                    self.counters.count(error)
+                    yield error
+                else:
+                    self.counters.ok += 1
+                    yield packet
+            self._in_frame = True

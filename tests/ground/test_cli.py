@@ -136,3 +136,10 @@ def test_xtce_and_procedure_commands(tmp_path, capsys):
     proc.write_text('name = "p"\n[[steps]]\naction = "delay"\nduration_s = -1\n')
     code, _, err = _run(capsys, "ground", "procedure", str(proc))
     assert code == 2 and "step 1 (delay) duration_s = -1" in err
+
+
+def test_bench_ground_runs_and_is_consistent(capsys):
+    """Link capacity is closed form: a frame of b bytes takes 8 b / 9600 s at 9600 bit/s."""
+    code, res, _ = _run(capsys, "bench", "ground", "--n", "20")
+    assert code == 0 and res["archive_ingest_packets_per_s"] > 0
+    assert res["hk_airtime_s_at_9600"] == res["hk_frame_bytes"] * 8 / 9600

@@ -205,3 +205,21 @@ def test_random_tc_payloads_decode_or_raise_decode_error(kind, data):
         pus.decode_tc_payload(*kind, data)
     except DecodeError as error:
         assert isinstance(error.reason, DecodeReason)
+
+
+@settings(max_examples=200)
+@given(
+    st.lists(st.binary(min_size=1, max_size=40), max_size=5),
+    st.binary(max_size=20),
+    st.lists(st.integers(1, 30), max_size=12),
+)
+def test_chunking_does_not_change_what_the_deframer_yields(packets, noise, chunks):
+    """Feeding a stream in arbitrary chunks gives the same items as feeding it at once."""
+    stream = noise + b"".join(encode_frame(p) for p in packets) + noise
+    whole = [str(o) for o in KissDeframer().feed(stream)]
+    deframer, pieces, pos = KissDeframer(), [], 0
+    for size in [*chunks, len(stream)]:
+        pieces += [str(o) for o in deframer.feed(stream[pos : pos + size])]
+        pos += size
+    assert pieces == whole
+    assert [o for o in KissDeframer().feed(b"".join(encode_frame(p) for p in packets))] == packets
