@@ -52,7 +52,7 @@ def Arg(
 ) -> Any:
     """A command argument with an optional range and SI units (a pydantic ``Field``)."""
     return Field(
-        default,
+        default=default,
         ge=ge,
         le=le,
         gt=gt,
@@ -136,7 +136,8 @@ def command(
 
 def _bounds(info: Any) -> tuple[Any, Any, bool, bool]:
     """(low, high, low_exclusive, high_exclusive) of a pydantic FieldInfo."""
-    low = high = None
+    low: Any = None
+    high: Any = None
     low_x = high_x = False
     for m in info.metadata:
         if isinstance(m, annotated_types.Ge):

@@ -124,12 +124,12 @@ class Component:
         self.clock = self.services.clock
         self._events = self.services.events
         self._channels: dict[str, Channel] = {}
-        for attr, spec in self.TELEMETRY.items():
+        for attr, tspec in self.TELEMETRY.items():
             self._channels[attr] = self.services.telemetry.register(
-                self.gid(spec), f"{self.name}.{attr}", spec
+                self.gid(tspec), f"{self.name}.{attr}", tspec
             )
-        for attr, spec in self.PARAMETERS.items():
-            self.services.parameters.register(self.gid(spec), f"{self.name}.{attr}", spec)
+        for attr, pspec in self.PARAMETERS.items():
+            self.services.parameters.register(self.gid(pspec), f"{self.name}.{attr}", pspec)
 
     # ------------------------------------------------------------------ helpers
     def gid(self, spec: CommandSpec | TelemetrySpec | EventSpec | ParameterSpec) -> int:

@@ -57,55 +57,59 @@ class Dictionary:
 
     def export(self) -> dict[str, Any]:
         """Plain-data dictionary: components, commands, telemetry, events, parameters."""
-        comps, cmds, tlm, evts, prms = [], [], [], [], []
+        comps: list[dict[str, Any]] = []
+        cmds: list[dict[str, Any]] = []
+        tlm: list[dict[str, Any]] = []
+        evts: list[dict[str, Any]] = []
+        prms: list[dict[str, Any]] = []
         for name, cid, cls in sorted(self._entries, key=lambda e: e[1]):
             comps.append({"name": name, "id": cid, "description": cls.DESCRIPTION})
-            for spec in cls.COMMANDS.values():
+            for cspec in cls.COMMANDS.values():
                 cmds.append(
                     {
-                        "opcode": global_id(cid, spec.local_id),
-                        "name": f"{name}.{spec.name}",
+                        "opcode": global_id(cid, cspec.local_id),
+                        "name": f"{name}.{cspec.name}",
                         "component": name,
-                        "description": spec.description,
-                        "args": arg_table(spec.args),
+                        "description": cspec.description,
+                        "args": arg_table(cspec.args),
                     }
                 )
-            for attr, spec in cls.TELEMETRY.items():
+            for attr, tspec in cls.TELEMETRY.items():
                 tlm.append(
                     {
-                        "id": global_id(cid, spec.local_id),
+                        "id": global_id(cid, tspec.local_id),
                         "name": f"{name}.{attr}",
                         "component": name,
-                        "type": spec.type.value,
-                        "units": spec.units,
-                        "limits": _limits(spec),
-                        "description": spec.description,
+                        "type": tspec.type.value,
+                        "units": tspec.units,
+                        "limits": _limits(tspec),
+                        "description": tspec.description,
                     }
                 )
-            for attr, spec in cls.EVENTS.items():
+            for attr, espec in cls.EVENTS.items():
                 evts.append(
                     {
-                        "id": global_id(cid, spec.local_id),
+                        "id": global_id(cid, espec.local_id),
                         "name": f"{name}.{attr}",
                         "component": name,
-                        "severity": spec.severity.name,
-                        "format": spec.format,
-                        "fields": list(spec.fields),
-                        "description": spec.description,
+                        "severity": espec.severity.name,
+                        "format": espec.format,
+                        "fields": list(espec.fields),
+                        "description": espec.description,
                     }
                 )
-            for attr, spec in cls.PARAMETERS.items():
+            for attr, pspec in cls.PARAMETERS.items():
                 prms.append(
                     {
-                        "id": global_id(cid, spec.local_id),
+                        "id": global_id(cid, pspec.local_id),
                         "name": f"{name}.{attr}",
                         "component": name,
-                        "type": spec.type_name,
-                        "default": spec.default,
-                        "min": spec.ge,
-                        "max": spec.le,
-                        "units": spec.units,
-                        "description": spec.description,
+                        "type": pspec.type_name,
+                        "default": pspec.default,
+                        "min": pspec.ge,
+                        "max": pspec.le,
+                        "units": pspec.units,
+                        "description": pspec.description,
                     }
                 )
         body = {

@@ -106,6 +106,8 @@ class EventLog:
         self.count_by_severity = [0] * len(Severity)
         #: emitted events whose format failed (the record keeps the raw arguments)
         self.format_errors = 0
+        #: exceptions raised by listeners (contained: a bad listener never stops the caller)
+        self.listener_errors = 0
         self._listeners: list[Callable[[EventRecord], None]] = []
 
     def subscribe(self, listener: Callable[[EventRecord], None]) -> None:
@@ -128,7 +130,10 @@ class EventLog:
         self.total += 1
         self.count_by_severity[spec.severity] += 1
         for listener in self._listeners:
-            listener(record)
+            try:
+                listener(record)
+            except Exception:
+                self.listener_errors += 1
         return record
 
     def records(self, min_severity: Severity = Severity.DEBUG) -> list[EventRecord]:

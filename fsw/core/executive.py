@@ -46,15 +46,15 @@ class CoreConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    module_id: int = Field(1, ge=1, le=255)
+    module_id: int = Field(default=1, ge=1, le=255)
     scheduler: SchedulerConfig = SchedulerConfig()
     #: rate group of the health and sequencer tasks
     service_group: str = "medium"
     parameter_file: str | None = None
     initial_mode: Mode = Mode.STOWED
-    event_capacity: int = Field(1024, ge=1)
+    event_capacity: int = Field(default=1024, ge=1)
     #: software watchdog timeout [s] (used when no hardware kick is given)
-    watchdog_timeout_s: float = Field(3.0, gt=0, allow_inf_nan=False)
+    watchdog_timeout_s: float = Field(default=3.0, gt=0, allow_inf_nan=False)
     limits: LimitTables = LimitTables()
 
 

@@ -55,7 +55,7 @@ class WatchpointConfig(BaseModel):
     channel: str
     op: Literal["<", "<=", ">", ">=", "==", "!="]
     threshold: float = Field(allow_inf_nan=False)
-    persistence: int = Field(1, ge=1, le=10_000)
+    persistence: int = Field(default=1, ge=1, le=10_000)
 
 
 class ActionpointConfig(BaseModel):

@@ -76,7 +76,7 @@ class RateGroupConfig(BaseModel):
     name: str = Field(min_length=1, max_length=32)
     rate_hz: float = Field(gt=0, allow_inf_nan=False)
     #: which frame of its period the group runs in (0 <= offset < base/rate), to spread load
-    offset_frames: int = Field(0, ge=0)
+    offset_frames: int = Field(default=0, ge=0)
 
 
 class SchedulerConfig(BaseModel):
@@ -84,7 +84,7 @@ class SchedulerConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    base_rate_hz: float = Field(50.0, gt=0, le=10_000, allow_inf_nan=False)
+    base_rate_hz: float = Field(default=50.0, gt=0, le=10_000, allow_inf_nan=False)
     groups: tuple[RateGroupConfig, ...] = Field(
         default=(
             RateGroupConfig(name="fast", rate_hz=50.0),
@@ -94,7 +94,7 @@ class SchedulerConfig(BaseModel):
         min_length=1,
     )
     #: telemetry housekeeping interval [frames]; None = one second's worth of frames
-    housekeeping_frames: int | None = Field(None, ge=1)
+    housekeeping_frames: int | None = Field(default=None, ge=1)
 
     @model_validator(mode="after")
     def _check(self) -> SchedulerConfig:
@@ -138,9 +138,9 @@ class TaskConfig(BaseModel):
 
     name: str = Field(min_length=1, max_length=64)
     group: str
-    priority: int = Field(0, ge=-1000, le=1000)
+    priority: int = Field(default=0, ge=-1000, le=1000)
     #: execution-time budget per activation [ns]; None = one base frame period
-    budget_ns: int | None = Field(None, gt=0)
+    budget_ns: int | None = Field(default=None, gt=0)
     restart: Literal["never", "always"] | int = "never"
     #: the watchdog is kicked only while every critical task keeps running
     critical: bool = False
@@ -273,7 +273,14 @@ class Task:
         self.budget_ns = budget_ns
         self.critical = config.critical
         self.restart = config.restart
-        self.restart_limit = {"never": 0, "always": -1}.get(config.restart, config.restart)  # type: ignore[call-overload]
+        #: restarts allowed: -1 = always, 0 = never, N
+        self.restart_limit: int = (
+            0
+            if config.restart == "never"
+            else -1
+            if config.restart == "always"
+            else int(config.restart)
+        )
         self.is_generator = inspect.isgeneratorfunction(fn)
         self.factory = fn
         self.fn: Callable[[], Any] | None = None if self.is_generator else fn

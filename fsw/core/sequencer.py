@@ -46,8 +46,8 @@ class SequenceLine(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    rel_s: float | None = Field(None, allow_inf_nan=False)
-    abs_s: float | None = Field(None, allow_inf_nan=False)
+    rel_s: float | None = Field(default=None, allow_inf_nan=False)
+    abs_s: float | None = Field(default=None, allow_inf_nan=False)
     command: str = Field(min_length=1)
     args: dict[str, Any] = Field(default_factory=dict)
     #: line number in the source text (1-based); for data input, the index + 1

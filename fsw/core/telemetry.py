@@ -9,6 +9,7 @@ from a stale one).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from enum import StrEnum
 from typing import Any
@@ -93,7 +94,7 @@ class TelemetrySpec:
             raise ValueError(f"telemetry local_id = {self.local_id!r}: expected 1..255")
         object.__setattr__(self, "type", TlmType(self.type))
 
-    def __set_name__(self, owner: type, name: str) -> None:
+    def __set_name__(self, owner: object, name: str) -> None:
         if not self.name:
             object.__setattr__(self, "name", name)
 
@@ -159,5 +160,5 @@ class TelemetryStore:
         """``{name: value}`` of every channel (for housekeeping and tests)."""
         return {name: ch.value for name, ch in self._by_name.items()}
 
-    def __iter__(self):  # type: ignore[no-untyped-def]
+    def __iter__(self) -> Iterator[Channel]:
         return iter(self._by_id.values())
