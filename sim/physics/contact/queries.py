@@ -404,6 +404,16 @@ def box_polytope_kernel(half, R, p, verts, normals, offsets, edges, tol):
     return best, n, wb, wt
 
 
+@njit(cache=True)
+def box_may_touch_kernel(half, p, sphere_center, sphere_radius, reach):
+    """Broad phase for a box: False when its bounding sphere (radius |half|) is farther than
+    ``reach`` (m) from the target's bounding sphere — then the box is farther than ``reach``
+    from the target and ``box_polytope_kernel`` (~µs) need not run."""
+    dx, dy, dz = p[0] - sphere_center[0], p[1] - sphere_center[1], p[2] - sphere_center[2]
+    rb = np.sqrt(half[0] ** 2 + half[1] ** 2 + half[2] ** 2)
+    return dx * dx + dy * dy + dz * dz <= (sphere_radius + rb + reach) ** 2
+
+
 def box_vs_polyhedron(
     half_extents: ArrayLike, R_TB: ArrayLike, p_T: ArrayLike, poly: Polyhedron
 ) -> tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
@@ -415,16 +425,20 @@ def box_vs_polyhedron(
     In penetration the witnesses are a deepest point of one shape and its image moved by the
     depth along the normal (one point of the contact region, not its centroid).
     """
-    h = np.asarray(half_extents, dtype=np.float64)
-    if h.shape != (3,) or not np.all(np.isfinite(h)) or np.any(h <= 0.0):
-        raise ValueError(f"half_extents: expected 3 finite positive lengths in m, got {h!r}")
+    h = np.ascontiguousarray(half_extents, dtype=np.float64)
     R = np.ascontiguousarray(R_TB, dtype=np.float64)
-    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
-        raise ValueError(f"R_TB: expected a finite (3, 3) rotation matrix, got shape {R.shape}")
-    if np.abs(R.T @ R - np.eye(3)).max() > 1e-9 or np.linalg.det(R) < 0.0:
-        raise ValueError("R_TB: expected a proper rotation (R^T R = I, det R = +1)")
-    p = np.asarray(p_T, dtype=np.float64)
-    if p.shape != (3,) or not np.all(np.isfinite(p)):
+    p = np.ascontiguousarray(p_T, dtype=np.float64)
+    if h.shape != (3,) or R.shape != (3, 3) or p.shape != (3,):
+        raise ValueError(
+            f"half_extents, R_TB, p_T: expected shapes (3,), (3, 3), (3,), got "
+            f"{h.shape}, {R.shape}, {p.shape}"
+        )
+    err = _box_input_error(h, R, p)
+    if err == 1:
+        raise ValueError(f"half_extents: expected 3 finite positive lengths in m, got {h!r}")
+    if err == 2:
+        raise ValueError("R_TB: expected a finite proper rotation (R^T R = I to 1e-9, det R = +1)")
+    if err == 3:
         raise ValueError(f"p_T: expected a finite (3,) position in m, got {p!r}")
     sd, n, wb, wt = box_polytope_kernel(
         h, R, p, poly.vertices, poly.normals, poly.offsets, poly.edges, INSIDE_TOL_REL * poly.scale
@@ -432,10 +446,42 @@ def box_vs_polyhedron(
     return float(sd), n, wb, wt
 
 
+@njit(cache=True)
+def _box_input_error(h, R, p):
+    """0 if valid; 1 bad half extents, 2 not a finite proper rotation, 3 bad position."""
+    for j in range(3):
+        if not (np.isfinite(h[j]) and h[j] > 0.0):
+            return 1
+        if not np.isfinite(p[j]):
+            return 3
+    for i in range(3):
+        for j in range(3):
+            if not np.isfinite(R[i, j]):
+                return 2
+            d = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j] - (1.0 if i == j else 0.0)
+            if abs(d) > 1e-9:
+                return 2
+    det = (
+        R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1])
+        - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+        + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0])
+    )
+    return 2 if det < 0.0 else 0
+
+
 def _as_points(x: ArrayLike, name: str) -> NDArray[np.float64]:
     a = np.ascontiguousarray(x, dtype=np.float64)
     if a.ndim != 2 or a.shape[1] != 3:
         raise ValueError(f"{name}: expected an array of shape (N, 3) in m, got shape {a.shape}")
-    if not np.all(np.isfinite(a)):
+    if not _all_finite(a):
         raise ValueError(f"{name}: expected finite coordinates, found NaN or inf")
     return a
+
+
+@njit(cache=True)
+def _all_finite(a):
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not np.isfinite(a[i, j]):
+                return False
+    return True

@@ -13,7 +13,11 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from sim.physics.contact.polyhedron import box_vertices, compile_polyhedron
-from sim.physics.contact.queries import broad_phase_spheres, sphere_vs_polyhedron
+from sim.physics.contact.queries import (
+    box_vs_polyhedron,
+    broad_phase_spheres,
+    sphere_vs_polyhedron,
+)
 
 
 def test_cube_compiles_to_six_faces_twelve_edges() -> None:
@@ -52,6 +56,16 @@ def test_bad_half_extents_and_radius_rejected() -> None:
         sphere_vs_polyhedron(np.zeros((1, 3)), -1.0, poly)
     with pytest.raises(ValueError, match="centers_T"):
         sphere_vs_polyhedron(np.zeros((1, 2)), 0.1, poly)
+    with pytest.raises(ValueError, match="centers_T"):
+        sphere_vs_polyhedron(np.array([[0.0, np.inf, 0.0]]), 0.1, poly)
+    with pytest.raises(ValueError, match="R_TB"):
+        box_vs_polyhedron([0.1] * 3, np.diag([1.0, 1.0, -1.0]), np.zeros(3), poly)
+    with pytest.raises(ValueError, match="R_TB"):
+        box_vs_polyhedron([0.1] * 3, 1.01 * np.eye(3), np.zeros(3), poly)
+    with pytest.raises(ValueError, match="half_extents"):
+        box_vs_polyhedron([0.1, 0.0, 0.1], np.eye(3), np.zeros(3), poly)
+    with pytest.raises(ValueError, match="p_T"):
+        box_vs_polyhedron([0.1] * 3, np.eye(3), [0.0, np.nan, 0.0], poly)
 
 
 def test_cube_closed_form_distances() -> None:
@@ -107,3 +121,22 @@ def test_signed_distance_is_consistent(pts: np.ndarray, q: np.ndarray) -> None:
             moved = q[i] - sd[i] * n[i]
             assert (poly.normals @ moved - poly.offsets).max() == pytest.approx(0.0, abs=tol)
             assert -sd[i] >= 0.0
+
+
+def test_box_broad_phase_never_culls_a_near_box() -> None:
+    """A culled box is farther than the reach (exact distance from box_vs_polyhedron)."""
+    from scipy.spatial.transform import Rotation
+
+    from sim.physics.contact.queries import box_may_touch_kernel
+
+    rng = np.random.default_rng(4)
+    poly = compile_polyhedron(box_vertices([0.575] * 3))
+    culled = 0
+    for _ in range(300):
+        half = rng.uniform(0.05, 0.2, 3)
+        p = rng.uniform(-2.5, 2.5, 3)
+        R = Rotation.random(random_state=int(rng.integers(1 << 31))).as_matrix()
+        if not box_may_touch_kernel(half, p, poly.sphere_center, poly.sphere_radius, 0.05):
+            culled += 1
+            assert box_vs_polyhedron(half, R, p, poly)[0] > 0.05
+    assert culled > 100
