@@ -39,7 +39,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from drivers.ccsds.values import canonical_type, int_range
 
@@ -50,6 +50,11 @@ PUS_TO_SEVERITY = {1: "INFO", 2: "WARNING", 3: "ERROR", 4: "FATAL"}
 
 def _type(value: Any) -> str:
     text = str(value).strip().lower()
+    if "|" in text:  # a union such as "bool | int | float": any one of them, by value
+        parts = [_type(part) for part in text.split("|")]
+        if any(p in EXTRA_TYPES or "|" in p for p in parts):
+            raise ValueError(f"type {value!r}: a union may hold only wire types")
+        return "|".join(dict.fromkeys(parts))
     if text in EXTRA_TYPES:
         return text
     return canonical_type(text)
@@ -77,7 +82,13 @@ class ArgDef(_Model):
     _check_type = field_validator("type", mode="before")(lambda cls, v: _type(v))
 
     def wire_type(self) -> str:
-        return "str" if self.type == "enum" else self.type
+        """The wire type (for a union: its first member; the value picks, see encode_args)."""
+        if self.type == "enum":
+            return "str"
+        return self.type.split("|")[0]
+
+    def alternatives(self) -> list[str]:
+        return self.type.split("|")
 
 
 class CommandDef(_Model):
@@ -104,6 +115,7 @@ class EventDef(_Model):
     id: int = Field(ge=0, lt=2**16)
     severity: str = "INFO"
     format: str = ""
+    fields: list[str] | None = None
     description: str = ""
 
     @field_validator("severity", mode="before")
@@ -149,10 +161,18 @@ def _section(raw: Mapping[str, Any], *names: str) -> list[dict[str, Any]]:
         if name in raw and raw[name] is not None:
             section = raw[name]
             if isinstance(section, Mapping):
-                return [{"name": k, **v} for k, v in section.items()]
+                if not all(isinstance(v, Mapping) for v in section.values()):
+                    raise ValueError(f"dictionary section {name!r}: entries must be objects")
+                return [
+                    {"name": str(k), **{str(a): b for a, b in v.items()}}
+                    for k, v in section.items()
+                ]
             if not isinstance(section, list):
                 raise ValueError(f"dictionary section {name!r} is {type(section).__name__}")
-            return [dict(item) for item in section]
+            bad = [i for i, item in enumerate(section) if not isinstance(item, Mapping)]
+            if bad:
+                raise ValueError(f"dictionary section {name!r}: entry {bad[0]} is not an object")
+            return [{str(k): v for k, v in item.items()} for item in section]
     return []
 
 
@@ -169,9 +189,11 @@ def _command_entry(entry: dict[str, Any]) -> dict[str, Any]:
     if "opcode" not in entry and "id" in entry:
         entry["opcode"] = entry["id"]
     args = entry.get("args") or entry.get("arguments") or []
+    if not isinstance(args, list) or not all(isinstance(a, Mapping) for a in args):
+        raise ValueError(f"command {entry.get('name')!r}: args must be a list of objects")
     fixed = []
     for arg in args:
-        arg = dict(arg)
+        arg = {str(k): v for k, v in arg.items()}
         arg.setdefault("min", arg.get("ge", arg.get("gt")))
         arg.setdefault("max", arg.get("le", arg.get("lt")))
         if "gt" in arg:
@@ -230,11 +252,28 @@ class Dictionary:
             raise ValueError(f"dictionary {source or ''}: expected a JSON object")
         if "dictionary" in raw and isinstance(raw["dictionary"], Mapping):
             raw = raw["dictionary"]
-        commands = [CommandDef(**_command_entry(e)) for e in _section(raw, "commands")]
-        telemetry = [ChannelDef(**_full_name(e)) for e in _section(raw, "telemetry", "channels")]
-        events = [EventDef(**_full_name(e)) for e in _section(raw, "events")]
-        params = [ParameterDef(**_param_entry(e)) for e in _section(raw, "parameters")]
-        return cls(commands, telemetry, events, params, source)
+        built: dict[str, list[Any]] = {}
+        for key, names, model, fix in (
+            ("commands", ("commands",), CommandDef, _command_entry),
+            ("telemetry", ("telemetry", "channels"), ChannelDef, _full_name),
+            ("events", ("events",), EventDef, _full_name),
+            ("parameters", ("parameters",), ParameterDef, _param_entry),
+        ):
+            items = []
+            for i, entry in enumerate(_section(raw, *names)):
+                try:
+                    items.append(model.model_validate(fix(entry)))
+                except ValidationError as error:
+                    first = error.errors()[0]
+                    loc = ".".join(str(x) for x in first["loc"])
+                    raise ValueError(
+                        f"dictionary {source}: {key}[{i}] ({entry.get('name', '?')!r}) "
+                        f"{loc}: {first['msg']}"
+                    ) from None
+            built[key] = items
+        return cls(
+            built["commands"], built["telemetry"], built["events"], built["parameters"], source
+        )
 
     @classmethod
     def load(cls, path: str | Path) -> Dictionary:
@@ -279,12 +318,11 @@ class Dictionary:
         out = []
         for arg in cmd.args:
             if arg.name in given:
-                value = _coerce(cmd.name, arg, given[arg.name])
+                out.append(_coerce_any(cmd.name, arg, given[arg.name]))
             elif not arg.required:
-                value = _coerce(cmd.name, arg, arg.default)
+                out.append(_coerce_any(cmd.name, arg, arg.default))
             else:
                 raise ValueError(f"{cmd.name}: argument {arg.name!r} is required")
-            out.append((arg.wire_type(), value))
         return cmd, out
 
     # ------------------------------------------------------------ telemetry
@@ -320,12 +358,17 @@ class Dictionary:
             return f"unknown.{event_id}", "", f"event {event_id} args {list(args)}"
         import string
 
-        fields: list[str] = []
-        for _, field_name, _, _ in string.Formatter().parse(ev.format):
-            if field_name:
-                root = field_name.split(".")[0].split("[")[0]
-                if root not in fields:
-                    fields.append(root)
+        fields: list[str] = list(ev.fields or [])
+        if not fields:
+            try:
+                parsed = list(string.Formatter().parse(ev.format))
+            except ValueError:
+                parsed = []
+            for _, field_name, _, _ in parsed:
+                if field_name:
+                    root = field_name.split(".")[0].split("[")[0]
+                    if root not in fields:
+                        fields.append(root)
         try:
             text = ev.format.format(**dict(zip(fields, args, strict=False)))
         except (KeyError, IndexError, ValueError, TypeError, AttributeError):
@@ -373,6 +416,46 @@ def _args_mapping(cmd: CommandDef, args: Mapping[str, Any] | Sequence[str]) -> d
             given[cmd.args[positional].name] = text
             positional += 1
     return given
+
+
+def _coerce_any(command: str, arg: ArgDef, value: Any) -> tuple[str, Any]:
+    """(wire type, value): for a union type, the first member the value fits, trying
+    bool, then integers, then floats, then str (so "3" is an integer, "3.5" a float)."""
+    alternatives = arg.alternatives()
+    if len(alternatives) == 1:
+        return arg.wire_type(), _coerce(command, arg, value)
+    order = sorted(
+        alternatives,
+        key=lambda t: (t != "bool", t[0] != "u" and t[0] != "i", t not in ("f32", "f64")),
+    )
+    if isinstance(value, bool) and "bool" in alternatives:
+        return "bool", value
+    errors = []
+    for t in order:
+        if (
+            t == "bool"
+            and not isinstance(value, bool)
+            and str(value).strip().lower() not in ("true", "false", "yes", "no", "on", "off")
+        ):
+            continue  # 0/1 are integers when the union has integers
+        if t != "bool" and isinstance(value, bool):
+            continue
+        if t[0] in "ui" and isinstance(value, float):
+            continue  # a Python float stays a float
+        if (
+            t in ("f32", "f64")
+            and isinstance(value, int)
+            and not isinstance(value, bool)
+            and any(a[0] in "ui" for a in alternatives)
+        ):
+            continue
+        try:
+            return t, _coerce(command, arg.model_copy(update={"type": t}), value)
+        except ValueError as error:
+            errors.append(str(error))
+    raise ValueError(
+        f"{command}: argument {arg.name!r} = {value!r}: expected one of {' | '.join(alternatives)}"
+    )
 
 
 def _coerce(command: str, arg: ArgDef, value: Any) -> Any:

@@ -155,6 +155,8 @@ def _describe(error: ValidationError, source: str) -> str:
 
 def parse_procedure(data: Mapping[str, Any], source: str = "procedure") -> Procedure:
     """Validate procedure data; ``ValueError`` naming step, field and value if bad."""
+    if not isinstance(data, Mapping):
+        raise ValueError(f"{source}: a procedure is a table, got {type(data).__name__}")
     try:
         return TypeAdapter(Procedure).validate_python(dict(data))
     except ValidationError as error:

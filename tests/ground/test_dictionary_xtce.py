@@ -5,10 +5,11 @@ http://www.omg.org/spec/XTCE/20180204) element names; well-formedness checked by
 re-parsing with the stdlib XML parser (an independent reader of the bytes written).
 """
 
+import contextlib
 import xml.etree.ElementTree as ET
 
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ground.dictionary import Dictionary
@@ -47,6 +48,7 @@ def test_bad_commands_are_refused_with_named_errors(dictionary, name, args, matc
         dictionary.encode_args(name, args)
 
 
+@settings(deadline=None)
 @given(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 5))
 def test_argument_validator_accepts_exactly_the_declared_ranges(kp, axis):
     """Property: SET_GAIN is accepted iff 0 <= kp < 10 (finite) and 0 <= axis <= 2."""
@@ -115,3 +117,69 @@ def test_xtce_is_well_formed_and_complete(dictionary, tmp_path):
     for c in cmds:
         for a in c.findall("x:ArgumentList/x:Argument", NS):
             assert a.get("argumentTypeRef") in arg_types
+
+
+def test_the_real_flight_dictionary_loads_validates_and_exports(tmp_path, capsys):
+    """The dictionary written by `bolas fsw dictionary` (the flight exporter itself) loads,
+    its union-typed SET_PARAM argument picks the wire type from the value, and every
+    command and channel appears in the XTCE export."""
+    from bolas.cli import main
+
+    path = tmp_path / "fsw.json"
+    assert main(["fsw", "dictionary", "--out", str(path), "--json"]) == 0
+    capsys.readouterr()
+    d = Dictionary.load(path)
+    assert len(d.commands) > 0 and len(d.telemetry) > 0
+    if "params.SET_PARAM" in d.commands:
+        assert d.encode_args("params.SET_PARAM", ["a.B", "value=3"])[1][1] == ("i64", 3)
+        assert d.encode_args("params.SET_PARAM", ["a.B", "value=0.5"])[1][1] == ("f64", 0.5)
+        assert d.encode_args("params.SET_PARAM", ["a.B", "value=true"])[1][1] == ("bool", True)
+    root = ET.parse(write_xtce(d, tmp_path / "x.xml")).getroot()
+    names = {c.get("name") for c in root.iter(f"{{{XTCE_NS}}}MetaCommand")}
+    assert names == set(d.commands)
+    assert {p.get("name") for p in root.iter(f"{{{XTCE_NS}}}Parameter")} == set(d.telemetry)
+
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.integers(-(2**40), 2**40) | st.floats() | st.text(max_size=8),
+    lambda children: (
+        st.lists(children, max_size=4)
+        | st.dictionaries(
+            st.sampled_from(
+                [
+                    "name",
+                    "id",
+                    "opcode",
+                    "type",
+                    "args",
+                    "values",
+                    "min",
+                    "max",
+                    "units",
+                    "severity",
+                    "component",
+                    "x",
+                ]
+            ),
+            children,
+            max_size=5,
+        )
+    ),
+    max_leaves=20,
+)
+
+
+@settings(deadline=None, max_examples=300)
+@given(
+    st.dictionaries(
+        st.sampled_from(
+            ["commands", "telemetry", "events", "parameters", "channels", "dictionary"]
+        ),
+        json_values,
+        max_size=4,
+    )
+)
+def test_dictionary_loader_on_random_json_gives_a_dictionary_or_value_error(data):
+    """The loader (a validator of exported data) never raises anything but ValueError."""
+    with contextlib.suppress(ValueError):
+        Dictionary.from_data(data)

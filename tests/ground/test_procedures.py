@@ -5,7 +5,11 @@ The fake module is a closed-form plant: after the ground's command reaches it, i
 battery voltage rises linearly (7.0 V + 0.1 V/s), so the expected wait end time is exact.
 """
 
+import contextlib
+
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from drivers.ccsds.auth import Accepted, TelecommandAcceptor
 from drivers.ccsds.framing import KissDeframer, encode_frame
@@ -194,3 +198,38 @@ def test_procedure_over_station_and_radio_link_end_to_end(dictionary):
     assert [op for _, op in executed] == [1537, 1281]
     assert acceptor.accepted == 3 and sum(acceptor.counters.values()) == 0
     assert station.archive.count("packets") + station.archive.missing_total() == src.packets_built
+
+
+@settings(deadline=None, max_examples=300)
+@given(
+    st.recursive(
+        st.none() | st.booleans() | st.floats() | st.integers() | st.text(max_size=6),
+        lambda c: (
+            st.lists(c, max_size=3)
+            | st.dictionaries(
+                st.sampled_from(
+                    [
+                        "name",
+                        "steps",
+                        "action",
+                        "module",
+                        "command",
+                        "op",
+                        "value",
+                        "timeout_s",
+                        "duration_s",
+                        "channel",
+                        "at_s",
+                        "args",
+                    ]
+                ),
+                c,
+                max_size=6,
+            )
+        ),
+        max_leaves=25,
+    )
+)
+def test_procedure_validator_on_random_data_gives_value_error_only(data):
+    with contextlib.suppress(ValueError):
+        parse_procedure(data)

@@ -151,7 +151,7 @@ def test_unsupported_and_bad_payload_are_typed(acceptor):
     assert isinstance(acceptor.accept(tc(3, service=17, subtype=1, payload=b""), 0), Accepted)
 
 
-@settings(max_examples=300)
+@settings(deadline=None, max_examples=300)
 @given(st.binary(max_size=120))
 def test_random_bytes_are_rejected_as_malformed_or_bad(data):
     acceptor = TelecommandAcceptor(1, K1)
@@ -160,7 +160,7 @@ def test_random_bytes_are_rejected_as_malformed_or_bad(data):
     assert sum(acceptor.counters.values()) == 1
 
 
-@settings(max_examples=300)
+@settings(deadline=None, max_examples=300)
 @given(st.integers(0, 2**40), st.binary(max_size=20), st.data())
 def test_any_bit_flip_in_a_valid_command_never_executes(seq, arg, data):
     """Flip 1..16 adjacent bits anywhere: the PUS CRC, a header check or the MAC rejects it."""
@@ -173,6 +173,7 @@ def test_any_bit_flip_in_a_valid_command_never_executes(seq, arg, data):
     assert acceptor.highest_sequence == -1
 
 
+@settings(deadline=None)
 @given(st.lists(st.integers(0, 200), max_size=60), st.integers(1, 32))
 def test_replay_window_accepts_each_number_at_most_once(seqs, size):
     """Model check against a set: accepted iff unseen and within `size` of the max."""

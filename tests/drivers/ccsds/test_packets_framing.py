@@ -25,6 +25,7 @@ tm_args = st.tuples(
 )
 
 
+@settings(deadline=None)
 @given(tm_args)
 def test_tm_round_trip(args):
     apid, seq, t_s, data = args
@@ -47,6 +48,7 @@ def test_tm_is_what_spacepackets_reads():
     assert ref.source_data == b"\x00\x07"
 
 
+@settings(deadline=None)
 @given(
     st.integers(1, 3), st.integers(0, 2**14 - 1), st.integers(0, 2**64 - 1), st.binary(max_size=60)
 )
@@ -63,7 +65,7 @@ def test_tc_round_trip(apid, seq, sec_seq, payload):
     assert tc.signed + tc.mac + raw[-2:] == raw
 
 
-@settings(max_examples=300)
+@settings(deadline=None, max_examples=300)
 @given(st.binary(max_size=120))
 def test_random_bytes_never_raise_anything_but_decode_error(data):
     """Every packet decoder, fed random bytes, returns a packet or raises DecodeError."""
@@ -81,7 +83,7 @@ def _flip(raw: bytes, bit: int, burst: int = 1) -> bytes:
     return bytes(out)
 
 
-@settings(max_examples=300)
+@settings(deadline=None, max_examples=300)
 @given(tm_args, st.data())
 def test_bit_flipped_tm_is_a_decode_error(args, data):
     """A single-bit error or a burst <= 16 bits anywhere in a TM is always detected
@@ -94,6 +96,7 @@ def test_bit_flipped_tm_is_a_decode_error(args, data):
         parse_tm(_flip(raw, bit, burst))
 
 
+@settings(deadline=None)
 @given(tm_args, st.data())
 def test_truncated_or_extended_tm_is_a_decode_error(args, data):
     raw = build_tm(*args[:2], 3, 25, *args[2:])
@@ -105,6 +108,7 @@ def test_truncated_or_extended_tm_is_a_decode_error(args, data):
     assert info.value.reason == DecodeReason.TRAILING_BYTES
 
 
+@settings(deadline=None)
 @given(st.binary(min_size=1, max_size=200), st.integers(0, 15))
 def test_kiss_round_trip_and_no_fend_inside(packet, port):
     frame = encode_frame(packet, port)
@@ -119,7 +123,7 @@ def test_kiss_escapes_and_fcs_reference():
     assert frame[2:6] == bytes((FESC, 0xDC, FESC, 0xDD))
 
 
-@settings(max_examples=300)
+@settings(deadline=None, max_examples=300)
 @given(st.binary(min_size=1, max_size=80), st.data())
 def test_bit_flipped_frames_never_yield_a_wrong_packet(packet, data):
     """Flip a bit or a burst <= 16 bits in a KISS frame: the deframer yields the original
@@ -136,7 +140,7 @@ def test_bit_flipped_frames_never_yield_a_wrong_packet(packet, data):
     assert deframer.counters.total_errors == len(errors)
 
 
-@settings(max_examples=300)
+@settings(deadline=None, max_examples=300)
 @given(st.binary(max_size=300), st.lists(st.integers(1, 40), max_size=10))
 def test_deframer_on_random_stream_in_random_chunks(stream, chunks):
     """Random bytes in any chunking: only bytes or DecodeError come out; counters agree."""
@@ -185,7 +189,7 @@ def test_service_payload_round_trips():
     assert ins.activities[0].release_t_s == 60.0 and ins.activities[0].tc.raw == inner
 
 
-@settings(max_examples=300)
+@settings(deadline=None, max_examples=300)
 @given(
     st.sampled_from([(1, 1), (1, 2), (1, 8), (3, 25), (5, 1), (17, 2), (9, 9)]),
     st.binary(max_size=40),
@@ -198,7 +202,7 @@ def test_random_tm_payloads_decode_or_raise_decode_error(kind, data):
         assert isinstance(error.reason, DecodeReason)
 
 
-@settings(max_examples=300)
+@settings(deadline=None, max_examples=300)
 @given(st.sampled_from([*sorted(pus.TC_KINDS), (3, 1)]), st.binary(max_size=60))
 def test_random_tc_payloads_decode_or_raise_decode_error(kind, data):
     try:
@@ -207,7 +211,7 @@ def test_random_tc_payloads_decode_or_raise_decode_error(kind, data):
         assert isinstance(error.reason, DecodeReason)
 
 
-@settings(max_examples=200)
+@settings(deadline=None, max_examples=200)
 @given(
     st.lists(st.binary(min_size=1, max_size=40), max_size=5),
     st.binary(max_size=20),

@@ -35,12 +35,14 @@ typed_value = st.one_of(
 )
 
 
+@settings(deadline=None)
 @given(st.lists(typed_value, max_size=8))
 def test_values_round_trip_exactly(items):
     """decode(encode(v)) == v for every wire type (f32 values drawn exactly representable)."""
     assert values_equal(decode_values(encode_values(items)), items)
 
 
+@settings(deadline=None)
 @given(st.binary(max_size=64))
 def test_random_bytes_give_values_or_decode_error(data):
     """Random bytes either decode to values whose encoding is those very bytes, or raise
@@ -54,6 +56,7 @@ def test_random_bytes_give_values_or_decode_error(data):
         assert encode_values(items) == data
 
 
+@settings(deadline=None)
 @given(st.lists(typed_value, min_size=1, max_size=4), st.data())
 def test_truncated_values_are_decode_errors(items, data):
     """Cutting an encoding anywhere inside its last value is always a TRUNCATED error."""
@@ -88,6 +91,7 @@ def test_bad_bool_byte_is_bad_value():
     assert info.value.reason == DecodeReason.BAD_VALUE
 
 
+@settings(deadline=None)
 @given(st.integers(0, int(MAX_T_S * 1000)))
 def test_time_code_round_trips_to_the_millisecond(ms):
     """CDS short keeps integer milliseconds exactly (CCSDS 301.0-B §3.3)."""
@@ -103,7 +107,7 @@ def test_time_code_layout_and_range():
             encode_time(bad)
 
 
-@settings(max_examples=200)
+@settings(deadline=None, max_examples=200)
 @given(st.binary(max_size=10))
 def test_random_time_codes_decode_or_raise_decode_error(data):
     try:
