@@ -166,3 +166,51 @@ def self_contact_candidates(
     out = np.empty((max(ns * (ns - 1) // 2, 1), 2), dtype=np.int64)
     k = self_contact_candidates_kernel(pos, seg, float(reach_m), out)
     return out[:k].copy()
+
+
+@njit(cache=True)
+def self_contact_forces_kernel(positions, velocities, segments, pairs, radius, prm, out_forces):
+    """Hertz + damping contact between tether capsules (radius m), explicit; no friction.
+
+    For each candidate pair (rows of ``pairs`` into ``segments``): closest points
+    cp = p0 + s (p1 - p0), cq = q0 + t (q1 - q0), distance d, overlap delta = 2 r - d. If
+    delta > 0, f = max(0, K delta^n + d_c delta_dot) along u = (cp - cq)/d, with delta_dot from
+    the velocities interpolated at the closest points. +f u goes to the p segment's nodes with
+    weights (1 - s, s), -f u to the q segment's with (1 - t, t). The forces sum to zero and,
+    being along cp - cq, have zero total moment: momentum is conserved exactly.
+    Adds into ``out_forces`` (N, 3) (the caller zeroes it); returns the number of contacts.
+    """
+    count = 0
+    two_r = 2.0 * radius
+    for k in range(pairs.shape[0]):
+        a0, a1 = segments[pairs[k, 0], 0], segments[pairs[k, 0], 1]
+        b0, b1 = segments[pairs[k, 1], 0], segments[pairs[k, 1], 1]
+        s, t, d2 = seg_closest_scalar(
+            positions[a0, 0], positions[a0, 1], positions[a0, 2],
+            positions[a1, 0], positions[a1, 1], positions[a1, 2],
+            positions[b0, 0], positions[b0, 1], positions[b0, 2],
+            positions[b1, 0], positions[b1, 1], positions[b1, 2],
+        )  # fmt: skip
+        if d2 >= two_r * two_r or d2 <= 0.0:
+            continue
+        d = np.sqrt(d2)
+        delta = two_r - d
+        ddot = 0.0
+        u = np.empty(3)
+        for j in range(3):
+            cp = positions[a0, j] + s * (positions[a1, j] - positions[a0, j])
+            cq = positions[b0, j] + t * (positions[b1, j] - positions[b0, j])
+            u[j] = (cp - cq) / d
+            vp = (1.0 - s) * velocities[a0, j] + s * velocities[a1, j]
+            vq = (1.0 - t) * velocities[b0, j] + t * velocities[b1, j]
+            ddot -= (vp - vq) * u[j]
+        f = prm.K * delta**prm.n + prm.d_c * ddot
+        if f <= 0.0:
+            continue
+        count += 1
+        for j in range(3):
+            out_forces[a0, j] += (1.0 - s) * f * u[j]
+            out_forces[a1, j] += s * f * u[j]
+            out_forces[b0, j] -= (1.0 - t) * f * u[j]
+            out_forces[b1, j] -= t * f * u[j]
+    return count

@@ -55,3 +55,34 @@ def test_self_contact_broad_phase_is_exact() -> None:
     close = {(int(a), int(b)) for a, b, dd in zip(i, j, d, strict=True) if dd < reach}
     assert close and close <= pairs
     assert len(pairs) < len(i)  # it culls
+
+
+def test_self_contact_forces_closed_form_and_conservation() -> None:
+    """Two crossing perpendicular segments overlapping by delta at their midpoints: each node
+    gets K delta^1.5 / 2 along the common normal (closed form); on random tangles the forces
+    sum to zero and have zero total moment (momentum conservation)."""
+    from sim.physics.contact.params import ContactParams
+    from sim.physics.contact.segments import self_contact_forces_kernel
+
+    prm = ContactParams(d_c=0.0)
+    r = 0.0005
+    gap = 0.0008  # axes 0.8 mm apart: overlap 0.2 mm
+    pos = np.array([[-0.05, 0, 0], [0.05, 0, 0], [0, -0.05, gap], [0, 0.05, gap]], float)
+    seg = np.array([[0, 1], [2, 3]])
+    f = np.zeros((4, 3))
+    k = self_contact_forces_kernel(pos, np.zeros((4, 3)), seg, np.array([[0, 1]]), r, prm, f)
+    assert k == 1
+    fz = prm.K * (2 * r - gap) ** 1.5 / 2
+    np.testing.assert_allclose(f, [[0, 0, -fz], [0, 0, -fz], [0, 0, fz], [0, 0, fz]], atol=1e-15)
+
+    rng = np.random.default_rng(8)
+    pos = np.cumsum(rng.normal(scale=0.002, size=(80, 3)), axis=0)
+    vel = rng.normal(size=(80, 3))
+    seg = np.stack([np.arange(79), np.arange(1, 80)], axis=1)
+    pairs = self_contact_candidates(pos, seg, 2 * r)
+    f = np.zeros((80, 3))
+    k = self_contact_forces_kernel(pos, vel, seg, pairs, r, ContactParams(), f)
+    assert k > 0
+    scale = np.abs(f).max()
+    np.testing.assert_allclose(f.sum(axis=0), 0.0, atol=1e-12 * scale)
+    np.testing.assert_allclose(np.cross(pos, f).sum(axis=0), 0.0, atol=1e-12 * scale)
