@@ -1,0 +1,720 @@
+"""Compiled (numba) kernels of the plant: forces, the tree solve, the three steppers.
+
+Everything here takes plain float64/int64 arrays (see ``sim.physics.model`` for what each
+array holds) and loops inside compiled code; ``run_steps`` advances many steps per call so
+the Python interpreter is off the hot path. ``sim.physics.reference`` holds the numpy
+reference implementations the tests compare against.
+
+Point set (P = N + M): tether nodes 0..N-1 (hub = node 0) then the M module centres of
+mass. ``parent[i] < i`` for every i ≥ 1 (a tree ordered root first), segment i joins
+``parent[i]`` to point i — for a module point, to its attachment point ``x + R(q) a_B``.
+
+Conventions: quaternions Hamilton, scalar last (x, y, z, w), ``q`` rotates body vectors
+into I. Body angular momentum ``L`` is kept in I about the body's own centre of mass and
+includes the wheels: ``ω_B = I⁻¹ (Rᵀ L - h_B)``. Target contact geometry is evaluated in
+the target frame T.
+
+Status codes returned by ``run_steps`` (guards, see ``sim.physics.guards``):
+0 ok, 1 non-finite state, 2 strain above the break strain, 3 penetration above bound.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from sim.physics.contact.forces import slip_speed_solve_kernel
+from sim.physics.contact.queries import point_polytope_kernel
+
+# flag indices (model.flags)
+F_ELASTIC, F_DAMPING, F_DRAG, F_CONTACT, F_FRICTION, F_MODCONTACT, F_THRUST = range(7)
+# contact parameter indices (model.cparams)
+C_KN, C_DN, C_KM, C_DM, C_EXP, C_MUS, C_MUD, C_VS, C_P, C_KT, C_MAXPEN = range(11)
+# methods
+SYMPLECTIC_EULER, IMPLICIT_EULER, RK4 = 0, 1, 2
+# target kinds
+TARGET_NONE, TARGET_KINEMATIC, TARGET_DYNAMIC = 0, 1, 2
+
+
+@njit(cache=True)
+def quat_to_R(q, R):
+    """R (3, 3) from q (x, y, z, w), written into ``R``."""
+    x, y, z, w = q[0], q[1], q[2], q[3]
+    R[0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    R[0, 1] = 2.0 * (x * y - z * w)
+    R[0, 2] = 2.0 * (x * z + y * w)
+    R[1, 0] = 2.0 * (x * y + z * w)
+    R[1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    R[1, 2] = 2.0 * (y * z - x * w)
+    R[2, 0] = 2.0 * (x * z - y * w)
+    R[2, 1] = 2.0 * (y * z + x * w)
+    R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+
+
+@njit(cache=True)
+def quat_integrate(q, w_B, h):
+    """q ← q ⊗ exp(w_B h / 2) (body-rate exponential map), renormalised. In place."""
+    wx, wy, wz = w_B[0] * h, w_B[1] * h, w_B[2] * h
+    th = math.sqrt(wx * wx + wy * wy + wz * wz)
+    if th < 1e-300:
+        return
+    s = math.sin(0.5 * th) / th
+    rx, ry, rz, rw = wx * s, wy * s, wz * s, math.cos(0.5 * th)
+    px, py, pz, pw = q[0], q[1], q[2], q[3]
+    q[0] = pw * rx + rw * px + (py * rz - pz * ry)
+    q[1] = pw * ry + rw * py + (pz * rx - px * rz)
+    q[2] = pw * rz + rw * pz + (px * ry - py * rx)
+    q[3] = pw * rw - (px * rx + py * ry + pz * rz)
+    n = math.sqrt(q[0] ** 2 + q[1] ** 2 + q[2] ** 2 + q[3] ** 2)
+    for a in range(4):
+        q[a] /= n
+
+
+@njit(cache=True)
+def body_rates(q, L, h, inertia, R, w_B, w_I):
+    """ω_B = I⁻¹ (Rᵀ L − h) and ω_I = R ω_B for one body; R filled from q."""
+    quat_to_R(q, R)
+    for a in range(3):
+        la = R[0, a] * L[0] + R[1, a] * L[1] + R[2, a] * L[2]
+        w_B[a] = (la - h[a]) / inertia[a]
+    for a in range(3):
+        w_I[a] = R[a, 0] * w_B[0] + R[a, 1] * w_B[1] + R[a, 2] * w_B[2]
+
+
+@njit(cache=True)
+def point_query(px, py, pz, normals, offsets, verts, edges, tol):
+    """Exact signed distance of a point to the convex polytope and the unit normal from
+    the polytope toward the point (``sim.physics.contact.queries.point_polytope_kernel``).
+
+    Returns (sd, nx, ny, nz): sd < 0 inside (−depth, least-depth face normal).
+    """
+    sd, nx, ny, nz, _, _, _, _ = point_polytope_kernel(
+        px, py, pz, verts, normals, offsets, edges, tol
+    )
+    return sd, nx, ny, nz
+
+
+@njit(cache=True)
+def support(nx, ny, nz, verts):
+    """h(n) = max_v n·v, the polytope's support function."""
+    best = -np.inf
+    for j in range(verts.shape[0]):
+        s = nx * verts[j, 0] + ny * verts[j, 1] + nz * verts[j, 2]
+        if s > best:
+            best = s
+    return best
+
+
+@njit(cache=True)
+def contact_depth(p_T, radius, normals, offsets, verts, edges, tol, n_e, in_contact, update):
+    """Penetration depth and normal (T frame) of a sphere, with a persistent normal.
+
+    Rule (keeps the normal consistent through a contact, SPEC.md §3.2): while the centre
+    is outside the polytope the exact closest-feature normal is used and remembered in
+    ``n_e``; once the centre is inside, the remembered normal is kept and the depth is
+    measured along it, ``δ = h(n_e) + r − n_e·p``, until the centre is outside again — so
+    a deep node is pushed back out the way it came, never through the far side.
+    Returns (δ, nx, ny, nz); δ ≤ 0 is no contact. ``update``: write ``n_e``/``in_contact``.
+    """
+    sd, nx, ny, nz = point_query(p_T[0], p_T[1], p_T[2], normals, offsets, verts, edges, tol)
+    if sd > 0.0:
+        if update:
+            n_e[0], n_e[1], n_e[2] = nx, ny, nz
+            in_contact[0] = 1 if sd < radius else 0
+        return radius - sd, nx, ny, nz
+    if in_contact[0] == 0 and update:
+        # centre inside with no remembered normal (started inside): take the exact one
+        n_e[0], n_e[1], n_e[2] = nx, ny, nz
+    if in_contact[0] == 0 and not update:
+        return radius - sd, nx, ny, nz
+    if update:
+        in_contact[0] = 1
+    ex, ey, ez = n_e[0], n_e[1], n_e[2]
+    depth = support(ex, ey, ez, verts) + radius - (ex * p_T[0] + ey * p_T[1] + ez * p_T[2])
+    return depth, ex, ey, ez
+
+
+@njit(cache=True)
+def _hertz(delta, K, expo):
+    return K * delta**expo if delta > 0.0 else 0.0
+
+
+@njit(cache=True)
+def anderson(s, mus, mud, vs, p, kt):
+    """Anderson friction coefficient φ(s) = (μd + (μs−μd) e^{−(s/vs)^p}) tanh(kt s), s ≥ 0."""
+    return (mud + (mus - mud) * math.exp(-((s / vs) ** p))) * math.tanh(kt * s)
+
+
+@njit(cache=True)
+def compute_forces(
+    x, v, q, L, hw, tr, tv, tq, tL,
+    mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
+    drag_factor, air_v, node_radius, tkind, t_inertia, normals, offsets, verts, edges, tol,
+    bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, explicit_contact_damping, update,
+    F, tau, FT, tauT, stats,
+):  # fmt: skip
+    """Forces on the points F (P, 3), torques on modules tau (M, 3) about their centres,
+    force and torque on the target (FT, tauT), all in I, at the given state.
+
+    Contact: Hertz elastic part always; damping (clamped f_N ≥ 0) and Anderson friction
+    only with ``explicit_contact_damping`` (RK4), else left to ``contact_implicit``.
+    ``stats``: [max strain, argmax segment, max penetration, argmax point, status point].
+    Returns a status code (0 ok, 2 strain above break, 3 penetration above bound).
+    """
+    P = x.shape[0]
+    M = q.shape[0]
+    N = P - M
+    F[:] = 0.0
+    tau[:] = 0.0
+    FT[:] = 0.0
+    tauT[:] = 0.0
+    status = 0
+    R = np.empty((3, 3))
+    w_B = np.empty(3)
+    w_I = np.empty(3)
+    A = np.empty((M, 3))  # attachment points, I
+    vA = np.empty((M, 3))
+    a_I = np.empty((M, 3))
+    for b in range(M):
+        body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+        for a in range(3):
+            a_I[b, a] = (
+                R[a, 0] * attach_B[b, 0] + R[a, 1] * attach_B[b, 1] + R[a, 2] * attach_B[b, 2]
+            )
+        A[b, 0] = x[N + b, 0] + a_I[b, 0]
+        A[b, 1] = x[N + b, 1] + a_I[b, 1]
+        A[b, 2] = x[N + b, 2] + a_I[b, 2]
+        vA[b, 0] = v[N + b, 0] + w_I[1] * a_I[b, 2] - w_I[2] * a_I[b, 1]
+        vA[b, 1] = v[N + b, 1] + w_I[2] * a_I[b, 0] - w_I[0] * a_I[b, 2]
+        vA[b, 2] = v[N + b, 2] + w_I[0] * a_I[b, 1] - w_I[1] * a_I[b, 0]
+        if flags[F_THRUST]:
+            for a in range(3):
+                F[N + b, a] += (
+                    R[a, 0] * thrust_B[b, 0] + R[a, 1] * thrust_B[b, 1] + R[a, 2] * thrust_B[b, 2]
+                )
+                tau[b, a] += (
+                    R[a, 0] * torque_B[b, 0] + R[a, 1] * torque_B[b, 1] + R[a, 2] * torque_B[b, 2]
+                )
+    # --- tether: pull-only Kelvin–Voigt segments (SPEC.md §3.1) and drag (§3.4)
+    use_damp = flags[F_DAMPING]
+    use_drag = flags[F_DRAG]
+    for i in range(1, P):
+        p = parent[i]
+        b = point_body[i]
+        if b >= 0:
+            cx, cy, cz = A[b, 0], A[b, 1], A[b, 2]
+            ux, uy, uz = vA[b, 0], vA[b, 1], vA[b, 2]
+        else:
+            cx, cy, cz = x[i, 0], x[i, 1], x[i, 2]
+            ux, uy, uz = v[i, 0], v[i, 1], v[i, 2]
+        rx, ry, rz = cx - x[p, 0], cy - x[p, 1], cz - x[p, 2]
+        ln = math.sqrt(rx * rx + ry * ry + rz * rz)
+        strain = (ln - l0[i]) / l0[i]
+        if strain > stats[0]:
+            stats[0] = strain
+            stats[1] = i
+        if ln > l0[i] and flags[F_ELASTIC]:
+            inv = 1.0 / ln
+            sx, sy, sz = rx * inv, ry * inv, rz * inv
+            T = kk[i] * (ln - l0[i])
+            if use_damp:
+                T += dd[i] * ((ux - v[p, 0]) * sx + (uy - v[p, 1]) * sy + (uz - v[p, 2]) * sz)
+            if T > 0.0:  # a rope cannot push (the damping term alone may not make it push)
+                fx, fy, fz = T * sx, T * sy, T * sz
+                F[p, 0] += fx
+                F[p, 1] += fy
+                F[p, 2] += fz
+                F[i, 0] -= fx
+                F[i, 1] -= fy
+                F[i, 2] -= fz
+                if b >= 0:
+                    tau[b, 0] -= a_I[b, 1] * fz - a_I[b, 2] * fy
+                    tau[b, 1] -= a_I[b, 2] * fx - a_I[b, 0] * fz
+                    tau[b, 2] -= a_I[b, 0] * fy - a_I[b, 1] * fx
+        if use_drag and ln > 0.0:
+            # node p and (if a node) i each carry the half-segment next to them
+            for end in range(2):
+                j = p if end == 0 else i
+                if end == 1 and b >= 0:
+                    continue
+                wx, wy, wz = v[j, 0] - air_v[0], v[j, 1] - air_v[1], v[j, 2] - air_v[2]
+                sp = math.sqrt(wx * wx + wy * wy + wz * wz)
+                # n = (w × r) × r = r (w·r) − w |r|²  (= −|r|² w_⊥: opposes the motion)
+                wr = wx * rx + wy * ry + wz * rz
+                c = drag_factor * sp / ln
+                F[j, 0] += c * (rx * wr - wx * ln * ln)
+                F[j, 1] += c * (ry * wr - wy * ln * ln)
+                F[j, 2] += c * (rz * wr - wz * ln * ln)
+    if strain_guard(stats):
+        status = 2
+    # --- contact with the target (SPEC.md §3.2, §3.3)
+    if tkind != TARGET_NONE and (flags[F_CONTACT] or flags[F_MODCONTACT]):
+        RT = np.empty((3, 3))
+        quat_to_R(tq, RT)
+        wT_B = np.empty(3)
+        wT_I = np.empty(3)
+        body_rates(tq, tL, np.zeros(3), t_inertia, RT, wT_B, wT_I)
+        pT = np.empty(3)
+        st = contact_points(
+            x, v, N, M, tr, tv, RT, wT_I, node_radius, normals, offsets, verts, edges, tol, bradius,
+            box_B, q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm,
+            explicit_contact_damping, update, F, tau, FT, tauT, stats, pT,
+        )  # fmt: skip
+        if st != 0:
+            status = st
+    return status
+
+
+@njit(cache=True)
+def strain_guard(stats):
+    return stats[0] > stats[5]
+
+
+@njit(cache=True)
+def _contact_force(
+    cx, cy, cz, ux, uy, uz, delta, nx, ny, nz, K, dc, cparams, flags, damped, out,
+):  # fmt: skip
+    """Contact force (I) on the body at world point c with relative velocity u: Hertz
+    elastic part, plus (``damped``) clamped damping and Anderson friction. Into ``out``."""
+    fn = K * delta ** cparams[C_EXP]
+    un = ux * nx + uy * ny + uz * nz
+    if damped:
+        fn = max(fn - dc * un, 0.0)
+    out[0] = fn * nx
+    out[1] = fn * ny
+    out[2] = fn * nz
+    if damped and flags[F_FRICTION]:
+        tx, ty, tz = ux - un * nx, uy - un * ny, uz - un * nz
+        s = math.sqrt(tx * tx + ty * ty + tz * tz)
+        if s > 0.0:
+            phi = anderson(
+                s, cparams[C_MUS], cparams[C_MUD], cparams[C_VS], cparams[C_P], cparams[C_KT]
+            )
+            out[0] -= fn * phi * tx / s
+            out[1] -= fn * phi * ty / s
+            out[2] -= fn * phi * tz / s
+
+
+@njit(cache=True)
+def contact_points(
+    x, v, N, M, tr, tv, RT, wT_I, radius, normals, offsets, verts, edges, tol, bradius, box_B,
+    q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, damped, update,
+    F, tau, FT, tauT, stats, pT,
+):  # fmt: skip
+    """Node spheres and module box corners against the target; forces into F/tau/FT/tauT.
+
+    Broad phase: a point farther than the target's bounding sphere (plus its radius and
+    the module half-diagonal) from the target centre skips the narrow phase.
+    The reaction on the target acts at the node centre / the module corner, so linear and
+    angular momentum of the whole system are conserved exactly by the force pair.
+    """
+    status = 0
+    f = np.empty(3)
+    lo = np.empty(3)
+    hi = np.empty(3)
+    for a in range(3):
+        lo[a] = verts[:, a].min()
+        hi[a] = verts[:, a].max()
+    for i in range(N):
+        if not flags[F_CONTACT]:
+            break
+        dx, dy, dz = x[i, 0] - tr[0], x[i, 1] - tr[1], x[i, 2] - tr[2]
+        if dx * dx + dy * dy + dz * dz > (bradius + radius) ** 2:
+            if update:
+                in_c[i] = 0
+            continue
+        far = False
+        for a in range(3):
+            pT[a] = RT[0, a] * dx + RT[1, a] * dy + RT[2, a] * dz
+            if pT[a] < lo[a] - radius or pT[a] > hi[a] + radius:
+                far = True
+        if far:  # outside the target's bounding box grown by the radius: no contact
+            if update:
+                in_c[i] = 0
+            continue
+        delta, nx, ny, nz = contact_depth(
+            pT, radius, normals, offsets, verts, edges, tol, n_e[i], in_c[i : i + 1], update
+        )
+        if delta <= 0.0:
+            continue
+        if delta > stats[2]:
+            stats[2] = delta
+            stats[3] = i
+            if delta > cparams[C_MAXPEN]:
+                status = 3
+                stats[4] = i
+        mx = RT[0, 0] * nx + RT[0, 1] * ny + RT[0, 2] * nz
+        my = RT[1, 0] * nx + RT[1, 1] * ny + RT[1, 2] * nz
+        mz = RT[2, 0] * nx + RT[2, 1] * ny + RT[2, 2] * nz
+        ux = v[i, 0] - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
+        uy = v[i, 1] - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
+        uz = v[i, 2] - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
+        _contact_force(
+            x[i, 0], x[i, 1], x[i, 2], ux, uy, uz, delta, mx, my, mz,
+            cparams[C_KN], cparams[C_DN], cparams, flags, damped, f,
+        )  # fmt: skip
+        for a in range(3):
+            F[i, a] += f[a]
+            FT[a] -= f[a]
+        tauT[0] -= dy * f[2] - dz * f[1]
+        tauT[1] -= dz * f[0] - dx * f[2]
+        tauT[2] -= dx * f[1] - dy * f[0]
+    if flags[F_MODCONTACT]:
+        R = np.empty((3, 3))
+        w_B = np.empty(3)
+        w_I = np.empty(3)
+        half_diag = 0.0
+        for j in range(box_B.shape[0]):
+            half_diag = max(
+                half_diag, math.sqrt(box_B[j, 0] ** 2 + box_B[j, 1] ** 2 + box_B[j, 2] ** 2)
+            )
+        for b in range(M):
+            i = N + b
+            dx0, dy0, dz0 = x[i, 0] - tr[0], x[i, 1] - tr[1], x[i, 2] - tr[2]
+            if dx0 * dx0 + dy0 * dy0 + dz0 * dz0 > (bradius + half_diag) ** 2:
+                if update:
+                    in_cm[b, :] = 0
+                continue
+            body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+            for j in range(box_B.shape[0]):
+                ox = R[0, 0] * box_B[j, 0] + R[0, 1] * box_B[j, 1] + R[0, 2] * box_B[j, 2]
+                oy = R[1, 0] * box_B[j, 0] + R[1, 1] * box_B[j, 1] + R[1, 2] * box_B[j, 2]
+                oz = R[2, 0] * box_B[j, 0] + R[2, 1] * box_B[j, 1] + R[2, 2] * box_B[j, 2]
+                dx, dy, dz = dx0 + ox, dy0 + oy, dz0 + oz
+                far = False
+                for a in range(3):
+                    pT[a] = RT[0, a] * dx + RT[1, a] * dy + RT[2, a] * dz
+                    if pT[a] < lo[a] or pT[a] > hi[a]:
+                        far = True
+                if far:
+                    if update:
+                        in_cm[b, j] = 0
+                    continue
+                delta, nx, ny, nz = contact_depth(
+                    pT, 0.0, normals, offsets, verts, edges, tol, n_em[b, j], in_cm[b, j : j + 1],
+                    update,
+                )  # fmt: skip
+                if delta <= 0.0:
+                    continue
+                if delta > stats[2]:
+                    stats[2] = delta
+                    stats[3] = i
+                    if delta > cparams[C_MAXPEN]:
+                        status = 3
+                        stats[4] = i
+                mx = RT[0, 0] * nx + RT[0, 1] * ny + RT[0, 2] * nz
+                my = RT[1, 0] * nx + RT[1, 1] * ny + RT[1, 2] * nz
+                mz = RT[2, 0] * nx + RT[2, 1] * ny + RT[2, 2] * nz
+                # corner velocity relative to the target's material point there
+                ux = v[i, 0] + w_I[1] * oz - w_I[2] * oy - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
+                uy = v[i, 1] + w_I[2] * ox - w_I[0] * oz - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
+                uz = v[i, 2] + w_I[0] * oy - w_I[1] * ox - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
+                _contact_force(
+                    dx, dy, dz, ux, uy, uz, delta, mx, my, mz,
+                    cparams[C_KM], cparams[C_DM], cparams, flags, damped, f,
+                )  # fmt: skip
+                for a in range(3):
+                    F[i, a] += f[a]
+                    FT[a] -= f[a]
+                tau[b, 0] += oy * f[2] - oz * f[1]
+                tau[b, 1] += oz * f[0] - ox * f[2]
+                tau[b, 2] += ox * f[1] - oy * f[0]
+                tauT[0] -= dy * f[2] - dz * f[1]
+                tauT[1] -= dz * f[0] - dx * f[2]
+                tauT[2] -= dx * f[1] - dy * f[0]
+    return status
+
+
+@njit(cache=True)
+def _inv_mass_along(m, R, inertia, ox, oy, oz, ux, uy, uz):
+    """1/m_eff of a rigid body at lever o (I) along unit u: 1/m + (o×u)·I_I⁻¹(o×u)."""
+    cx, cy, cz = oy * uz - oz * uy, oz * ux - ox * uz, ox * uy - oy * ux
+    s = 0.0
+    for a in range(3):
+        ca = R[0, a] * cx + R[1, a] * cy + R[2, a] * cz
+        s += ca * ca / inertia[a]
+    return 1.0 / m + s
+
+
+@njit(cache=True)
+def contact_implicit(
+    h, x, v, q, L, hw, tr, tv, tq, tL, mass, inertia_B, N, M, tkind, t_mass, t_inertia,
+    radius, normals, offsets, verts, edges, tol, bradius, box_B, cparams, flags, n_e, in_c,
+    n_em, in_cm, prm_n, prm_m, v_prev,
+):  # fmt: skip
+    """IMEX contact step: contact damping and friction implicit, point by point.
+
+    For each contact (node or module corner) with normal n and effective mass m (node
+    mass; for a module corner the rigid-body effective mass along each direction), given
+    the predicted relative velocity u* (already holding the explicit Hertz force):
+      normal:     u_n' = u_n* / (1 + h d_c / m), unless that makes f_N = f_el − d_c u_n' < 0,
+                  then f_N = 0 (u_n' = u_n* − h f_el / m): the contact never pulls;
+      tangential: slip s' solves s' + (h f_N / m) φ(s') = |u_t*| (Anderson φ), along u_t*.
+    The target is frozen within the update; the impulse −J goes to a dynamic target at the
+    contact point, so momentum is conserved exactly.
+    """
+    if tkind == TARGET_NONE:
+        return
+    RT = np.empty((3, 3))
+    wT_B = np.empty(3)
+    wT_I = np.empty(3)
+    body_rates(tq, tL, np.zeros(3), t_inertia, RT, wT_B, wT_I)
+    pT = np.empty(3)
+    J = np.zeros(3)
+    JT = np.zeros(3)
+    tauJ = np.zeros(3)
+    expo = cparams[C_EXP]
+    fric = flags[F_FRICTION]
+    if flags[F_CONTACT]:
+        Kn, dn = cparams[C_KN], cparams[C_DN]
+        for i in range(N):
+            if in_c[i] == 0:
+                continue
+            dx, dy, dz = x[i, 0] - tr[0], x[i, 1] - tr[1], x[i, 2] - tr[2]
+            for a in range(3):
+                pT[a] = RT[0, a] * dx + RT[1, a] * dy + RT[2, a] * dz
+            delta, nx, ny, nz = contact_depth(
+                pT, radius, normals, offsets, verts, edges, tol, n_e[i], in_c[i : i + 1], False
+            )
+            if delta <= 0.0:
+                continue
+            mx = RT[0, 0] * nx + RT[0, 1] * ny + RT[0, 2] * nz
+            my = RT[1, 0] * nx + RT[1, 1] * ny + RT[1, 2] * nz
+            mz = RT[2, 0] * nx + RT[2, 1] * ny + RT[2, 2] * nz
+            ux = v[i, 0] - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
+            uy = v[i, 1] - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
+            uz = v[i, 2] - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
+            m = mass[i]
+            wx = v_prev[i, 0] - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
+            wy = v_prev[i, 1] - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
+            wz = v_prev[i, 2] - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
+            _implicit_point(
+                h, m, m, ux, uy, uz, wx, wy, wz, mx, my, mz, Kn * delta**expo, dn, fric, prm_n, J
+            )
+            for a in range(3):
+                v[i, a] += J[a] / m
+                JT[a] -= J[a]
+            tauJ[0] -= dy * J[2] - dz * J[1]
+            tauJ[1] -= dz * J[0] - dx * J[2]
+            tauJ[2] -= dx * J[1] - dy * J[0]
+    if flags[F_MODCONTACT]:
+        Km, dm = cparams[C_KM], cparams[C_DM]
+        R = np.empty((3, 3))
+        w_B = np.empty(3)
+        w_I = np.empty(3)
+        for b in range(M):
+            i = N + b
+            for j in range(box_B.shape[0]):
+                if in_cm[b, j] == 0:
+                    continue
+                body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+                ox = R[0, 0] * box_B[j, 0] + R[0, 1] * box_B[j, 1] + R[0, 2] * box_B[j, 2]
+                oy = R[1, 0] * box_B[j, 0] + R[1, 1] * box_B[j, 1] + R[1, 2] * box_B[j, 2]
+                oz = R[2, 0] * box_B[j, 0] + R[2, 1] * box_B[j, 1] + R[2, 2] * box_B[j, 2]
+                dx, dy, dz = x[i, 0] - tr[0] + ox, x[i, 1] - tr[1] + oy, x[i, 2] - tr[2] + oz
+                for a in range(3):
+                    pT[a] = RT[0, a] * dx + RT[1, a] * dy + RT[2, a] * dz
+                delta, nx, ny, nz = contact_depth(
+                    pT,
+                    0.0,
+                    normals,
+                    offsets,
+                    verts,
+                    edges,
+                    tol,
+                    n_em[b, j],
+                    in_cm[b, j : j + 1],
+                    False,
+                )
+                if delta <= 0.0:
+                    continue
+                mx = RT[0, 0] * nx + RT[0, 1] * ny + RT[0, 2] * nz
+                my = RT[1, 0] * nx + RT[1, 1] * ny + RT[1, 2] * nz
+                mz = RT[2, 0] * nx + RT[2, 1] * ny + RT[2, 2] * nz
+                ux = v[i, 0] + w_I[1] * oz - w_I[2] * oy - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
+                uy = v[i, 1] + w_I[2] * ox - w_I[0] * oz - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
+                uz = v[i, 2] + w_I[0] * oy - w_I[1] * ox - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
+                un = ux * mx + uy * my + uz * mz
+                tx, ty, tz = ux - un * mx, uy - un * my, uz - un * mz
+                st = math.sqrt(tx * tx + ty * ty + tz * tz)
+                m_n = 1.0 / _inv_mass_along(mass[i], R, inertia_B[b], ox, oy, oz, mx, my, mz)
+                m_t = m_n
+                if st > 0.0:
+                    m_t = 1.0 / _inv_mass_along(
+                        mass[i], R, inertia_B[b], ox, oy, oz, tx / st, ty / st, tz / st
+                    )
+                wx = ux + v_prev[i, 0] - v[i, 0]
+                wy = uy + v_prev[i, 1] - v[i, 1]
+                wz = uz + v_prev[i, 2] - v[i, 2]
+                _implicit_point(
+                    h, m_n, m_t, ux, uy, uz, wx, wy, wz, mx, my, mz, Km * delta**expo, dm, fric,
+                    prm_m, J,
+                )  # fmt: skip
+                for a in range(3):
+                    v[i, a] += J[a] / mass[i]
+                    JT[a] -= J[a]
+                L[b, 0] += oy * J[2] - oz * J[1]
+                L[b, 1] += oz * J[0] - ox * J[2]
+                L[b, 2] += ox * J[1] - oy * J[0]
+                tauJ[0] -= dy * J[2] - dz * J[1]
+                tauJ[1] -= dz * J[0] - dx * J[2]
+                tauJ[2] -= dx * J[1] - dy * J[0]
+    if tkind == TARGET_DYNAMIC:
+        for a in range(3):
+            tv[a] += JT[a] / t_mass
+            tL[a] += tauJ[a]
+
+
+@njit(cache=True)
+def _implicit_point(h, m_n, m_t, ux, uy, uz, wx, wy, wz, nx, ny, nz, f_el, dc, fric, prm, J):
+    """Impulse J (I) of the implicit damping + friction update of one contact point.
+
+    u: predicted relative velocity (holding the explicit Hertz force); w: the relative
+    velocity at the start of the step (selects the friction root: a sticking point stays
+    stuck, ``sim.physics.contact.forces.slip_speed_solve_kernel``).
+    """
+    un = ux * nx + uy * ny + uz * nz
+    un_new = un / (1.0 + h * dc / m_n)
+    fN = f_el - dc * un_new
+    if fN < 0.0:
+        un_new = un - h * f_el / m_n
+        fN = 0.0
+    jn = m_n * (un_new - un)
+    J[0], J[1], J[2] = jn * nx, jn * ny, jn * nz
+    if fric and fN > 0.0:
+        tx, ty, tz = ux - un * nx, uy - un * ny, uz - un * nz
+        s0 = math.sqrt(tx * tx + ty * ty + tz * tz)
+        if s0 > 0.0:
+            wn = wx * nx + wy * ny + wz * nz
+            s_prev = math.sqrt((wx - wn * nx) ** 2 + (wy - wn * ny) ** 2 + (wz - wn * nz) ** 2)
+            s = slip_speed_solve_kernel(s0, h * fN / m_t, s_prev, prm)
+            jt = m_t * (s - s0) / s0
+            J[0] += jt * tx
+            J[1] += jt * ty
+            J[2] += jt * tz
+
+
+@njit(cache=True, fastmath=True)
+def tree_solve(h, x, v, q, L, hw, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B,
+               flags, F, dv, Dm, rhs, Bm):  # fmt: skip
+    """Linearly implicit backward Euler velocity increment on the tether tree.
+
+    Solves (M + h D + h² K) Δv = h F − h² K v exactly, where K and D are the tether's
+    stiffness and damping Jacobians (3 × 3 blocks per taut segment, the geometric term
+    included; zero when slack) — the matrix of a tree, so eliminating leaves first
+    (parent[i] < i) has no fill-in: O(P) work with 3 × 3 blocks. Module rotation and the
+    attachment lever are explicit. Result in ``dv`` (P, 3); Dm, rhs, Bm are workspaces.
+    """
+    P = x.shape[0]
+    M = q.shape[0]
+    N = P - M
+    R = np.empty((3, 3))
+    w_B = np.empty(3)
+    w_I = np.empty(3)
+    sv = np.empty(3)
+    duv = np.empty(3)
+    kvv = np.empty(3)
+    for i in range(P):
+        for a in range(3):
+            for c in range(3):
+                Dm[i, a, c] = mass[i] if a == c else 0.0
+            rhs[i, a] = h * F[i, a]
+    for i in range(1, P):
+        p = parent[i]
+        b = point_body[i]
+        cx, cy, cz = x[i, 0], x[i, 1], x[i, 2]
+        ux, uy, uz = v[i, 0], v[i, 1], v[i, 2]
+        if b >= 0:
+            body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+            ax = R[0, 0] * attach_B[b, 0] + R[0, 1] * attach_B[b, 1] + R[0, 2] * attach_B[b, 2]
+            ay = R[1, 0] * attach_B[b, 0] + R[1, 1] * attach_B[b, 1] + R[1, 2] * attach_B[b, 2]
+            az = R[2, 0] * attach_B[b, 0] + R[2, 1] * attach_B[b, 1] + R[2, 2] * attach_B[b, 2]
+            cx, cy, cz = cx + ax, cy + ay, cz + az
+            ux += w_I[1] * az - w_I[2] * ay
+            uy += w_I[2] * ax - w_I[0] * az
+            uz += w_I[0] * ay - w_I[1] * ax
+        r0, r1, r2 = cx - x[p, 0], cy - x[p, 1], cz - x[p, 2]
+        ln = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        for a in range(3):
+            for c in range(3):
+                Bm[i, a, c] = 0.0
+        if not (ln > l0[i] and flags[F_ELASTIC]):
+            continue
+        s = sv
+        s[0], s[1], s[2] = r0 / ln, r1 / ln, r2 / ln
+        T = kk[i] * (ln - l0[i])
+        du = duv
+        du[0], du[1], du[2] = ux - v[p, 0], uy - v[p, 1], uz - v[p, 2]
+        d_on = flags[F_DAMPING]
+        if d_on:
+            T += dd[i] * (du[0] * s[0] + du[1] * s[1] + du[2] * s[2])
+        if T <= 0.0:
+            continue
+        g = kk[i] * (1.0 - l0[i] / ln)  # geometric (transverse) stiffness T_el / l
+        kd = kk[i] - g + (h * dd[i] if d_on else 0.0) / h
+        # block B = h D + h² K = h² (g I + (k − g) s sᵀ) + h d s sᵀ
+        kv = kvv
+        for a in range(3):
+            for c in range(3):
+                val = h * h * (kd * s[a] * s[c] + (g if a == c else 0.0))
+                Bm[i, a, c] = val
+            kv[a] = (kk[i] - g) * s[a] * (du[0] * s[0] + du[1] * s[1] + du[2] * s[2]) + g * du[a]
+        for a in range(3):
+            rhs[i, a] -= h * h * kv[a]
+            rhs[p, a] += h * h * kv[a]
+            for c in range(3):
+                Dm[i, a, c] += Bm[i, a, c]
+                Dm[p, a, c] += Bm[i, a, c]
+    # eliminate leaves first: D_p ← D_p − B D_i⁻¹ B,  r_p ← r_p + B D_i⁻¹ r_i
+    Inv = np.empty((P, 3, 3))
+    BI = np.empty((3, 3))
+    for i in range(P - 1, 0, -1):
+        _inv3(Dm[i], Inv[i])
+        p = parent[i]
+        for a in range(3):
+            for c in range(3):
+                BI[a, c] = (
+                    Bm[i, a, 0] * Inv[i, 0, c]
+                    + Bm[i, a, 1] * Inv[i, 1, c]
+                    + Bm[i, a, 2] * Inv[i, 2, c]
+                )
+        for a in range(3):
+            rhs[p, a] += BI[a, 0] * rhs[i, 0] + BI[a, 1] * rhs[i, 1] + BI[a, 2] * rhs[i, 2]
+            for c in range(3):
+                Dm[p, a, c] -= (
+                    BI[a, 0] * Bm[i, 0, c] + BI[a, 1] * Bm[i, 1, c] + BI[a, 2] * Bm[i, 2, c]
+                )
+    _inv3(Dm[0], Inv[0])
+    for a in range(3):
+        dv[0, a] = Inv[0, a, 0] * rhs[0, 0] + Inv[0, a, 1] * rhs[0, 1] + Inv[0, a, 2] * rhs[0, 2]
+    for i in range(1, P):
+        p = parent[i]
+        t0 = rhs[i, 0] + Bm[i, 0, 0] * dv[p, 0] + Bm[i, 0, 1] * dv[p, 1] + Bm[i, 0, 2] * dv[p, 2]
+        t1 = rhs[i, 1] + Bm[i, 1, 0] * dv[p, 0] + Bm[i, 1, 1] * dv[p, 1] + Bm[i, 1, 2] * dv[p, 2]
+        t2 = rhs[i, 2] + Bm[i, 2, 0] * dv[p, 0] + Bm[i, 2, 1] * dv[p, 1] + Bm[i, 2, 2] * dv[p, 2]
+        for a in range(3):
+            dv[i, a] = Inv[i, a, 0] * t0 + Inv[i, a, 1] * t1 + Inv[i, a, 2] * t2
+    _ = N
+
+
+@njit(cache=True, fastmath=True)
+def _inv3(A, out):
+    a, b, c = A[0, 0], A[0, 1], A[0, 2]
+    d, e, f = A[1, 0], A[1, 1], A[1, 2]
+    g, hh, k = A[2, 0], A[2, 1], A[2, 2]
+    c00 = e * k - f * hh
+    c01 = -(d * k - f * g)
+    c02 = d * hh - e * g
+    det = a * c00 + b * c01 + c * c02
+    inv = 1.0 / det
+    out[0, 0] = c00 * inv
+    out[1, 0] = c01 * inv
+    out[2, 0] = c02 * inv
+    out[0, 1] = -(b * k - c * hh) * inv
+    out[1, 1] = (a * k - c * g) * inv
+    out[2, 1] = -(a * hh - b * g) * inv
+    out[0, 2] = (b * f - c * e) * inv
+    out[1, 2] = -(a * f - c * d) * inv
+    out[2, 2] = (a * e - b * d) * inv

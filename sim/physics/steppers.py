@@ -1,0 +1,380 @@
+"""Compiled time steppers: symplectic Euler (IMEX), linearly implicit Euler on the tree, RK4.
+
+``run_steps`` advances ``nsteps`` steps of one method inside compiled code and returns
+a status code (see ``sim.physics.kernels``) and the number of steps completed.
+
+* ``SYMPLECTIC_EULER`` (IMEX). Velocities first from the explicit forces (tether, drag,
+  thrust, Hertz elastic contact), then contact damping and friction implicitly point by
+  point (``contact_implicit``), then positions and attitudes from the new velocities.
+  Order 1 (2 for the conservative, contact-free part: it is symplectic, so energy
+  errors stay bounded, O(h), without drift); stable for h ω ≤ 2(√(1+ζ²) − ζ) on the
+  highest tether mode (ω, modal damping ratio ζ).
+* ``IMPLICIT_EULER``: linearly implicit backward Euler — one Newton step per time step of
+  (M + h D + h² K) Δv = h F − h² K v on the tether tree (exact O(P) elimination), then
+  the same implicit contact update, then x ← x + h v'. Order 1; A-stable (L-stable) for
+  the tether's linearised modes (it damps the unresolved high modes), so its step is
+  bounded by the explicit Hertz contact stiffness and accuracy, not by the tether.
+* ``RK4``: classical explicit Runge–Kutta on everything, contact damping and friction
+  explicit (the reference for smooth, contact-free scenes). Order 4; stable for |h λ|
+  inside RK4's region (≈ 2.83 on the imaginary axis).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from sim.physics.kernels import (
+    F_CONTACT,
+    F_MODCONTACT,
+    IMPLICIT_EULER,
+    RK4,
+    TARGET_DYNAMIC,
+    TARGET_NONE,
+    body_rates,
+    compute_forces,
+    contact_depth,
+    contact_implicit,
+    quat_integrate,
+    quat_to_R,
+    tree_solve,
+)
+
+
+@njit(cache=True)
+def _advance_positions(h, x, v, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia):
+    P = x.shape[0]
+    M = q.shape[0]
+    for i in range(P):
+        for a in range(3):
+            x[i, a] += h * v[i, a]
+    R = np.empty((3, 3))
+    w_B = np.empty(3)
+    w_I = np.empty(3)
+    for b in range(M):
+        body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+        quat_integrate(q[b], w_B, h)
+    if tkind != TARGET_NONE:
+        for a in range(3):
+            tr[a] += h * tv[a]
+        body_rates(tq, tL, np.zeros(3), t_inertia, R, w_B, w_I)
+        quat_integrate(tq, w_B, h)
+
+
+@njit(cache=True)
+def _finite_check(x, v, stats):
+    for i in range(x.shape[0]):
+        for a in range(3):
+            if not (math.isfinite(x[i, a]) and math.isfinite(v[i, a])):
+                stats[4] = i
+                return 1
+    return 0
+
+
+@njit(cache=True)
+def _qdot(q, w_B, out):
+    """out = ½ q ⊗ (w_B, 0)."""
+    px, py, pz, pw = q[0], q[1], q[2], q[3]
+    rx, ry, rz = w_B[0], w_B[1], w_B[2]
+    out[0] = 0.5 * (pw * rx + (py * rz - pz * ry))
+    out[1] = 0.5 * (pw * ry + (pz * rx - px * rz))
+    out[2] = 0.5 * (pw * rz + (px * ry - py * rx))
+    out[3] = 0.5 * (-(px * rx + py * ry + pz * rz))
+
+
+@njit(cache=True)
+def run_steps(
+    method, nsteps, h,
+    mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B, wheel_tq_B,
+    drag_factor, air_v, node_radius, tkind, t_mass, t_inertia, normals, offsets, verts, edges, tol,
+    bradius, box_B, cparams, flags, prm_n, prm_m,
+    x, v, q, L, hw, tr, tv, tq, tL, n_e, in_c, n_em, in_cm, stats,
+):  # fmt: skip
+    """Advance the state arrays in place by ``nsteps`` steps of size ``h`` (s).
+
+    Returns (status, steps_done); on a non-zero status the state is the one at the
+    failing step and ``stats[4]`` names the point.
+    """
+    P = x.shape[0]
+    M = q.shape[0]
+    F = np.zeros((P, 3))
+    tau = np.zeros((M, 3))
+    FT = np.zeros(3)
+    tauT = np.zeros(3)
+    dv = np.zeros((P, 3))
+    Dm = np.zeros((P, 3, 3))
+    rhs = np.zeros((P, 3))
+    Bm = np.zeros((P, 3, 3))
+    v_prev = np.zeros((P, 3))
+    dynamic = tkind == TARGET_DYNAMIC
+    use_contact = tkind != TARGET_NONE and (flags[F_CONTACT] or flags[F_MODCONTACT])
+    if method == RK4:
+        return _run_rk4(
+            nsteps, h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B,
+            torque_B, wheel_tq_B, drag_factor, air_v, node_radius, tkind, t_mass, t_inertia,
+            normals, offsets, verts, edges, tol, bradius, box_B, cparams, flags,
+            x, v, q, L, hw, tr, tv, tq, tL, n_e, in_c, n_em, in_cm, stats,
+        )  # fmt: skip
+    for step in range(nsteps):
+        if use_contact:
+            v_prev[:] = v
+        st = compute_forces(
+            x, v, q, L, hw, tr, tv, tq, tL,
+            mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
+            drag_factor, air_v, node_radius, tkind, t_inertia, normals, offsets, verts, edges, tol,
+            bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, False, True,
+            F, tau, FT, tauT, stats,
+        )  # fmt: skip
+        if st != 0:
+            if st == 2:
+                stats[4] = stats[1]
+            return st, step
+        if method == IMPLICIT_EULER:
+            tree_solve(
+                h, x, v, q, L, hw, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B,
+                flags, F, dv, Dm, rhs, Bm,
+            )  # fmt: skip
+            for i in range(P):
+                for a in range(3):
+                    v[i, a] += dv[i, a]
+        else:
+            for i in range(P):
+                im = h / mass[i]
+                for a in range(3):
+                    v[i, a] += im * F[i, a]
+        for b in range(M):
+            for a in range(3):
+                L[b, a] += h * tau[b, a]
+                hw[b, a] += h * wheel_tq_B[b, a]
+        if dynamic:
+            for a in range(3):
+                tv[a] += h * FT[a] / t_mass
+                tL[a] += h * tauT[a]
+        if use_contact:
+            contact_implicit(
+                h, x, v, q, L, hw, tr, tv, tq, tL, mass, inertia_B, P - M, M, tkind, t_mass,
+                t_inertia, node_radius, normals, offsets, verts, edges, tol, bradius, box_B,
+                cparams, flags, n_e, in_c, n_em, in_cm, prm_n, prm_m, v_prev,
+            )  # fmt: skip
+        _advance_positions(h, x, v, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia)
+        if _finite_check(x, v, stats):
+            return 1, step + 1
+    return 0, nsteps
+
+
+@njit(cache=True)
+def _deriv(
+    x, v, q, L, hw, tr, tv, tq, tL,
+    mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
+    drag_factor, air_v, node_radius, tkind, t_mass, t_inertia, normals, offsets, verts, edges, tol,
+    bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, update,
+    F, tau, FT, tauT, stats, dq, dtq,
+):  # fmt: skip
+    st = compute_forces(
+        x, v, q, L, hw, tr, tv, tq, tL,
+        mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
+        drag_factor, air_v, node_radius, tkind, t_inertia, normals, offsets, verts, edges, tol,
+        bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, True, update,
+        F, tau, FT, tauT, stats,
+    )  # fmt: skip
+    for i in range(x.shape[0]):
+        for a in range(3):
+            F[i, a] /= mass[i]
+    R = np.empty((3, 3))
+    w_B = np.empty(3)
+    w_I = np.empty(3)
+    for b in range(q.shape[0]):
+        body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+        _qdot(q[b], w_B, dq[b])
+    if tkind != TARGET_NONE:
+        body_rates(tq, tL, np.zeros(3), t_inertia, R, w_B, w_I)
+        _qdot(tq, w_B, dtq)
+        if tkind == TARGET_DYNAMIC:
+            for a in range(3):
+                FT[a] /= t_mass
+        else:
+            FT[:] = 0.0
+            tauT[:] = 0.0
+    return st
+
+
+@njit(cache=True)
+def _run_rk4(
+    nsteps, h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B,
+    torque_B, wheel_tq_B, drag_factor, air_v, node_radius, tkind, t_mass, t_inertia,
+    normals, offsets, verts, edges, tol, bradius, box_B, cparams, flags,
+    x, v, q, L, hw, tr, tv, tq, tL, n_e, in_c, n_em, in_cm, stats,
+):  # fmt: skip
+    P = x.shape[0]
+    M = q.shape[0]
+    ks_x = np.zeros((4, P, 3))
+    ks_v = np.zeros((4, P, 3))
+    ks_q = np.zeros((4, M, 4))
+    ks_L = np.zeros((4, M, 3))
+    ks_tr = np.zeros((4, 3))
+    ks_tv = np.zeros((4, 3))
+    ks_tq = np.zeros((4, 4))
+    ks_tL = np.zeros((4, 3))
+    xs, vs_, qs, Ls, hs = x.copy(), v.copy(), q.copy(), L.copy(), hw.copy()
+    trs, tvs, tqs, tLs = tr.copy(), tv.copy(), tq.copy(), tL.copy()
+    weights = (1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0)
+    frac = (0.0, 0.5, 0.5, 1.0)
+    dynamic = tkind == TARGET_DYNAMIC
+    for step in range(nsteps):
+        for s in range(4):
+            c = frac[s] * h
+            if s == 0:
+                xs[:] = x
+                vs_[:] = v
+                qs[:] = q
+                Ls[:] = L
+                hs[:] = hw
+                trs[:] = tr
+                tvs[:] = tv
+                tqs[:] = tq
+                tLs[:] = tL
+            else:
+                xs[:] = x + c * ks_x[s - 1]
+                vs_[:] = v + c * ks_v[s - 1]
+                qs[:] = q + c * ks_q[s - 1]
+                Ls[:] = L + c * ks_L[s - 1]
+                hs[:] = hw + c * wheel_tq_B
+                trs[:] = tr + c * ks_tr[s - 1]
+                tvs[:] = tv + c * ks_tv[s - 1]
+                tqs[:] = tq + c * ks_tq[s - 1]
+                tLs[:] = tL + c * ks_tL[s - 1]
+                for b in range(M):
+                    nq = math.sqrt(np.sum(qs[b] ** 2))
+                    qs[b] /= nq
+                nq = math.sqrt(np.sum(tqs**2))
+                tqs /= nq
+            st = _deriv(
+                xs, vs_, qs, Ls, hs, trs, tvs, tqs, tLs,
+                mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
+                drag_factor, air_v, node_radius, tkind, t_mass, t_inertia, normals, offsets,
+                verts, edges, tol, bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, s == 0,
+                ks_v[s], ks_L[s], ks_tv[s], ks_tL[s], stats, ks_q[s], ks_tq[s],
+            )  # fmt: skip
+            if st != 0:
+                if st == 2:
+                    stats[4] = stats[1]
+                return st, step
+            ks_x[s][:] = vs_
+            ks_tr[s][:] = tvs
+        for s in range(4):
+            wgt = weights[s] * h
+            x += wgt * ks_x[s]
+            v += wgt * ks_v[s]
+            q += wgt * ks_q[s]
+            L += wgt * ks_L[s]
+            if tkind != TARGET_NONE:
+                tr += wgt * ks_tr[s]
+                tq += wgt * ks_tq[s]
+                if dynamic:
+                    tv += wgt * ks_tv[s]
+                    tL += wgt * ks_tL[s]
+        hw += h * wheel_tq_B
+        for b in range(M):
+            nq = math.sqrt(np.sum(q[b] ** 2))
+            q[b] /= nq
+        if tkind != TARGET_NONE:
+            nq = math.sqrt(np.sum(tq**2))
+            tq /= nq
+        if _finite_check(x, v, stats):
+            return 1, step + 1
+    return 0, nsteps
+
+
+@njit(cache=True)
+def energy_terms(
+    x, v, q, L, hw, tr, tv, tq, tL,
+    mass, parent, l0, kk, point_body, attach_B, inertia_B, node_radius, tkind, t_mass,
+    t_inertia, normals, offsets, verts, edges, tol, box_B, cparams, flags, n_e, in_c, n_em,
+    in_cm, out,
+):  # fmt: skip
+    """out = [kinetic (points), rotational (modules + target), tether elastic, contact
+    elastic (Hertz potential K δ^{n+1}/(n+1)), target translational] in J.
+
+    Wheel kinetic energy is not counted (the wheel inertia is not a scene parameter);
+    rotational energy uses the body rate ω_B (which excludes the wheels).
+    """
+    P = x.shape[0]
+    M = q.shape[0]
+    N = P - M
+    out[:] = 0.0
+    for i in range(P):
+        out[0] += 0.5 * mass[i] * (v[i, 0] ** 2 + v[i, 1] ** 2 + v[i, 2] ** 2)
+    R = np.empty((3, 3))
+    w_B = np.empty(3)
+    w_I = np.empty(3)
+    A = np.empty((M, 3))
+    for b in range(M):
+        body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+        for a in range(3):
+            out[1] += 0.5 * inertia_B[b, a] * w_B[a] ** 2
+            A[b, a] = x[N + b, a] + (
+                R[a, 0] * attach_B[b, 0] + R[a, 1] * attach_B[b, 1] + R[a, 2] * attach_B[b, 2]
+            )
+    if flags[0]:
+        for i in range(1, P):
+            p = parent[i]
+            b = point_body[i]
+            r = A[b] - x[p] if b >= 0 else x[i] - x[p]
+            ln = math.sqrt(r[0] ** 2 + r[1] ** 2 + r[2] ** 2)
+            if ln > l0[i]:
+                out[2] += 0.5 * kk[i] * (ln - l0[i]) ** 2
+    if tkind != TARGET_NONE:
+        body_rates(tq, tL, np.zeros(3), t_inertia, R, w_B, w_I)
+        for a in range(3):
+            out[1] += 0.5 * t_inertia[a] * w_B[a] ** 2
+        out[4] = 0.5 * t_mass * (tv[0] ** 2 + tv[1] ** 2 + tv[2] ** 2)
+        expo = cparams[4]
+        pT = np.empty(3)
+        if flags[F_CONTACT]:
+            for i in range(N):
+                if in_c[i] == 0:
+                    continue
+                d = x[i] - tr
+                for a in range(3):
+                    pT[a] = R[0, a] * d[0] + R[1, a] * d[1] + R[2, a] * d[2]
+                delta, _, _, _ = contact_depth(
+                    pT,
+                    node_radius,
+                    normals,
+                    offsets,
+                    verts,
+                    edges,
+                    tol,
+                    n_e[i],
+                    in_c[i : i + 1],
+                    False,
+                )
+                if delta > 0.0:
+                    out[3] += cparams[0] * delta ** (expo + 1.0) / (expo + 1.0)
+        if flags[F_MODCONTACT]:
+            Rm = np.empty((3, 3))
+            for b in range(M):
+                quat_to_R(q[b], Rm)
+                for j in range(box_B.shape[0]):
+                    if in_cm[b, j] == 0:
+                        continue
+                    d = x[N + b] - tr + Rm @ box_B[j]
+                    for a in range(3):
+                        pT[a] = R[0, a] * d[0] + R[1, a] * d[1] + R[2, a] * d[2]
+                    delta, _, _, _ = contact_depth(
+                        pT,
+                        0.0,
+                        normals,
+                        offsets,
+                        verts,
+                        edges,
+                        tol,
+                        n_em[b, j],
+                        in_cm[b, j : j + 1],
+                        False,
+                    )
+                    if delta > 0.0:
+                        out[3] += cparams[2] * delta ** (expo + 1.0) / (expo + 1.0)
+    return out

@@ -1,0 +1,53 @@
+"""Load a scene by built-in name or from a TOML path, with optional overrides."""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from sim.scenes.schema import Scene
+
+BUILTIN_DIR = Path(__file__).with_name("builtin")
+
+
+def builtin_names() -> list[str]:
+    """Names of the scenes shipped in ``sim/scenes/builtin`` (file stem = name)."""
+    return sorted(p.stem for p in BUILTIN_DIR.glob("*.toml"))
+
+
+def _merge(base: dict[str, Any], override: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def scene_dict(name_or_path: str | Path) -> dict[str, Any]:
+    """The raw TOML table of a built-in name or a file path (not yet validated)."""
+    text = str(name_or_path)
+    path = Path(text)
+    if not path.suffix and (BUILTIN_DIR / f"{text}.toml").exists():
+        path = BUILTIN_DIR / f"{text}.toml"
+    if not path.exists():
+        raise FileNotFoundError(
+            f"scene {text!r}: no such file and not a built-in scene "
+            f"(built-ins: {', '.join(builtin_names())})"
+        )
+    try:
+        return tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as error:
+        raise ValueError(f"scene {str(path)!r}: invalid TOML: {error}") from error
+
+
+def load_scene(name_or_path: str | Path, overrides: dict[str, Any] | None = None) -> Scene:
+    """Validated scene from a built-in name or TOML path; ``overrides`` (nested tables)
+    are merged over the file before validation. Raises ``FileNotFoundError`` or
+    ``ValueError`` (pydantic ``ValidationError``) naming the field and the value."""
+    data = scene_dict(name_or_path)
+    if overrides:
+        data = _merge(data, overrides)
+    return Scene.model_validate(data)

@@ -1,0 +1,1 @@
+"""Plots and animations of plant runs (matplotlib, Agg backend)."""
