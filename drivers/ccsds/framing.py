@@ -1,89 +1,62 @@
-"""KISS framing with a CRC for packets over the UHF radio.
+"""KISS framing with a CRC for CCSDS packets over the UHF radio — via ``drivers.kiss``.
 
-One CCSDS packet per KISS frame (KA9Q/K3MC KISS, TAPR): ``FEND, command byte, escaped
-(command byte + packet + FCS), FEND``. The command byte is ``port << 4 | 0`` (data
-frame); it is escaped like the rest, so port 12 (0xC0) cannot end the frame early. The FCS is
-CRC-16/X.25 (the AX.25 frame check sequence, via ``crcmod``), sent low byte first as
-AX.25 does, over the packet bytes. KISS escapes ``FEND`` (0xC0) as ``FESC TFEND`` and
-``FESC`` (0xDB) as ``FESC TFESC``.
-
-The packet layer keeps its own framing here because ``drivers/kiss.py`` had not landed
-when it was written; the two should merge into one definition of the wire format.
+One CCSDS packet per KISS data frame, with the SMACK CRC-16 (CRC-16/ARC over command byte
+and data, low byte first), exactly as the UHF radio driver (``drivers.devices.radio``)
+writes and reads them: ``drivers/kiss.py`` is the one definition of this wire format;
+this module only adapts it to the packet layer's typed errors and counters.
 
 :class:`KissDeframer` reads a byte stream in chunks of any size and yields each frame's
-packet, or a :class:`~drivers.ccsds.errors.DecodeError` for a broken frame, and counts.
+packet, or a :class:`~drivers.ccsds.errors.DecodeError` for a broken frame (bad escape,
+bad or missing CRC, not a data frame on port 0..7), and counts both.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 
-import crcmod.predefined
-
+from drivers import kiss
 from drivers.ccsds.errors import DecodeCounters, DecodeError, DecodeReason
+from drivers.errors import KissError
 
-FEND = 0xC0
-FESC = 0xDB
-TFEND = 0xDC
-TFESC = 0xDD
+FEND = kiss.FEND
+FESC = kiss.FESC
+TFEND = kiss.TFEND
+TFESC = kiss.TFESC
 FCS_LEN = 2
-#: longest packet accepted in one frame (bytes); a CCSDS packet is at most 65542
-MAX_PACKET_LEN = 65542 + FCS_LEN
-
-_crc_x25 = crcmod.predefined.mkPredefinedCrcFun("x-25")
+#: longest escaped frame body the deframer buffers before dropping it (bytes)
+MAX_FRAME_LEN = 2 * kiss.MAX_FRAME
 
 
 def fcs(data: bytes) -> bytes:
-    """CRC-16/X.25 of ``data``, low byte first (AX.25 order)."""
-    return _crc_x25(bytes(data)).to_bytes(2, "little")
-
-
-def _escape(data: bytes) -> bytes:
-    return (
-        bytes(data)
-        .replace(bytes((FESC,)), bytes((FESC, TFESC)))
-        .replace(bytes((FEND,)), bytes((FESC, TFEND)))
-    )
+    """The SMACK CRC-16/ARC of ``data`` (command byte + packet), low byte first."""
+    return kiss.CRC16_ARC(bytes(data)).to_bytes(2, "little")
 
 
 def encode_frame(packet: bytes, port: int = 0) -> bytes:
-    """One KISS data frame carrying ``packet`` and its FCS."""
-    if not 0 <= port <= 15:
-        raise ValueError(f"port={port} is not a KISS port 0..15")
+    """One KISS data frame with SMACK CRC carrying ``packet`` (``port`` 0..7)."""
     if not packet:
         raise ValueError("packet is empty")
-    body = bytes((port << 4,)) + bytes(packet) + fcs(packet)
-    return bytes((FEND,)) + _escape(body) + bytes((FEND,))
+    try:
+        return kiss.encode(bytes(packet), kiss.KissCommand.DATA, port=port, crc=True)
+    except KissError as error:
+        raise ValueError(str(error)) from None
 
 
 def decode_frame_body(body: bytes) -> tuple[int, bytes]:
     """(port, packet) from the bytes between two FENDs; DecodeError if broken."""
-    if len(body) < 1:
-        raise DecodeError(DecodeReason.BAD_FRAME, "empty frame")
-    if FESC in body:
-        pieces = body.split(bytes((FESC,)))
-        out = bytearray(pieces[0])
-        for piece in pieces[1:]:
-            if not piece:
-                raise DecodeError(DecodeReason.BAD_FRAME, "FESC at end of frame or doubled")
-            if piece[0] == TFEND:
-                out.append(FEND)
-            elif piece[0] == TFESC:
-                out.append(FESC)
-            else:
-                raise DecodeError(DecodeReason.BAD_FRAME, f"FESC followed by {piece[0]:#04x}")
-            out += piece[1:]
-    else:
-        out = bytearray(body)
-    command = out[0]
-    if command & 0x0F != 0:
-        raise DecodeError(DecodeReason.BAD_FRAME, f"command byte {command:#04x} is not data")
-    if len(out) <= 1 + FCS_LEN:
-        raise DecodeError(DecodeReason.TRUNCATED, f"frame of {len(out)} B has no packet")
-    packet, check = bytes(out[1:-FCS_LEN]), bytes(out[-FCS_LEN:])
-    if fcs(packet) != check:
-        raise DecodeError(DecodeReason.BAD_FRAME_CRC, "CRC-16/X.25 mismatch")
-    return command >> 4, packet
+    try:
+        frame = kiss.decode_body(bytes(body), require_crc=True)
+    except KissError as error:
+        text = str(error)
+        reason = DecodeReason.BAD_FRAME_CRC if "mismatch" in text else DecodeReason.BAD_FRAME
+        if "shorter" in text or "empty" in text:
+            reason = DecodeReason.TRUNCATED
+        raise DecodeError(reason, text, bytes(body)) from None
+    if frame.command != kiss.KissCommand.DATA:
+        raise DecodeError(DecodeReason.BAD_FRAME, f"KISS command {frame.command} is not data")
+    if not frame.data:
+        raise DecodeError(DecodeReason.TRUNCATED, "data frame without a packet", bytes(body))
+    return frame.port, frame.data
 
 
 def decode_frame(frame: bytes) -> tuple[int, bytes]:
@@ -100,8 +73,8 @@ class KissDeframer:
     """Stream deframer: ``feed(chunk)`` yields packets or DecodeErrors, counting both.
 
     Bytes before the first FEND are discarded (resynchronisation); back-to-back FENDs
-    are idle fill, not frames. A frame longer than :data:`MAX_PACKET_LEN` escaped bytes
-    is dropped as BAD_FRAME.
+    are idle fill, not frames. A frame body longer than :data:`MAX_FRAME_LEN` is dropped
+    as BAD_FRAME.
     """
 
     def __init__(self) -> None:
@@ -115,7 +88,7 @@ class KissDeframer:
             closed = i < len(parts) - 1  # a FEND follows this part
             if self._in_frame:
                 self._buf += part
-                if len(self._buf) > 2 * MAX_PACKET_LEN:
+                if len(self._buf) > MAX_FRAME_LEN:
                     error = DecodeError(
                         DecodeReason.BAD_FRAME, "frame longer than the maximum", bytes(self._buf)
                     )

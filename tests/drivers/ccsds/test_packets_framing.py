@@ -109,7 +109,7 @@ def test_truncated_or_extended_tm_is_a_decode_error(args, data):
 
 
 @settings(deadline=None)
-@given(st.binary(min_size=1, max_size=200), st.integers(0, 15))
+@given(st.binary(min_size=1, max_size=200), st.integers(0, 7))
 def test_kiss_round_trip_and_no_fend_inside(packet, port):
     frame = encode_frame(packet, port)
     assert FEND not in frame[1:-1]
@@ -117,10 +117,15 @@ def test_kiss_round_trip_and_no_fend_inside(packet, port):
 
 
 def test_kiss_escapes_and_fcs_reference():
-    """KISS escapes C0 → DB DC and DB → DB DD; CRC-16/X.25 of '123456789' is 0x906E."""
-    assert fcs(b"123456789") == bytes((0x6E, 0x90))
+    """KISS escapes C0 → DB DC and DB → DB DD; SMACK's CRC-16/ARC of '123456789' is 0xBB3D;
+    the frame is byte-identical to what the UHF radio driver writes (drivers.kiss)."""
+    from drivers import kiss
+
+    assert fcs(b"123456789") == bytes((0x3D, 0xBB))
     frame = encode_frame(bytes((FEND, FESC)))
-    assert frame[2:6] == bytes((FESC, 0xDC, FESC, 0xDD))
+    assert frame[1] == 0x80 and frame[2:6] == bytes((FESC, 0xDC, FESC, 0xDD))
+    assert frame == kiss.encode(bytes((FEND, FESC)), kiss.KissCommand.DATA, crc=True)
+    assert kiss.KissDecoder(require_crc=True).feed(frame)[0].data == bytes((FEND, FESC))
 
 
 @settings(deadline=None, max_examples=300)
@@ -162,7 +167,7 @@ def test_stream_of_frames_resynchronises_after_garbage():
     deframer = KissDeframer()
     out = list(deframer.feed(stream))
     assert [o for o in out if isinstance(o, bytes)] == good
-    assert deframer.counters.as_dict()["truncated"] == 1
+    assert deframer.counters.as_dict()["bad_frame"] == 1  # a data frame without SMACK CRC
 
 
 # ---------------------------------------------------------------- PUS payloads
