@@ -51,7 +51,9 @@ class CanCodec:
         self._by_base = {m.frame_id: m for m in self.db.messages}
         self._ranges: dict[str, list[tuple[str, float, float]]] = {}
         self._defaults: dict[str, dict[str, float]] = {}
+        self._raw_bounds: dict[str, dict[str, tuple[float, float]]] = {}
         for m in self.db.messages:
+            self._raw_bounds[m.name] = {s.name: _raw_bounds(s) for s in m.signals}
             # a signal not given is sent as 0, or its minimum when 0 is outside its range
             self._defaults[m.name] = {
                 s.name: 0 if s.minimum is None or s.minimum <= 0 <= s.maximum else s.minimum
@@ -104,7 +106,8 @@ class CanCodec:
         values.update(signals)
         values["Crc"] = 0
         if not strict:
-            values = {n: _clip_raw(msg.get_signal_by_name(n), v) for n, v in values.items()}
+            bounds = self._raw_bounds[name]
+            values = {n: _clip(v, *bounds[n]) for n, v in values.items()}
         try:
             data = bytearray(msg.encode(values, strict=strict, padding=False))
         except (cantools.database.EncodeError, KeyError, ValueError, OverflowError) as error:
@@ -148,22 +151,23 @@ class CanCodec:
         return tuple(bad)
 
 
-def _clip_raw(signal: Any, value: float) -> float:
-    """``value`` clipped to what ``signal``'s bits can represent."""
+def _raw_bounds(signal: Any) -> tuple[float, float]:
+    """Physical (low, high) that ``signal``'s bits can represent."""
     bits = signal.length
-    lo_raw, hi_raw = (
-        (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1)
-        if signal.is_signed
-        else (
-            0,
-            2**bits - 1,
-        )
-    )
+    if signal.is_signed:
+        lo_raw, hi_raw = -(2 ** (bits - 1)), 2 ** (bits - 1) - 1
+    else:
+        lo_raw, hi_raw = 0, 2**bits - 1
     scale, offset = float(signal.scale), float(signal.offset)
     lo, hi = lo_raw * scale + offset, hi_raw * scale + offset
+    return min(lo, hi), max(lo, hi)
+
+
+def _clip(value: float, lo: float, hi: float) -> float:
+    """``value`` clipped to [lo, hi] (NaN and +inf go to hi, -inf to lo)."""
     if not math.isfinite(value):
-        return hi
-    return min(max(value, min(lo, hi)), max(lo, hi))
+        return lo if value == -math.inf else hi
+    return min(max(value, lo), hi)
 
 
 @cache

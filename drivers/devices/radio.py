@@ -45,8 +45,9 @@ class RadioDriver:
         """Link counters and state."""
         return self.tracker.health
 
-    def _fill(self) -> bool:
-        data = self.stream.read(4096, self.tracker.policy.timeout_s)
+    def _fill(self, timeout_s: float | None = None) -> bool:
+        wait = self.tracker.policy.timeout_s if timeout_s is None else timeout_s
+        data = self.stream.read(4096, wait)
         if not data:
             return False
         for frame in self.decoder.feed(data):
@@ -126,10 +127,10 @@ class RadioDriver:
         return CommandResult(True, t)
 
     def receive_packets(self) -> list[RadioPacket]:
-        """Every packet received since the last call (reads what is pending)."""
+        """Every packet received since the last call (reads what is pending, no waiting)."""
         for _ in range(self.tracker.policy.max_reads):
             try:
-                if not self._fill():
+                if not self._fill(0.0):
                     break
             except TransportError:
                 self.tracker.failed(Fault.TRANSPORT)

@@ -89,6 +89,7 @@ class MemoryCanBus:
 
     __slots__ = (
         "_closed",
+        "_exact_ids",
         "_filters",
         "_hub",
         "_in_service",
@@ -103,6 +104,7 @@ class MemoryCanBus:
         self.name = name
         self._queue: deque[CanFrame] = deque(maxlen=queue_size)
         self._filters: tuple[CanFilter, ...] | None = None
+        self._exact_ids: frozenset[int] | None = None
         self._service: Service | None = None
         self._in_service = False
         self._closed = False
@@ -115,12 +117,16 @@ class MemoryCanBus:
     def _run_service(self) -> None:
         if self._service is not None and not self._in_service:
             self._in_service = True
+            self._hub.servicing += 1
             try:
                 self._service()
             finally:
                 self._in_service = False
+                self._hub.servicing -= 1
 
     def _accepts(self, frame: CanFrame) -> bool:
+        if self._exact_ids is not None:
+            return not frame.is_extended_id and frame.arbitration_id in self._exact_ids
         return self._filters is None or any(f.matches(frame) for f in self._filters)
 
     def _deliver(self, frame: CanFrame) -> bool:
@@ -154,6 +160,11 @@ class MemoryCanBus:
     def set_filters(self, filters: Sequence[CanFilter] | None) -> None:
         """Acceptance filters (None: accept all)."""
         self._filters = None if filters is None else tuple(filters)
+        # fast path: every filter names one standard identifier exactly
+        exact = self._filters is not None and all(
+            f.can_mask == 0x7FF and f.extended is False for f in self._filters
+        )
+        self._exact_ids = frozenset(f.can_id for f in self._filters or ()) if exact else None
 
     def close(self) -> None:
         """Leave the hub."""
@@ -171,6 +182,7 @@ class MemoryCanHub:
         self._nodes: list[MemoryCanBus] = []
         self._clock = clock
         self.frames_sent = 0
+        self.servicing = 0  # services running now (a service's own reads do not poll)
 
     def node(self, name: str = "", queue_size: int = 256) -> MemoryCanBus:
         """A new node on this bus."""
@@ -200,7 +212,10 @@ class MemoryCanHub:
             node._run_service()
 
     def poll_others(self, poller: MemoryCanBus) -> None:
-        """Give every node but ``poller`` a chance to run (delayed replies, etc.)."""
+        """Give every node but ``poller`` a chance to run (delayed replies, etc.); not
+        from inside a service (no recursion between emulators)."""
+        if self.servicing:
+            return
         for node in list(self._nodes):
             if node is not poller:
                 node._run_service()

@@ -259,3 +259,37 @@ def _plant_clock(device: Any) -> Callable[[], float]:
     if plant is None:
         raise ValueError("device has no plant: pass clock= to the endpoint")
     return plant.t_s  # type: ignore[no-any-return]
+
+
+class BackgroundServer:
+    """Run endpoints on a thread (bench: real ports, python-can virtual); a context manager.
+
+    ``with BackgroundServer(endpoint_a, endpoint_b): ...`` services them every ``poll_s``
+    until the block ends. Each endpoint's read waits up to ``poll_s``, so an idle server
+    blocks in the transport instead of spinning.
+    """
+
+    def __init__(self, *endpoints: _Endpoint, poll_s: float = 0.002) -> None:
+        self.endpoints = endpoints
+        self.poll_s = poll_s
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self.error: BaseException | None = None
+
+    def _run(self) -> None:
+        try:
+            while not self._stop.is_set():
+                for e in self.endpoints:
+                    e.service(self.poll_s / len(self.endpoints))
+        except BaseException as error:  # reported by __exit__
+            self.error = error
+
+    def __enter__(self) -> BackgroundServer:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join(timeout=5.0)
+        if self.error is not None:
+            raise RuntimeError(f"device server failed: {self.error!r}") from self.error
