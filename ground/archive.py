@@ -227,13 +227,15 @@ class Archive:
     def count(self, table: str, module: int | None = None) -> int:
         if table not in ("frames", "packets", "samples", "events", "gaps"):
             raise ValueError(f"table {table!r} is not an archive table")
-        sql, params = f"SELECT COUNT(*) FROM {table}", ()
+        sql = f"SELECT COUNT(*) FROM {table}"
+        params: tuple[Any, ...] = ()
         if module is not None:
             sql, params = sql + " WHERE module = ?", (module,)
         return int(self.db.execute(sql, params).fetchone()[0])
 
     def missing_total(self, module: int | None = None) -> int:
-        sql, params = "SELECT COALESCE(SUM(missing), 0) FROM gaps", ()
+        sql = "SELECT COALESCE(SUM(missing), 0) FROM gaps"
+        params: tuple[Any, ...] = ()
         if module is not None:
             sql, params = sql + " WHERE module = ?", (module,)
         return int(self.db.execute(sql, params).fetchone()[0])

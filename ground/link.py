@@ -35,11 +35,11 @@ class LinkConfig(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    bandwidth_bps: float = Field(9600.0, gt=0, description="bit/s on air")
-    bits_per_byte: float = Field(8.0, ge=8, description="on-air bits per byte (framing)")
-    latency_s: float = Field(0.0, ge=0, description="after the last bit, s")
-    loss_probability: float = Field(0.0, ge=0, le=1)
-    bit_error_rate: float = Field(0.0, ge=0, le=0.5)
+    bandwidth_bps: float = Field(default=9600.0, gt=0, description="bit/s on air")
+    bits_per_byte: float = Field(default=8.0, ge=8, description="on-air bits per byte (framing)")
+    latency_s: float = Field(default=0.0, ge=0, description="after the last bit, s")
+    loss_probability: float = Field(default=0.0, ge=0, le=1)
+    bit_error_rate: float = Field(default=0.0, ge=0, le=0.5)
     outages: list[tuple[float, float]] = Field(default_factory=list, description="[start, end) s")
 
     @model_validator(mode="after")
@@ -71,14 +71,14 @@ class LinkStats:
     bytes_sent: int = 0
 
     def as_dict(self) -> dict[str, int]:
-        return {k: getattr(self, k) for k in self.__slots__}  # type: ignore[attr-defined]
+        return {k: getattr(self, k) for k in self.__slots__}
 
 
 @dataclass(slots=True)
 class RadioChannel:
     """One direction of the link (ground→module uplink or module→ground downlink)."""
 
-    config: LinkConfig = field(default_factory=LinkConfig)
+    config: LinkConfig = field(default_factory=lambda: LinkConfig())
     seed: int | None = 0
     stats: LinkStats = field(default_factory=LinkStats)
     _rng: np.random.Generator = field(init=False)

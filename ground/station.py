@@ -240,7 +240,7 @@ class GroundStation:
         events: list[tuple[int, str, str, str, list[Any]]],
     ) -> dict[str, Any]:
         if isinstance(payload, pus.HousekeepingReport):
-            rows = []
+            rows: list[dict[str, Any]] = []
             for channel_id, wire_type, value in payload.samples:
                 try:
                     s = self.dictionary.decode_sample(channel_id, wire_type, value)

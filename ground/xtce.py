@@ -109,10 +109,11 @@ def _parameter_type(parent: ET.Element, chan: ChannelDef) -> str:
             ("CriticalRange", "red_low", "red_high"),
         ):
             bounds = {}
-            if lim.get(lo) is not None:
-                bounds["minInclusive"] = repr(float(lim[lo]))
-            if lim.get(hi) is not None:
-                bounds["maxInclusive"] = repr(float(lim[hi]))
+            low, high = lim.get(lo), lim.get(hi)
+            if low is not None:
+                bounds["minInclusive"] = repr(float(low))
+            if high is not None:
+                bounds["maxInclusive"] = repr(float(high))
             if bounds:
                 _sub(alarm, level, **bounds)
     return type_name
