@@ -9,7 +9,8 @@ Modules: :mod:`.packets` (TC/TM layout), :mod:`.pus` (services 1, 3, 5, 8, 11, 1
 :mod:`.auth` (tags, anti-replay, :class:`TelecommandAcceptor`), :mod:`.keys` (key files
 and environment), :mod:`.framing` (KISS), :mod:`.values` (typed values),
 :mod:`.timecode` (CDS short), :mod:`.errors` (typed decode errors and counters),
-:mod:`.source` (the flight side's TM packetizer, :class:`TelemetrySource`).
+:mod:`.source` (the flight side's TM packetizer, :class:`TelemetrySource`),
+:mod:`.schedule` (the on-board PUS-11 schedule, :class:`TimeBasedSchedule`).
 """
 
 from drivers.ccsds.auth import (
@@ -33,6 +34,7 @@ from drivers.ccsds.packets import (
     parse_tc,
     parse_tm,
 )
+from drivers.ccsds.schedule import TimeBasedSchedule
 from drivers.ccsds.source import TelemetrySource
 
 __all__ = [
@@ -48,6 +50,7 @@ __all__ = [
     "TcPacket",
     "TelecommandAcceptor",
     "TelemetrySource",
+    "TimeBasedSchedule",
     "TmPacket",
     "build_plain_tc",
     "build_tc",
