@@ -106,7 +106,6 @@ class GroundStation:
         self.sequences = sequences if sequences is not None else SequenceStore()
         self.source_id = source_id
         self._deframers: dict[int, KissDeframer] = {}
-        self._tc_count: dict[int, int] = {}
         self.counters: dict[int, DecodeCounters] = {}
         #: sequence number → (module, command name) of every TC sent, for verification
         self.sent: dict[tuple[int, int], str] = {}
@@ -130,8 +129,7 @@ class GroundStation:
     ) -> Uplink:
         key = self._key(module)
         seq = self.sequences.take(module)
-        count = self._tc_count.get(module, 0)
-        self._tc_count[module] = (count + 1) % SEQ_COUNT_MODULO
+        count = seq % SEQ_COUNT_MODULO  # CCSDS count follows the security sequence number
         packet = build_tc(
             module_apid(module),
             count,
