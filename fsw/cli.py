@@ -39,7 +39,12 @@ def bench_scheduler(args: argparse.Namespace) -> dict[str, Any]:
         raise ValueError(f"--seconds = {args.seconds!r}: expected > 0")
     if args.tasks < 1 or args.frames < 1:
         raise ValueError(f"--tasks = {args.tasks}, --frames = {args.frames}: expected >= 1")
-    result = run_benchmark(tasks=args.tasks, frames=args.frames, jitter_seconds=args.seconds)
+    result = run_benchmark(
+        tasks=args.tasks,
+        frames=args.frames,
+        jitter_seconds=args.seconds,
+        realtime=args.realtime,
+    )
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
@@ -73,5 +78,10 @@ def register(top: argparse._SubParsersAction, bench: argparse._SubParsersAction)
     b.add_argument("--seconds", type=float, default=10.0, help="jitter run length [s]")
     b.add_argument("--tasks", type=int, default=100, help="trivial tasks per frame")
     b.add_argument("--frames", type=int, default=2000, help="frames for the dispatch cost")
+    b.add_argument(
+        "--realtime",
+        action="store_true",
+        help="also measure jitter at SCHED_FIFO priority 50 (needs CAP_SYS_NICE)",
+    )
     b.add_argument("--out", default=None, help="folder for scheduler.json")
     b.set_defaults(handler=bench_scheduler)
