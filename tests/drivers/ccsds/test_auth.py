@@ -204,3 +204,46 @@ def test_acceptance_reports_carry_the_reason(acceptor):
     assert rep.failure_code == FAILURE_CODES[RejectReason.REPLAYED]
     assert rep.failure_data == [("str", "replayed")]
     assert src.acceptance(0.0, acceptor.accept(b"junk", 0.0)) is None
+
+
+@settings(deadline=None, max_examples=150)
+@given(
+    st.lists(
+        st.tuples(
+            st.integers(1, 80),  # sequence number (replays and re-orders happen naturally)
+            st.sampled_from(["ok", "forged", "other_module", "other_spi"]),
+        ),
+        max_size=40,
+    )
+)
+def test_acceptor_executes_exactly_the_authentic_fresh_commands(ops):
+    """Model check: a command executes iff it is authentic, addressed to this module, and
+    its sequence number is unseen and within the window of the highest accepted one;
+    everything else is rejected with the matching reason and leaves no trace."""
+    acceptor = TelecommandAcceptor(1, K1, window=8)
+    seen, highest = set(), -1
+    for seq, kind in ops:
+        raw = {
+            "ok": lambda s: tc(s),
+            "forged": lambda s: tc(s, key=K2),
+            "other_module": lambda s: tc(s, module=2, key=K2),
+            "other_spi": lambda s: tc(s, spi=3),
+        }[kind](seq)
+        result = acceptor.accept(raw, 0.0)
+        fresh = seq not in seen and seq > highest - 8
+        if kind == "ok" and fresh:
+            assert isinstance(result, Accepted)
+            seen.add(seq)
+            highest = max(highest, seq)
+        else:
+            assert isinstance(result, Rejected)
+            expected = {
+                "forged": RejectReason.BAD_TAG,
+                "other_module": RejectReason.WRONG_DESTINATION,
+                "other_spi": RejectReason.WRONG_DESTINATION,
+            }.get(kind)
+            if expected is None:
+                expected = RejectReason.STALE if seq <= highest - 8 else RejectReason.REPLAYED
+            assert result.reason == expected
+    assert acceptor.accepted == len(seen)
+    assert acceptor.highest_sequence == highest
