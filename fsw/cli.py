@@ -30,7 +30,49 @@ def dictionary(args: argparse.Namespace) -> dict[str, Any]:
         out = Path(args.out)
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps(data, indent=2) + "\n")
-    return data
+    if getattr(args, "json", False):
+        return data
+    return _readable(data)
+
+
+def _readable(data: dict[str, Any]) -> dict[str, Any]:
+    """A compact, one-line-per-entry view of the dictionary for a terminal."""
+
+    def arg_text(a: dict[str, Any]) -> str:
+        rng = "" if a["min"] is None and a["max"] is None else f" [{a['min']}, {a['max']}]"
+        values = f" {{{', '.join(map(str, a['values']))}}}" if "values" in a else ""
+        return f"{a['name']}:{a['type']}{rng}{values}{' ' + a['units'] if a['units'] else ''}"
+
+    return {
+        "crc32": data["crc32"],
+        "commands": [
+            {
+                "opcode": f"0x{c['opcode']:04x}",
+                "name": c["name"],
+                "args": ", ".join(arg_text(a) for a in c["args"]),
+            }
+            for c in data["commands"]
+        ],
+        "telemetry": [
+            {"id": f"0x{t['id']:04x}", "name": t["name"], "type": t["type"], "units": t["units"]}
+            for t in data["telemetry"]
+        ],
+        "events": [
+            {"id": f"0x{e['id']:04x}", "name": e["name"], "severity": e["severity"]}
+            for e in data["events"]
+        ],
+        "parameters": [
+            {
+                "id": f"0x{p['id']:04x}",
+                "name": p["name"],
+                "type": p["type"],
+                "default": p["default"],
+                "range": f"[{p['min']}, {p['max']}]",
+                "units": p["units"],
+            }
+            for p in data["parameters"]
+        ],
+    }
 
 
 def bench_scheduler(args: argparse.Namespace) -> dict[str, Any]:

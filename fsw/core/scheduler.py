@@ -11,7 +11,8 @@ Order within a frame (fixed, documented, tested)
     Tasks run in ascending ``(-group rate_hz, priority, registration order)``: faster
     groups first, then lower ``priority`` values first, then the order of ``add_task``.
     The per-frame dispatch lists for one major frame (LCM of the group divisors) are
-    precomputed tuples; dispatch allocates nothing per activation.
+    precomputed tuples; dispatch builds no list, dict or tuple per activation (a slip
+    frame, which merges groups, is the one exception).
 
 Tasks
     * a plain callable ``step() -> None``, called once per activation;
@@ -501,7 +502,11 @@ class Scheduler(Component):
         return n
 
     def run_frame(self) -> int:
-        """Run the frame that is due now (see module docstring); returns its index."""
+        """Run the frame that is due now (see module docstring); returns its index.
+
+        Called before the next frame's nominal start (lock-step without advancing the
+        clock), it runs the next frame anyway; ``late_ns`` is then negative.
+        """
         now = self.clock.now_ns()
         if self.epoch_ns is None:
             self.start()

@@ -392,7 +392,9 @@ def test_config_errors_name_the_field_and_value() -> None:
 
 def test_monotonic_clock_run_keeps_the_frame_rate() -> None:
     """Flight drive: run(until_ns) on the wall clock sleeps between frames; 0.2 s at 50 Hz
-    runs 10 frames and takes at least 9 periods of wall time (time.monotonic_ns)."""
+    covers frames 0..9 (run or skipped) and takes at least 9 periods of wall time
+    (time.monotonic_ns). A stall of a whole frame just before the end can make the last
+    frame run as frame 10, hence the upper bound 11."""
     clock = MonotonicClock()
     sched = Scheduler(SchedulerConfig(), clock)
     sched.add_task("t", lambda: None, "fast")
@@ -400,7 +402,7 @@ def test_monotonic_clock_run_keeps_the_frame_rate() -> None:
     t0 = clock.now_ns()
     n = sched.run(until_ns=sched.epoch_ns + 200 * MS)  # type: ignore[operator]
     elapsed = clock.now_ns() - t0
-    assert n + sched.skipped_frames == 10
+    assert 10 <= n + sched.skipped_frames <= 11
     assert elapsed >= 9 * 20 * MS
 
 
