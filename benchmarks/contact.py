@@ -19,6 +19,10 @@ What is measured (medians of repeated timings, numba caches warmed first):
 ``box_python_call_us`` vs ``coal_box_us``
     The same query through ``box_vs_polyhedron`` and through coal (GJK/EPA, tolerances
     1e-14 as in the tests) from Python, side by side; ``ratio_coal_over_ours``.
+``node_step_wrapped_us``
+    ``node_contact_step_kernel`` (the fused pass: frame change, broad + narrow phase,
+    persistence, Hertz, implicit damping + friction, reaction wrench) for the wrapped star
+    on a rotating target, in a compiled loop; ``node_step_far_us`` the same, all far.
 ``implicit_update_per_contact_us``
     ``implicit_contact_update_kernel`` for 40 light nodes (slip speeds across the Stribeck
     range), per contact.
@@ -38,6 +42,7 @@ from numba import njit
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from sim.physics.contact.forces import implicit_contact_update_kernel
+from sim.physics.contact.node_step import node_contact_step_kernel
 from sim.physics.contact.params import ContactParams
 from sim.physics.contact.persistence import (
     new_contact_state,
@@ -68,6 +73,19 @@ def _loop_box(reps, half, R, p, v, nn, off, e, tol):
         sd, _, _, _ = box_polytope_kernel(half, R, p, v, nn, off, e, tol)
         acc += sd
     return acc
+
+
+@njit(cache=False)  # not cached: a cached caller would keep stale inlined kernels
+def _loop_node_step(reps, r, vp, m, prm, frame, pa, active, face, ov, of, wr):
+    p, R, com, V, w = frame
+    sc, sr, lo, hi, v, nn, off, e, tol = pa
+    k = 0
+    for _ in range(reps):
+        k, _ = node_contact_step_kernel(
+            r, vp, vp, m, RADIUS, 1e-5, prm, p, R, com, V, w,
+            sc, sr, lo, hi, v, nn, off, e, tol, active, face, ov, of, wr,
+        )  # fmt: skip
+    return k
 
 
 @njit(cache=False)  # not cached: a cached caller would keep stale inlined kernels
@@ -173,8 +191,26 @@ def run() -> dict[str, Any]:
     except ImportError:  # coal is in the dev extra
         out["coal_box_us"] = None
 
+    rng = np.random.default_rng(1)
+    frame = (np.zeros(3), np.eye(3), np.zeros(3), np.zeros(3), np.radians([1.0, 0.5, 0.2]))
+    m121 = np.full(121, 5.46e-5)
+    prm = ContactParams()
+    for name, nodes in (
+        ("node_step_far_us", _star(np.array([0.0, -2.5, 0.0]), wrap=False)),
+        ("node_step_wrapped_us", _star(np.zeros(3), wrap=True)),
+    ):
+        vel = rng.normal(scale=0.01, size=(121, 3))
+        st = new_contact_state(121)
+        bufs = (np.empty((121, 3)), np.empty((121, 3)), np.empty(6))
+        _loop_node_step(1, nodes, vel, m121, prm, frame, arrays, st.active, st.face, *bufs)
+        out[name] = _median_us(
+            lambda r, nodes=nodes, vel=vel, st=st, bufs=bufs: _loop_node_step(
+                r, nodes, vel, m121, prm, frame, arrays, st.active, st.face, *bufs
+            ),
+            5000,
+        )
+
     k = 40
-    rng = np.random.default_rng(0)
     vp = np.zeros((k, 3))
     vp[:, 0] = 10 ** rng.uniform(-5, -1, k)
     nrm = np.tile([0.0, 0.0, 1.0], (k, 1))

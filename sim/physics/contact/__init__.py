@@ -11,6 +11,7 @@ from sim.physics.contact.forces import (
     hertz_normal_force,
     implicit_contact_velocity_update,
 )
+from sim.physics.contact.node_step import NodeContactResult, node_contact_step
 from sim.physics.contact.params import TETHER_CONTACT, ContactParams, validate_contact_params
 from sim.physics.contact.persistence import (
     ContactState,
@@ -31,6 +32,7 @@ __all__ = [
     "TETHER_CONTACT",
     "ContactParams",
     "ContactState",
+    "NodeContactResult",
     "Polyhedron",
     "SphereContacts",
     "box_vertices",
@@ -41,6 +43,7 @@ __all__ = [
     "hertz_normal_force",
     "implicit_contact_velocity_update",
     "new_contact_state",
+    "node_contact_step",
     "reaction_wrench",
     "segment_vs_segment",
     "self_contact_candidates",

@@ -167,6 +167,26 @@ def slip_speed_solve_kernel(c, a, s_prev, prm):
 
 
 @njit(cache=True)
+def implicit_contact_one(vx, vy, vz, wx, wy, wz, nx, ny, nz, f_el, dt, mass, prm):
+    """One node of ``implicit_contact_update_kernel``: predicted relative velocity v, start-of-
+    step relative velocity w, unit normal n. Returns (new vx, vy, vz, f_N)."""
+    vn = vx * nx + vy * ny + vz * nz
+    h = dt / mass
+    vn_new = (vn + h * f_el) / (1.0 + h * prm.d_c)
+    fn = f_el - prm.d_c * vn_new
+    if fn <= 0.0:
+        fn = 0.0
+        vn_new = vn
+    tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
+    c = math.sqrt(tx * tx + ty * ty + tz * tz)
+    wn = wx * nx + wy * ny + wz * nz
+    s_prev = math.sqrt((wx - wn * nx) ** 2 + (wy - wn * ny) ** 2 + (wz - wn * nz) ** 2)
+    s = slip_speed_solve_kernel(c, h * fn, s_prev, prm)
+    ratio = s / c if c > 0.0 else 0.0
+    return vn_new * nx + ratio * tx, vn_new * ny + ratio * ty, vn_new * nz + ratio * tz, fn
+
+
+@njit(cache=True)
 def implicit_contact_update_kernel(
     v_pred, v_prev, normals, f_el, dt, mass, prm, out_v, out_f, out_fn
 ):
@@ -177,25 +197,14 @@ def implicit_contact_update_kernel(
     -out_f), out_fn (K,) normal force magnitude (N).
     """
     for k in range(v_pred.shape[0]):
-        nx, ny, nz = normals[k, 0], normals[k, 1], normals[k, 2]
-        vx, vy, vz = v_pred[k, 0], v_pred[k, 1], v_pred[k, 2]
-        vn = vx * nx + vy * ny + vz * nz
+        ux, uy, uz, fn = implicit_contact_one(
+            v_pred[k, 0], v_pred[k, 1], v_pred[k, 2],
+            v_prev[k, 0], v_prev[k, 1], v_prev[k, 2],
+            normals[k, 0], normals[k, 1], normals[k, 2],
+            f_el[k], dt, mass[k], prm,
+        )  # fmt: skip
+        out_v[k, 0], out_v[k, 1], out_v[k, 2] = ux, uy, uz
         h = dt / mass[k]
-        vn_new = (vn + h * f_el[k]) / (1.0 + h * prm.d_c)
-        fn = f_el[k] - prm.d_c * vn_new
-        if fn <= 0.0:
-            fn = 0.0
-            vn_new = vn
-        tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
-        c = math.sqrt(tx * tx + ty * ty + tz * tz)
-        wx, wy, wz = v_prev[k, 0], v_prev[k, 1], v_prev[k, 2]
-        wn = wx * nx + wy * ny + wz * nz
-        s_prev = math.sqrt((wx - wn * nx) ** 2 + (wy - wn * ny) ** 2 + (wz - wn * nz) ** 2)
-        s = slip_speed_solve_kernel(c, h * fn, s_prev, prm)
-        ratio = s / c if c > 0.0 else 0.0
-        out_v[k, 0] = vn_new * nx + ratio * tx
-        out_v[k, 1] = vn_new * ny + ratio * ty
-        out_v[k, 2] = vn_new * nz + ratio * tz
         for j in range(3):
             out_f[k, j] = (out_v[k, j] - v_pred[k, j]) / h
         out_fn[k] = fn

@@ -55,26 +55,39 @@ def new_contact_state(n_nodes: int) -> ContactState:
     return ContactState(np.zeros(n_nodes, dtype=np.bool_), np.full(n_nodes, -1, dtype=np.int64))
 
 
+@njit(cache=True, inline="always")
+def sphere_contact_one(
+    i, px, py, pz, radius, verts, normals, offsets, edges, tol, active, face,
+):  # fmt: skip
+    """Narrow phase + persistence for node i (centre p in T) that passed the broad phase.
+
+    Updates active[i], face[i]; returns (in_contact, sd, nx, ny, nz, cx, cy, cz).
+    """
+    sd, nx, ny, nz, cx, cy, cz, fmax = point_polytope_kernel(
+        px, py, pz, verts, normals, offsets, edges, tol
+    )
+    if sd - radius >= 0.0:
+        active[i] = False
+        face[i] = -1
+        return False, sd - radius, nx, ny, nz, cx, cy, cz
+    if sd <= 0.0:  # centre inside: keep the entry face
+        f = face[i] if (active[i] and face[i] >= 0) else fmax
+        nx, ny, nz = normals[f, 0], normals[f, 1], normals[f, 2]
+        depth = offsets[f] - (nx * px + ny * py + nz * pz)
+        sd = -depth
+        cx, cy, cz = px + depth * nx, py + depth * ny, pz + depth * nz
+        face[i] = f
+    else:
+        face[i] = fmax
+    active[i] = True
+    return True, sd - radius, nx, ny, nz, cx, cy, cz
+
+
 @njit(cache=True)
 def update_sphere_contacts_kernel(
-    centers,
-    radius,
-    sphere_center,
-    sphere_radius,
-    aabb_min,
-    aabb_max,
-    verts,
-    normals,
-    offsets,
-    edges,
-    tol,
-    active,
-    face,
-    out_idx,
-    out_sd,
-    out_n,
-    out_c,
-):
+    centers, radius, sphere_center, sphere_radius, aabb_min, aabb_max,
+    verts, normals, offsets, edges, tol, active, face, out_idx, out_sd, out_n, out_c,
+):  # fmt: skip
     """Broad phase + exact narrow phase + persistence for N spheres (see module docstring).
 
     Updates ``active``/``face`` in place; writes the K contacts to the first K rows of the
@@ -95,25 +108,13 @@ def update_sphere_contacts_kernel(
             active[i] = False
             face[i] = -1
             continue
-        sd, nx, ny, nz, cx, cy, cz, fmax = point_polytope_kernel(
-            px, py, pz, verts, normals, offsets, edges, tol
+        hit, sd, nx, ny, nz, cx, cy, cz = sphere_contact_one(
+            i, px, py, pz, radius, verts, normals, offsets, edges, tol, active, face
         )
-        if sd - radius >= 0.0:
-            active[i] = False
-            face[i] = -1
+        if not hit:
             continue
-        if sd <= 0.0:  # centre inside: keep the entry face
-            f = face[i] if (active[i] and face[i] >= 0) else fmax
-            nx, ny, nz = normals[f, 0], normals[f, 1], normals[f, 2]
-            depth = offsets[f] - (nx * px + ny * py + nz * pz)
-            sd = -depth
-            cx, cy, cz = px + depth * nx, py + depth * ny, pz + depth * nz
-            face[i] = f
-        else:
-            face[i] = fmax
-        active[i] = True
         out_idx[count] = i
-        out_sd[count] = sd - radius
+        out_sd[count] = sd
         out_n[count, 0], out_n[count, 1], out_n[count, 2] = nx, ny, nz
         out_c[count, 0], out_c[count, 1], out_c[count, 2] = cx, cy, cz
         count += 1
