@@ -77,3 +77,19 @@ def test_clashing_component_ids_or_names_are_refused() -> None:
     core = FlightCore()
     with pytest.raises(ValueError, match="already 'modes'"):
         core.add_component(Clash(core.services))
+
+
+def test_two_instances_of_one_component_get_their_own_ids() -> None:
+    """One class, two instances (e.g. two wheels) with their own name and id: separate
+    channels, parameters and opcodes, all in the dictionary."""
+    core = FlightCore()
+    a = core.add_component(Pointer(core.services, name="pointer_a", id=0x31))
+    b = core.add_component(Pointer(core.services, name="pointer_b", id=0x32))
+    a.set_tlm(Pointer.ERROR, 0.01)
+    assert core.telemetry.channel(0x3101).value == 0.01
+    assert core.telemetry.channel("pointer_b.ERROR").value is None
+    core.parameters.set("pointer_b.GAIN", 2.0)
+    assert (a.param(Pointer.GAIN), b.param(Pointer.GAIN)) == (1.5, 2.0)
+    opcodes = {c["name"]: c["opcode"] for c in core.dictionary()["commands"]}
+    assert opcodes["pointer_a.POINT"] == 0x3107 and opcodes["pointer_b.POINT"] == 0x3207
+    assert core.command(0x3207, {"angle_rad": 1.0}).ok
