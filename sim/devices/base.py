@@ -15,6 +15,9 @@ class Emulator:
     endpoints call it before answering a request, and the SITL should call it every plant
     step so that actuator outputs (zero-order holds) follow the device's own dynamics.
     ``telemetry_filter`` is set by the endpoint to apply the stuck/noise faults.
+
+    Lock-step loop: ``prepare(dt)`` (actuators hold their mean output over the coming
+    step), ``plant.step(dt)``, ``advance()``.
     """
 
     def __init__(self, plant: Plant) -> None:
@@ -29,6 +32,9 @@ class Emulator:
         if dt > 0.0:
             self.step(self._t, dt)
             self._t = t
+
+    def prepare(self, dt_s: float) -> None:
+        """Set the plant inputs for the coming step of ``dt_s`` (override; default none)."""
 
     def step(self, t_s: float, dt_s: float) -> None:
         """Advance the device model from ``t_s`` by ``dt_s`` (override)."""

@@ -42,7 +42,7 @@ class FaultConfig(BaseModel):
     corrupt_probability: float = Field(default=0.0, ge=0.0, le=1.0)
     garbage_probability: float = Field(default=0.0, ge=0.0, le=1.0)
     delay_s: float = Field(default=0.0, ge=0.0)
-    stuck: dict[str, float | None] = Field(default_factory=dict)
+    stuck: dict[str, float | list[float] | None] = Field(default_factory=dict)
     noise: dict[str, float] = Field(default_factory=dict)
     seed: int = 0
 

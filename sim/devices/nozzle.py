@@ -14,9 +14,11 @@ from sim.devices.plant import Plant
 class NozzleEmulator(Emulator):
     """Answers NOZZLE_CMD with NOZZLE_TLM; pushes nozzle thrust and mass flow to the plant.
 
-    The thrust pushed for a step is the thrust at its start, prorated when the pulse ends
-    (or the propellant runs out) inside the step, so the plant's impulse is exact for
-    pulses longer than a step."""
+    ``prepare(dt)`` before a plant step pushes the mean thrust over the coming step (a
+    pulse ending, or the propellant running out, inside it is prorated), and ``advance``
+    after it consumes exactly that: the plant's impulse and mass and the model's
+    propellant agree to rounding. Without ``prepare`` the thrust at the start of the step
+    is held (pulse ends quantised to the step)."""
 
     REQUESTS = ("NOZZLE_CMD",)
 
@@ -25,6 +27,12 @@ class NozzleEmulator(Emulator):
         self.node = node
         self.model = ThrusterModel(params)
         self.plant.apply_thrust(np.zeros(4), 0.0)
+
+    def prepare(self, dt_s: float) -> None:
+        """Hold the mean thrust of the coming step ``dt_s`` in the plant."""
+        self.advance()
+        thrust, mdot, _ = self.model.preview(self.plant.t_s(), dt_s)
+        self.plant.apply_thrust(thrust, mdot)
 
     def step(self, t_s: float, dt_s: float) -> None:
         """Propellant, temperature; then hold the thrust for the next step."""

@@ -4,8 +4,9 @@ For the SITL and for tests: ``InMemoryRig(plant)`` builds every emulator on its 
 (vision and radio on a stream pair each, the rest as nodes of one in-memory CAN bus, each
 driver with its own node and filters, like one socket per driver on socketcan), and
 ``rig.drivers(clock)`` gives the drivers that talk to them. Everything is synchronous: a
-driver call returns with the emulator's answer, no threads, no sleeping. Call
-``rig.advance()`` after each plant step so actuator outputs follow the device dynamics.
+driver call returns with the emulator's answer, no threads, no sleeping. Around each
+plant step call ``rig.prepare(dt)`` before and ``rig.advance()`` after, so actuator
+outputs follow the device dynamics.
 """
 
 from __future__ import annotations
@@ -93,6 +94,11 @@ class InMemoryRig:
             for name, emu in can_devices.items()
         }
         self.emulators: list[Emulator] = [self.vision, self.radio, *can_devices.values()]
+
+    def prepare(self, dt_s: float) -> None:
+        """Actuator outputs for the coming plant step (call before it)."""
+        for e in self.emulators:
+            e.prepare(dt_s)
 
     def advance(self) -> None:
         """Bring every device model up to plant time (call after each plant step)."""

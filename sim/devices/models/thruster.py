@@ -79,25 +79,31 @@ class ThrusterModel:
         self.fire_until_s = t_s + pulse_s
         self.pulses_fired += 1
 
-    def step(self, t_s: float, dt_s: float) -> tuple[np.ndarray, float]:
-        """Advance from ``t_s`` by ``dt_s``; returns the nozzle thrusts held over the step
-        (4,) N and the mass flow, kg/s. A pulse ending inside the step is prorated."""
+    def preview(self, t_s: float, dt_s: float) -> tuple[np.ndarray, float, float]:
+        """Mean nozzle thrusts (4,) N and mass flow kg/s over [t, t + dt], and the seconds
+        of firing in it — a pulse ending or the propellant running out inside the step is
+        prorated. Changes nothing."""
         thrust = self.nozzle_thrust_n(t_s)
-        on_s = min(dt_s, max(self.fire_until_s - t_s, 0.0)) if thrust.any() else 0.0
-        total = float(thrust.sum())
-        mdot = total / (G0 * self.p.isp_s)
-        used = min(mdot * on_s, self.propellant_kg)
-        if mdot > 0.0 and used < mdot * on_s:
-            on_s = used / mdot  # ran dry inside the step
-        self.propellant_kg -= used
-        self.impulse_ns += total * on_s
-        frac = on_s / dt_s if dt_s > 0.0 else 0.0
-        # thermal: exact first-order update plus heater input
+        if not thrust.any() or dt_s <= 0.0:
+            return np.zeros(4), 0.0, 0.0
+        on_s = min(dt_s, self.fire_until_s - t_s)
+        mdot = float(thrust.sum()) / (G0 * self.p.isp_s)
+        on_s = min(on_s, self.propellant_kg / mdot)  # runs dry inside the step
+        frac = on_s / dt_s
+        return thrust * frac, mdot * frac, on_s
+
+    def step(self, t_s: float, dt_s: float) -> tuple[np.ndarray, float]:
+        """Advance from ``t_s`` by ``dt_s``; returns the mean nozzle thrusts (4,) N and
+        mass flow kg/s over the step (as ``preview``)."""
+        thrust, mdot, _ = self.preview(t_s, dt_s)
+        self.propellant_kg = max(self.propellant_kg - mdot * dt_s, 0.0)
+        self.impulse_ns += float(thrust.sum()) * dt_s
+        # thermal: exact first-order lag plus heater input
         self.heater_on = self.heater_enabled and self.temperature_k < self.heater_setpoint_k
-        heat_k = (
-            self.p.heater_power_w * dt_s / self.p.heat_capacity_j_per_k if self.heater_on else 0
-        )
+        heat_k = self.p.heater_power_w * dt_s / self.p.heat_capacity_j_per_k
         decay = math.exp(-dt_s / self.p.tau_thermal_s)
         env = self.p.t_environment_k
-        self.temperature_k = env + (self.temperature_k - env) * decay + heat_k
-        return thrust * frac, mdot * frac
+        self.temperature_k = env + (self.temperature_k - env) * decay
+        if self.heater_on:
+            self.temperature_k += heat_k
+        return thrust, mdot
