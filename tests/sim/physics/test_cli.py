@@ -1,0 +1,45 @@
+"""`bolas sim run`: summary fields, exit codes (0 ok, 1 guard stop, 2 bad input)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from bolas.cli import main
+
+
+def test_run_summary_and_outputs(tmp_path: Path, capsys) -> None:
+    """Reference: the issue's required summary keys; --out writes PNG snapshots, the
+    tension and energy plots and a GIF."""
+    rc = main(["sim", "run", "tether-free", "--horizon", "0.002", "--json", "--out", str(tmp_path)])
+    data = json.loads(capsys.readouterr().out)
+    assert rc == 0 and data["ok"] is True
+    for key in (
+        "captured", "sim_s", "wall_s", "steps", "integrator", "dt_s", "max_penetration_m",
+        "max_strain", "energy", "left_out",
+    ):  # fmt: skip
+        assert key in data
+    assert data["steps"] == 1000 and data["integrator"] == "symplectic_euler"
+    names = {Path(f).name for f in data["files"]}
+    assert {"tension.png", "energy.png", "capture.gif"} <= names
+    assert sum(n.startswith("snapshot_") for n in names) >= 2
+    assert all((tmp_path / n).stat().st_size > 0 for n in names)
+
+
+def test_guard_stop_exits_1_with_message(capsys) -> None:
+    """Reference: DESIGN.md errors — a guard stop is a failed run (exit 1) whose message
+    names cause, time and point; no traceback."""
+    rc = main(
+        ["sim", "run", "tether-snap", "--json", "--set", '{"initial": {"radial_speed_m_s": 60}}']
+    )
+    data = json.loads(capsys.readouterr().out)
+    assert rc == 1 and data["ok"] is False
+    assert data["error"]["cause"] == "strain" and "t = " in data["message"]
+
+
+def test_bad_input_exits_2(capsys) -> None:
+    """Reference: DESIGN.md — bad input exits 2 with the field named."""
+    assert main(["sim", "run", "tether-snap", "--set", '{"integrator": {"dt_s": 1e-4}}']) == 2
+    assert "integrator.dt_s" in capsys.readouterr().err
+    assert main(["sim", "run", "tether-snap", "--set", '{"tether": {"nodes_per_arm": 0}}']) == 2
+    assert "nodes_per_arm" in capsys.readouterr().err
