@@ -20,7 +20,7 @@ Policy (``LinkPolicy``), the documented behaviour of every driver:
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from drivers.can.codec import CanCodec, DecodedFrame, default_codec
@@ -240,7 +240,9 @@ class CanLink:
         """Link health."""
         return self.tracker.health
 
-    def exchange(self, request: str, signals: dict[str, float], reply: str) -> DecodedFrame | Fault:
+    def exchange(
+        self, request: str, signals: Mapping[str, float], reply: str
+    ) -> DecodedFrame | Fault:
         """Send ``request`` (its ``Counter`` set here) and wait for ``reply`` echoing it."""
         corrupt_before = self.health.corrupt_frames
         policy = self.tracker.policy

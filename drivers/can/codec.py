@@ -46,7 +46,10 @@ class CanCodec:
     """Codec for every message of one DBC file (default: ``drivers/can/bolas.dbc``)."""
 
     def __init__(self, dbc_path: Path = DBC_PATH) -> None:
-        self.db = cantools.database.load_file(str(dbc_path))
+        db = cantools.database.load_file(str(dbc_path))
+        if not isinstance(db, cantools.database.can.Database):
+            raise ValueError(f"{dbc_path} is not a CAN database")
+        self.db = db
         self._by_name = {m.name: m for m in self.db.messages}
         self._by_base = {m.frame_id: m for m in self.db.messages}
         self._ranges: dict[str, list[tuple[str, float, float]]] = {}
@@ -56,7 +59,11 @@ class CanCodec:
             self._raw_bounds[m.name] = {s.name: _raw_bounds(s) for s in m.signals}
             # a signal not given is sent as 0, or its minimum when 0 is outside its range
             self._defaults[m.name] = {
-                s.name: 0 if s.minimum is None or s.minimum <= 0 <= s.maximum else s.minimum
+                s.name: s.minimum
+                if s.minimum is not None
+                and s.maximum is not None
+                and not s.minimum <= 0 <= s.maximum
+                else 0
                 for s in m.signals
             }
             if m.frame_id & NODE_MASK:
@@ -113,7 +120,7 @@ class CanCodec:
         except (cantools.database.EncodeError, KeyError, ValueError, OverflowError) as error:
             raise ValueError(f"cannot encode CAN message {name}: {error}") from error
         fid = self.frame_id(name, node)
-        data[-1] = frame_crc(fid, data)
+        data[-1] = frame_crc(fid, bytes(data))
         return CanFrame(fid, bytes(data), False, bool(msg.is_fd))
 
     def decode(self, frame: CanFrame) -> DecodedFrame:
@@ -132,7 +139,7 @@ class CanCodec:
             signals = msg.decode(frame.data, decode_choices=False, scaling=True)
         except (cantools.database.DecodeError, ValueError) as error:
             raise CanDecodeError(f"{msg.name}: {error}") from error
-        return DecodedFrame(msg.name, frame.arbitration_id & NODE_MASK, dict(signals))
+        return DecodedFrame(msg.name, frame.arbitration_id & NODE_MASK, dict(signals))  # type: ignore[arg-type]
 
     def out_of_range(self, name: str, signals: dict[str, float]) -> tuple[str, ...]:
         """Names of the signals of ``name`` outside their DBC ``[min|max]`` (or not finite).

@@ -9,9 +9,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from drivers.can.codec import CanCodec
 from drivers.devices.can_common import NAN, CanDriver, Checked, finite
+from drivers.link import Clock, LinkPolicy
 from hal.devices.magnetorquer import MagnetorquerTelemetry
 from hal.health import CommandResult
+from hal.transport import CanBus
 
 _AXES = ("CurrentX", "CurrentY", "CurrentZ")
 
@@ -22,9 +25,17 @@ class MagnetorquerDriver(CanDriver):
     REPLIES = ("MTQ_TLM",)
 
     def __init__(
-        self, *args: object, am2_per_a: float = 0.8, max_dipole_am2: float = 0.2, **kwargs: object
+        self,
+        bus: CanBus,
+        node: int,
+        clock: Clock,
+        policy: LinkPolicy | None = None,
+        configure_filters: bool = True,
+        codec: CanCodec | None = None,
+        am2_per_a: float = 0.8,
+        max_dipole_am2: float = 0.2,
     ) -> None:
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        super().__init__(bus, node, clock, policy, configure_filters, codec)
         if not am2_per_a > 0.0:
             raise ValueError(f"am2_per_a={am2_per_a!r}: expected > 0")
         self.am2_per_a = am2_per_a

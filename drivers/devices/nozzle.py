@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from drivers.can.codec import CanCodec
 from drivers.devices.can_common import NAN, CanDriver, Checked, finite
+from drivers.link import Clock, LinkPolicy
 from hal.devices.nozzle import NOZZLE_COUNT, NozzleTelemetry
 from hal.health import CommandResult
+from hal.transport import CanBus
 
 MAX_PULSE_S = 6.5535
 _QUERY, _FIRE, _HEATER = 0, 1, 2
@@ -16,8 +19,16 @@ class NozzleDriver(CanDriver):
 
     REPLIES = ("NOZZLE_TLM",)
 
-    def __init__(self, *args: object, **kwargs: object) -> None:
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+    def __init__(
+        self,
+        bus: CanBus,
+        node: int,
+        clock: Clock,
+        policy: LinkPolicy | None = None,
+        configure_filters: bool = True,
+        codec: CanCodec | None = None,
+    ) -> None:
+        super().__init__(bus, node, clock, policy, configure_filters, codec)
         self._heater_on = False
         self._setpoint_k = 293.15
 

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from drivers.can.codec import CanCodec
 from drivers.devices.can_common import NAN, CanDriver, Checked, finite
+from drivers.link import Clock, LinkPolicy
 from hal.devices.wheel import WheelMode, WheelTelemetry
 from hal.health import CommandResult
+from hal.transport import CanBus
 
 _QUERY = 3
 
@@ -21,12 +24,16 @@ class ReactionWheelDriver(CanDriver):
 
     def __init__(
         self,
-        *args: object,
+        bus: CanBus,
+        node: int,
+        clock: Clock,
+        policy: LinkPolicy | None = None,
+        configure_filters: bool = True,
+        codec: CanCodec | None = None,
         max_speed_radps: float = 600.0,
         max_torque_nm: float = 0.002,
-        **kwargs: object,
     ) -> None:
-        super().__init__(*args, **kwargs)  # type: ignore[arg-type]
+        super().__init__(bus, node, clock, policy, configure_filters, codec)
         self.max_speed_radps = max_speed_radps
         self.max_torque_nm = max_torque_nm
         self.last_telemetry: WheelTelemetry | None = None

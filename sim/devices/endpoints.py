@@ -258,7 +258,8 @@ def _plant_clock(device: Any) -> Callable[[], float]:
     plant = getattr(device, "plant", None)
     if plant is None:
         raise ValueError("device has no plant: pass clock= to the endpoint")
-    return plant.t_s  # type: ignore[no-any-return]
+    clock: Callable[[], float] = plant.t_s
+    return clock
 
 
 class BackgroundServer:

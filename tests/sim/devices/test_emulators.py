@@ -1,0 +1,109 @@
+"""Emulator behaviour a real board of each kind has: refusals, limits, no-lock cases."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from drivers import kiss
+from drivers.devices import MagnetorquerDriver
+from drivers.devices.valve import ARM_KEY
+from drivers.protocols import radio as rp
+from drivers.protocols import vision as vp
+from drivers.transports import MemoryCanHub
+from hal.transport import CanFrame
+from sim.devices.endpoints import CanEndpoint
+from sim.devices.magnetorquer import MagnetorquerEmulator
+from sim.devices.plant import StandalonePlant
+from sim.devices.radio import RadioEmulator
+from sim.devices.rig import InMemoryRig
+from sim.devices.valve import ARMED, CLOSED, OPEN, ValveEmulator
+from sim.devices.vision import VisionEmulator
+
+
+def test_vision_without_the_target_in_view_reports_no_lock() -> None:
+    """Target behind the camera: pose not seen (reading invalid, no fault); depth frame has
+    no returns at all."""
+    plant = StandalonePlant(target_r_C_m=np.array([0.0, 0.0, -5.0]))
+    d = InMemoryRig(plant).drivers()
+    pose = d.vision.read_pose()
+    assert not pose.target_seen and not pose.valid
+    frame = d.vision.read_depth_frame()
+    assert frame.valid and np.all(np.isnan(frame.depth_m))
+
+
+def test_vision_refuses_bad_requests() -> None:
+    """Unknown command, bad frame kind, unknown transfer: NACK with the reason."""
+    emu = VisionEmulator(StandalonePlant())
+    assert emu.handle(0x42, b"") == [(vp.NACK, bytes([0x42, vp.NACK_UNKNOWN]))]
+    assert emu.handle(vp.GET_FRAME, b"\x07") == [(vp.NACK, bytes([vp.GET_FRAME, vp.NACK_BAD_ARGS]))]
+    got = emu.handle(vp.GET_CHUNKS, vp.encode_get_chunks(999, [0]))
+    assert got == [(vp.NACK, bytes([vp.GET_CHUNKS, vp.NACK_NO_TRANSFER]))]
+    assert emu.handle(vp.GET_CHUNKS, b"\x01")[0][0] == vp.NACK
+
+
+def test_valve_state_machine() -> None:
+    """Arm needs the key and CLOSED; open needs the key and ARMED; disarm only from ARMED;
+    close always closes."""
+    emu = ValveEmulator(StandalonePlant())
+
+    def cmd(action: int, key: int = ARM_KEY) -> tuple[int, int]:
+        s = emu.handle("VALVE_CMD", {"Action": action, "ArmKey": key})[0][1]
+        return s["State"], s["Rejected"]
+
+    assert cmd(1, key=0x1234) == (CLOSED, 1)
+    assert cmd(3) == (CLOSED, 1)
+    assert cmd(1) == (ARMED, 0)
+    assert cmd(3, key=0) == (ARMED, 1)
+    assert cmd(3) == (OPEN, 0)
+    assert cmd(2) == (OPEN, 1)
+    assert cmd(4) == (CLOSED, 0)
+
+
+def test_magnetorquer_board_saturates_at_its_maximum_current() -> None:
+    """A command beyond 0.25 A is clipped by the board, flagged per axis, and the plant
+    gets the clipped dipole."""
+    plant = StandalonePlant()
+    hub = MemoryCanHub()
+    CanEndpoint(hub.node("mtq"), MagnetorquerEmulator(plant)).attach()
+    drv = MagnetorquerDriver(hub.node("obc"), 0, plant.t_s, max_dipole_am2=0.4)
+    assert drv.set_dipole_am2(np.array([0.3, 0.0, -0.1])).ok
+    t = drv.read_telemetry()
+    assert t.saturated == (True, False, False)
+    assert np.allclose(plant.dipole_am2, [0.2, 0.0, -0.1], atol=1e-4)
+
+
+def test_radio_refuses_bad_settings_and_ignores_other_ports() -> None:
+    """Power outside 0..33 dBm and beacon periods outside 1..3600 s are refused (ACK with
+    result 1, state unchanged); frames on port 1 are ignored."""
+    emu = RadioEmulator(StandalonePlant())
+    hw = kiss.KissCommand.SET_HARDWARE
+    bad_power = kiss.KissFrame(hw, 0, rp.encode_control(rp.SET_TX_POWER, 4, b"\x64"))
+    assert emu.handle_frame(bad_power) == [(hw, rp.encode_control(rp.ACK, 4, b"\x01\x01"))]
+    assert emu.tx_power_dbm == 27
+    beacon_args = rp.encode_beacon(True, 0.1, b"x")
+    bad_beacon = kiss.KissFrame(hw, 0, rp.encode_control(rp.SET_BEACON, 5, beacon_args))
+    assert emu.handle_frame(bad_beacon)[0][1][-1] == 1 and not emu.beacon_enabled
+    assert emu.handle_frame(kiss.KissFrame(0, 1, b"other port")) == []
+    assert emu.sent == 0
+
+
+def test_can_endpoint_counts_bad_requests_and_ignores_other_nodes() -> None:
+    """Undecodable frames are counted; requests for another node get no answer."""
+    plant = StandalonePlant()
+    hub = MemoryCanHub()
+    ep = CanEndpoint(hub.node("mtq"), MagnetorquerEmulator(plant, node=2),
+                     configure_filters=False)  # fmt: skip
+    obc = hub.node("obc")
+    obc.send(CanFrame(0x502, b"\x00" * 8))  # right id, bad CRC
+    obc.send(ep.codec.encode("MTQ_CMD", 1, {"Action": 0}))  # node 1, not 2
+    ep.service()
+    assert ep.bad_requests == 1 and ep.requests == 0 and obc.receive(0.0) is None
+
+
+def test_standalone_plant_rejects_negative_steps() -> None:
+    """A negative step is refused, naming it, and time does not move."""
+    plant = StandalonePlant()
+    with pytest.raises(ValueError, match=r"dt_s=-1\.0"):
+        plant.advance(-1.0)
+    assert plant.t == 0.0
