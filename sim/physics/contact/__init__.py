@@ -22,7 +22,9 @@ from sim.physics.contact.persistence import (
 from sim.physics.contact.polyhedron import Polyhedron, box_vertices, compile_polyhedron
 from sim.physics.contact.queries import (
     box_vs_polyhedron,
+    box_vs_polyhedron_persistent,
     broad_phase_spheres,
+    new_box_contact_state,
     sphere_vs_polyhedron,
 )
 from sim.physics.contact.reaction import reaction_wrench
@@ -37,11 +39,13 @@ __all__ = [
     "SphereContacts",
     "box_vertices",
     "box_vs_polyhedron",
+    "box_vs_polyhedron_persistent",
     "broad_phase_spheres",
     "compile_polyhedron",
     "friction_force",
     "hertz_normal_force",
     "implicit_contact_velocity_update",
+    "new_box_contact_state",
     "new_contact_state",
     "node_contact_step",
     "reaction_wrench",

@@ -185,11 +185,91 @@ def sphere_vs_polyhedron(
     return sd, n, cp
 
 
+@njit(cache=True, inline="always")
+def _sat_axis(ax_i, half, R, p, verts, normals, edges):
+    """Candidate axis ax_i (target faces, then the 3 box axes, then target edge e × box axis
+    b at nf + 3 + 3 e + b). Returns (ok, kind, ia, ib, ux, uy, uz, ov_pos, ov_neg): kind 0
+    target face, 1 box face, 2 edge-edge; ok False for parallel edges (no axis); ov_pos the
+    overlap with the box on the +u side of the target, ov_neg on the -u side."""
+    nf = normals.shape[0]
+    kind = 0
+    ia = 0
+    ib = 0
+    if ax_i < nf:
+        ux, uy, uz = normals[ax_i, 0], normals[ax_i, 1], normals[ax_i, 2]
+        ia = ax_i
+    elif ax_i < nf + 3:
+        ia = ax_i - nf
+        ux, uy, uz = R[0, ia], R[1, ia], R[2, ia]
+        kind = 1
+    else:
+        j = ax_i - nf - 3
+        ia = j // 3  # target edge
+        ib = j % 3  # box axis
+        ex = verts[edges[ia, 1], 0] - verts[edges[ia, 0], 0]
+        ey = verts[edges[ia, 1], 1] - verts[edges[ia, 0], 1]
+        ez = verts[edges[ia, 1], 2] - verts[edges[ia, 0], 2]
+        bx, by, bz = R[0, ib], R[1, ib], R[2, ib]
+        ux = ey * bz - ez * by
+        uy = ez * bx - ex * bz
+        uz = ex * by - ey * bx
+        nn = np.sqrt(ux * ux + uy * uy + uz * uz)
+        if nn <= 1e-10 * np.sqrt(ex * ex + ey * ey + ez * ez):
+            return False, 2, ia, ib, 0.0, 0.0, 0.0, np.inf, np.inf  # parallel edges
+        ux, uy, uz = ux / nn, uy / nn, uz / nn
+        kind = 2
+    tmax = -np.inf
+    tmin = np.inf
+    for v in range(verts.shape[0]):
+        s = verts[v, 0] * ux + verts[v, 1] * uy + verts[v, 2] * uz
+        tmax = max(tmax, s)
+        tmin = min(tmin, s)
+    bc = p[0] * ux + p[1] * uy + p[2] * uz
+    br = (
+        abs(half[0] * (R[0, 0] * ux + R[1, 0] * uy + R[2, 0] * uz))
+        + abs(half[1] * (R[0, 1] * ux + R[1, 1] * uy + R[2, 1] * uz))
+        + abs(half[2] * (R[0, 2] * ux + R[1, 2] * uy + R[2, 2] * uz))
+    )
+    return True, kind, ia, ib, ux, uy, uz, tmax - (bc - br), (bc + br) - tmin
+
+
 @njit(cache=True)
 def box_polytope_kernel(half, R, p, verts, normals, offsets, edges, tol):
     """Box (half extents, rotation R_TB, centre p_T) vs polytope. See ``box_vs_polyhedron``.
 
     Returns (sd, normal (3,), witness_box (3,), witness_target (3,)).
+    """
+    sd, n, wb, wt, _, _ = box_polytope_core(half, R, p, verts, normals, offsets, edges, tol, -1, 0)
+    return sd, n, wb, wt
+
+
+@njit(cache=True)
+def box_polytope_persistent_kernel(half, R, p, verts, normals, offsets, edges, tol, axis_state):
+    """``box_polytope_kernel`` with a persistent contact axis (SPEC §3.2, boxes).
+
+    axis_state (2,) int64 [axis, sign], [-1, 0] when not in contact, updated in place. While
+    the depth along the remembered axis is below the box's smallest half extent, the exact
+    minimum-overlap axis is used and remembered (so a box can roll over an edge); deeper, the
+    remembered axis — the one the contact entered by — is kept, so the normal cannot flip to
+    the far side. Released when separated.
+    """
+    sd, n, wb, wt, ax, sg = box_polytope_core(
+        half, R, p, verts, normals, offsets, edges, tol, axis_state[0], axis_state[1]
+    )
+    if sd >= 0.0:
+        axis_state[0] = -1
+        axis_state[1] = 0
+    else:
+        axis_state[0] = ax
+        axis_state[1] = sg
+    return sd, n, wb, wt
+
+
+@njit(cache=True)
+def box_polytope_core(half, R, p, verts, normals, offsets, edges, tol, keep_axis, keep_sign):
+    """Box vs polytope; with keep_axis >= 0 and the overlap along (keep_axis, keep_sign) at
+    least min(half), that overlap and axis are used instead of the minimum.
+    Returns (sd, n, wb, wt, axis, sign), axis -1 if separated.
     """
     # Box vertices in T; vertex k = 4 ix + 2 iy + iz, an edge flips one bit.
     bv = np.empty((8, 3))
@@ -211,47 +291,14 @@ def box_polytope_kernel(half, R, p, verts, normals, offsets, edges, tol):
     best_kind = 0  # 0 target face, 1 box face, 2 edge-edge
     best_a = 0
     best_b = 0
+    best_axis = -1
+    best_sign = 0
     for ax_i in range(nf + 3 + 3 * ne):
-        kind = 0
-        ia = 0
-        ib = 0
-        if ax_i < nf:
-            ux, uy, uz = normals[ax_i, 0], normals[ax_i, 1], normals[ax_i, 2]
-            ia = ax_i
-        elif ax_i < nf + 3:
-            ia = ax_i - nf
-            ux, uy, uz = R[0, ia], R[1, ia], R[2, ia]
-            kind = 1
-        else:
-            j = ax_i - nf - 3
-            ia = j // 3  # target edge
-            ib = j % 3  # box axis
-            ex = verts[edges[ia, 1], 0] - verts[edges[ia, 0], 0]
-            ey = verts[edges[ia, 1], 1] - verts[edges[ia, 0], 1]
-            ez = verts[edges[ia, 1], 2] - verts[edges[ia, 0], 2]
-            bx, by, bz = R[0, ib], R[1, ib], R[2, ib]
-            ux = ey * bz - ez * by
-            uy = ez * bx - ex * bz
-            uz = ex * by - ey * bx
-            nn = np.sqrt(ux * ux + uy * uy + uz * uz)
-            if nn <= 1e-10 * np.sqrt(ex * ex + ey * ey + ez * ez):
-                continue  # parallel edges: no new axis
-            ux, uy, uz = ux / nn, uy / nn, uz / nn
-            kind = 2
-        tmax = -np.inf
-        tmin = np.inf
-        for v in range(nv):
-            s = verts[v, 0] * ux + verts[v, 1] * uy + verts[v, 2] * uz
-            tmax = max(tmax, s)
-            tmin = min(tmin, s)
-        bc = p[0] * ux + p[1] * uy + p[2] * uz
-        br = (
-            abs(half[0] * (R[0, 0] * ux + R[1, 0] * uy + R[2, 0] * uz))
-            + abs(half[1] * (R[0, 1] * ux + R[1, 1] * uy + R[2, 1] * uz))
-            + abs(half[2] * (R[0, 2] * ux + R[1, 2] * uy + R[2, 2] * uz))
+        ok, kind, ia, ib, ux, uy, uz, ov_pos, ov_neg = _sat_axis(
+            ax_i, half, R, p, verts, normals, edges
         )
-        ov_pos = tmax - (bc - br)  # box on the +u side of the target
-        ov_neg = (bc + br) - tmin  # box on the -u side
+        if not ok:
+            continue
         if ov_pos <= ov_neg:
             ov = ov_pos
             sgn = 1.0
@@ -264,8 +311,26 @@ def box_polytope_kernel(half, R, p, verts, normals, offsets, edges, tol):
             best_kind = kind
             best_a = ia
             best_b = ib
+            best_axis = ax_i
+            best_sign = 1 if sgn > 0.0 else -1
         if ov < 0.0:
             break  # separated: exact distance below
+
+    if best_ov >= 0.0 and keep_axis >= 0:
+        # deep along the axis the contact entered by: keep measuring along it (persistence)
+        ok, kind, ia, ib, ux, uy, uz, ov_pos, ov_neg = _sat_axis(
+            keep_axis, half, R, p, verts, normals, edges
+        )
+        ov = ov_pos if keep_sign > 0 else ov_neg
+        if ok and ov >= min(half[0], min(half[1], half[2])):
+            sgn = 1.0 if keep_sign > 0 else -1.0
+            best_ov = ov
+            bnx, bny, bnz = sgn * ux, sgn * uy, sgn * uz
+            best_kind = kind
+            best_a = ia
+            best_b = ib
+            best_axis = keep_axis
+            best_sign = keep_sign
 
     n = np.empty(3)
     wb = np.empty(3)
@@ -346,7 +411,7 @@ def box_polytope_kernel(half, R, p, verts, normals, offsets, edges, tol):
             for j in range(3):
                 wt[j] = verts[t0, j] + s * (verts[t1, j] - verts[t0, j])
                 wb[j] = wt[j] - depth * n[j]
-        return -depth, n, wb, wt
+        return -depth, n, wb, wt, best_axis, best_sign
 
     # --- Separated: exact distance over feature pairs.
     best = np.inf
@@ -401,7 +466,7 @@ def box_polytope_kernel(half, R, p, verts, normals, offsets, edges, tol):
                         wt[j] = verts[t0, j] + s * (verts[t1, j] - verts[t0, j])
                         wb[j] = bv[k, j] + t * (bv[kk, j] - bv[k, j])
                         n[j] = (wb[j] - wt[j]) / dist
-    return best, n, wb, wt
+    return best, n, wb, wt, -1, 0
 
 
 @njit(cache=True)
@@ -485,3 +550,33 @@ def _all_finite(a):
             if not np.isfinite(a[i, j]):
                 return False
     return True
+
+
+def new_box_contact_state() -> NDArray[np.int64]:
+    """Axis memory for one box: [axis, sign] = [-1, 0] (no contact)."""
+    return np.array([-1, 0], dtype=np.int64)
+
+
+def box_vs_polyhedron_persistent(
+    half_extents: ArrayLike,
+    R_TB: ArrayLike,
+    p_T: ArrayLike,
+    poly: Polyhedron,
+    axis_state: NDArray[np.int64],
+) -> tuple[float, NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """``box_vs_polyhedron`` with contact-axis persistence (``box_polytope_persistent_kernel``);
+    ``axis_state`` from ``new_box_contact_state()`` is updated in place."""
+    if axis_state.shape != (2,) or axis_state.dtype != np.int64:
+        raise ValueError(
+            f"axis_state: expected an int64 array of shape (2,), got {axis_state.dtype} "
+            f"{axis_state.shape}"
+        )
+    box_vs_polyhedron(half_extents, R_TB, p_T, poly)  # validates the inputs
+    h = np.ascontiguousarray(half_extents, dtype=np.float64)
+    R = np.ascontiguousarray(R_TB, dtype=np.float64)
+    p = np.ascontiguousarray(p_T, dtype=np.float64)
+    sd, n, wb, wt = box_polytope_persistent_kernel(
+        h, R, p, poly.vertices, poly.normals, poly.offsets, poly.edges,
+        INSIDE_TOL_REL * poly.scale, axis_state,
+    )  # fmt: skip
+    return float(sd), n, wb, wt

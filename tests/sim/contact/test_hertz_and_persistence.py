@@ -106,3 +106,49 @@ def test_shallow_contact_follows_the_node_over_an_edge() -> None:
         c = update_sphere_contacts(state, p[None], RADIUS, CUBE)
         np.testing.assert_allclose(c.normal[0], [np.sin(th), 0, np.cos(th)], atol=1e-9)
         assert c.signed_distance[0] == pytest.approx(rho - RADIUS, abs=1e-12)
+
+
+def test_box_deep_penetration_keeps_entry_axis() -> None:
+    """A 0.1 × 0.1 × 0.34 m module box pushed down through the cube's +z face past its centre:
+    the persistent query keeps normal +z and depth measured from the top face; the plain
+    (minimum-overlap) query flips to -z once past the middle."""
+    from sim.physics.contact.queries import (
+        box_vs_polyhedron,
+        box_vs_polyhedron_persistent,
+        new_box_contact_state,
+    )
+
+    half = np.array([0.05, 0.05, 0.17])
+    R = np.eye(3)
+    state = new_box_contact_state()
+    flipped = False
+    for zc in np.linspace(0.575 + 0.18, -0.3, 300):
+        p = np.array([0.1, 0.05, zc])
+        sd, n, wb, wt = box_vs_polyhedron_persistent(half, R, p, CUBE, state)
+        _, n0, _, _ = box_vs_polyhedron(half, R, p, CUBE)
+        bottom = zc - 0.17
+        if bottom < 0.575:
+            np.testing.assert_allclose(n, [0, 0, 1], atol=1e-12)
+            assert sd == pytest.approx(-(0.575 - bottom), abs=1e-12)
+            np.testing.assert_allclose(wb - wt, sd * n, atol=1e-12)
+            flipped |= n0[2] < 0
+        else:
+            assert state[0] == -1
+    assert flipped  # the failure the persistence prevents
+
+
+def test_box_shallow_contact_follows_rolling_over_an_edge() -> None:
+    """Shallow (< min half extent) contacts follow the exact minimum-overlap axis: a box
+    pressed 1 mm into the +z face then the +x face gets +z then +x normals."""
+    from sim.physics.contact.queries import box_vs_polyhedron_persistent, new_box_contact_state
+
+    half = np.array([0.05, 0.05, 0.05])
+    state = new_box_contact_state()
+    sd, n, _, _ = box_vs_polyhedron_persistent(half, np.eye(3), [0.3, 0, 0.624], CUBE, state)
+    np.testing.assert_allclose(n, [0, 0, 1])
+    for t in np.linspace(0.0, 1.0, 40):  # move around the +x/+z edge staying ~1 mm deep
+        ang = t * np.pi / 2
+        c = np.array([0.575, 0.0, 0.575]) + 0.049 * np.array([np.sin(ang), 0, np.cos(ang)])
+        sd, n, _, _ = box_vs_polyhedron_persistent(half, np.eye(3), c, CUBE, state)
+        assert sd < 0
+    np.testing.assert_allclose(n, [1, 0, 0], atol=1e-12)
