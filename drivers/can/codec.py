@@ -52,7 +52,7 @@ class CanCodec:
         self.db = db
         self._by_name = {m.name: m for m in self.db.messages}
         self._by_base = {m.frame_id: m for m in self.db.messages}
-        self._ranges: dict[str, list[tuple[str, float, float]]] = {}
+        self._ranges: dict[str, list[tuple[str, float, float, float]]] = {}
         self._defaults: dict[str, dict[str, float]] = {}
         self._raw_bounds: dict[str, dict[str, tuple[float, float]]] = {}
         for m in self.db.messages:
@@ -75,7 +75,7 @@ class CanCodec:
             if crc.start != 8 * (m.length - 1) or crc.length != 8:
                 raise ValueError(f"DBC message {m.name}: Crc must be the last byte")
             self._ranges[m.name] = [
-                (s.name, float(s.minimum), float(s.maximum))
+                (s.name, float(s.minimum), float(s.maximum), 0.5 * abs(float(s.scale)))
                 for s in m.signals
                 if s.minimum is not None and s.maximum is not None and s.name != "Crc"
             ]
@@ -147,13 +147,9 @@ class CanCodec:
         A tolerance of half a scale step admits the rounding of an in-range value.
         """
         bad = []
-        msg = self._by_name[name]
-        for sig_name, lo, hi in self._ranges[name]:
+        for sig_name, lo, hi, tol in self._ranges[name]:
             v = signals.get(sig_name)
-            if v is None:
-                continue
-            tol = 0.5 * abs(float(msg.get_signal_by_name(sig_name).scale))
-            if not math.isfinite(v) or v < lo - tol or v > hi + tol:
+            if v is not None and not (lo - tol <= v <= hi + tol):  # NaN fails too
                 bad.append(sig_name)
         return tuple(bad)
 

@@ -165,6 +165,7 @@ class MemoryCanBus:
             f.can_mask == 0x7FF and f.extended is False for f in self._filters
         )
         self._exact_ids = frozenset(f.can_id for f in self._filters or ()) if exact else None
+        self._hub.reindex()
 
     def close(self) -> None:
         """Leave the hub."""
@@ -180,6 +181,8 @@ class MemoryCanHub:
 
     def __init__(self, clock: Callable[[], float] | None = None) -> None:
         self._nodes: list[MemoryCanBus] = []
+        self._by_id: dict[int, list[MemoryCanBus]] = {}
+        self._general: list[MemoryCanBus] = []
         self._clock = clock
         self.frames_sent = 0
         self.servicing = 0  # services running now (a service's own reads do not poll)
@@ -188,12 +191,25 @@ class MemoryCanHub:
         """A new node on this bus."""
         bus = MemoryCanBus(self, name or f"node{len(self._nodes)}", queue_size)
         self._nodes.append(bus)
+        self.reindex()
         return bus
+
+    def reindex(self) -> None:
+        """Rebuild the delivery index (nodes with exact-id filters by id, the rest apart)."""
+        self._by_id = {}
+        self._general = []
+        for n in self._nodes:
+            if n._exact_ids is None:
+                self._general.append(n)
+            else:
+                for i in n._exact_ids:
+                    self._by_id.setdefault(i, []).append(n)
 
     def detach(self, node: MemoryCanBus) -> None:
         """Remove ``node`` (called by ``MemoryCanBus.close``)."""
         if node in self._nodes:
             self._nodes.remove(node)
+            self.reindex()
 
     def broadcast(self, sender: MemoryCanBus, frame: CanFrame) -> None:
         """Deliver ``frame`` from ``sender`` to every other node, then run their services."""
@@ -207,7 +223,10 @@ class MemoryCanHub:
                 frame.bitrate_switch,
                 self._clock(),
             )
-        receivers = [n for n in self._nodes if n is not sender and n._deliver(frame)]
+        candidates = self._general
+        if not frame.is_extended_id and frame.arbitration_id in self._by_id:
+            candidates = candidates + self._by_id[frame.arbitration_id]
+        receivers = [n for n in candidates if n is not sender and n._deliver(frame)]
         for node in receivers:
             node._run_service()
 

@@ -40,20 +40,33 @@ class SerialByteStream:
             raise TransportError(f"serial write failed: {error}") from error
 
     def read(self, max_bytes: int, timeout_s: float) -> bytes:
-        """What is already buffered, else wait up to ``timeout_s`` for the first byte."""
+        """What is already there (up to ``max_bytes``); if nothing, wait up to
+        ``timeout_s`` for the first byte and return it with whatever followed it.
+
+        Works the same on device paths, ``loop://`` and ``socket://`` (whose
+        ``in_waiting`` only says 0 or 1): a non-blocking read takes all that is buffered.
+        """
         try:
-            waiting = self._port.in_waiting
-            if waiting:
-                return bytes(self._port.read(min(waiting, max_bytes)))
-            if self._port.timeout != timeout_s:
-                self._port.timeout = timeout_s
-            first = self._port.read(1)
+            data = self._read_now(max_bytes)
+            if data or timeout_s <= 0.0:
+                return data
+            self._set_timeout(timeout_s)
+            first = bytes(self._port.read(1))
             if not first:
                 return b""
-            more = min(self._port.in_waiting, max_bytes - 1)
-            return bytes(first) + (bytes(self._port.read(more)) if more > 0 else b"")
+            return first + self._read_now(max_bytes - 1)
         except (serial.SerialException, OSError, ValueError) as error:
             raise TransportError(f"serial read failed: {error}") from error
+
+    def _read_now(self, max_bytes: int) -> bytes:
+        if max_bytes <= 0:
+            return b""
+        self._set_timeout(0)
+        return bytes(self._port.read(max_bytes))
+
+    def _set_timeout(self, timeout_s: float) -> None:
+        if self._port.timeout != timeout_s:
+            self._port.timeout = timeout_s
 
     def flush(self) -> None:
         """Wait until all output is written."""

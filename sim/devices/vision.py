@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
-from scipy.spatial.transform import Rotation
 
 from drivers.errors import ProtocolError
 from drivers.protocols import vision as vp
@@ -48,9 +47,10 @@ class VisionEmulator(Emulator):
             and (abs(r[1] / r[2]) * cam.fx_px <= cam.height_px / 2)
         )
         f = self.telemetry_filter({"r_C_m": r, "q_CT": q})
-        r = np.asarray(f["r_C_m"]) + self.rng.normal(0.0, self.p.position_noise_m, 3)
-        dq = Rotation.from_rotvec(self.rng.normal(0.0, self.p.attitude_noise_rad, 3))
-        q = (dq * Rotation.from_quat(np.asarray(f["q_CT"]))).as_quat()
+        r = np.asarray(f["r_C_m"], dtype=float) + self.rng.normal(0.0, self.p.position_noise_m, 3)
+        q = np.asarray(f["q_CT"], dtype=float)
+        if self.p.attitude_noise_rad > 0.0:
+            q = _quat_mul(_small_rotation(self.rng.normal(0.0, self.p.attitude_noise_rad, 3)), q)
         return vp.PoseMsg(bool(seen), tuple(r), tuple(q), 0.95 if seen else 0.0)
 
     def _frame(self, kind: int) -> list[tuple[int, bytes]]:
@@ -89,3 +89,24 @@ class VisionEmulator(Emulator):
         except ProtocolError:
             return [(vp.NACK, bytes([kind, vp.NACK_BAD_ARGS]))]
         return [(vp.NACK, bytes([kind, vp.NACK_UNKNOWN]))]
+
+
+def _small_rotation(rotvec: np.ndarray) -> np.ndarray:
+    """Unit quaternion (x, y, z, w) of rotation vector ``rotvec`` (exact, any angle)."""
+    angle = float(np.linalg.norm(rotvec))
+    if angle < 1e-12:
+        return np.array([0.0, 0.0, 0.0, 1.0])
+    axis = rotvec / angle
+    return np.append(axis * np.sin(angle / 2.0), np.cos(angle / 2.0))
+
+
+def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a ⊗ b, scalar last (same convention as scipy's Rotation)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return np.array([
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    ])  # fmt: skip

@@ -166,3 +166,30 @@ def test_can_drivers_over_python_can_virtual() -> None:
     assert it.valid and np.allclose(it.b_B_t, plant.b_B, atol=2.5e-7)
     assert np.allclose(plant.dipole_am2, [0.0, 0.1, 0.0], atol=1e-4)
     assert default_codec().message("IMU_TLM").is_fd
+
+
+def test_vision_driver_over_socket_url() -> None:
+    """pyserial ``socket://`` (a TCP bench link): the driver against the emulator on the
+    accepted socket (FdByteStream on its descriptor), on a thread."""
+    import socket
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(1)
+    port = SerialByteStream.open(f"socket://127.0.0.1:{server.getsockname()[1]}")
+    conn, _ = server.accept()
+    plant = StandalonePlant()
+    try:
+        endpoint = CobsEndpoint(FdByteStream(os.dup(conn.fileno())), VisionEmulator(plant),
+                                clock=time.monotonic)  # fmt: skip
+        driver = VisionDriver(port, time.monotonic, POLICY)
+        with BackgroundServer(endpoint):
+            pose = driver.read_pose()
+            frame = driver.read_depth_frame()
+        endpoint.stream.close()
+    finally:
+        port.close()
+        conn.close()
+        server.close()
+    assert pose.valid and frame.valid
+    assert np.nanmin(frame.depth_m) == pytest.approx(2.425, abs=0.01)

@@ -107,3 +107,18 @@ def test_standalone_plant_rejects_negative_steps() -> None:
     with pytest.raises(ValueError, match=r"dt_s=-1\.0"):
         plant.advance(-1.0)
     assert plant.t == 0.0
+
+
+def test_pose_noise_quaternion_product_matches_scipy() -> None:
+    """The emulator's own quaternion product and rotation-vector conversion agree with
+    scipy's Rotation (independent reference), up to the sign of q."""
+    from scipy.spatial.transform import Rotation
+
+    from sim.devices.vision import _quat_mul, _small_rotation
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        v, q = rng.normal(size=3), Rotation.random(random_state=rng).as_quat()
+        ours = _quat_mul(_small_rotation(v), q)
+        ref = (Rotation.from_rotvec(v) * Rotation.from_quat(q)).as_quat()
+        assert np.allclose(ours, ref) or np.allclose(ours, -ref)
