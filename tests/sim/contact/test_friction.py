@@ -180,3 +180,33 @@ def test_light_node_root_choice_stick_and_slide() -> None:
         v_slide, n, fn, dt, m, prm, np.array([[0.008, 0.0, 0.0]])
     )
     assert v_new[0, 0] > 5e-3  # keeps sliding
+
+
+def test_light_node_slides_to_a_stop_without_chatter_in_fused_pass() -> None:
+    """A tether node (5.46e-5 kg) pressed on the +z face by 0.1 N and sliding at 0.5 m/s,
+    stepped by the fused pass at dt = 1e-5 s (k_t · dt · f_N / m ≈ 180: explicit friction
+    would chatter): the slip decelerates at mu_d f_N / m while fast, never reverses, stops
+    and stays stopped; the normal force settles at the load."""
+    from sim.physics.contact.node_step import node_contact_step
+
+    prm = ContactParams()
+    m, load, dt, r = 5.46e-5, 0.1, 1e-5, 0.0005
+    state = new_contact_state(1)
+    delta = (load / prm.K) ** (1 / prm.n)
+    x = np.array([[0.0, 0.0, 0.575 + r - delta]])
+    v = np.array([[0.5, 0.0, 0.0]])
+    vx = []
+    fz = []
+    for _ in range(400):
+        v_pred = v + dt * np.array([[0.0, 0.0, -load]]) / m
+        res = node_contact_step(state, CUBE, prm, x, v_pred, v, m, r, dt, np.zeros(3), np.eye(3))
+        v = res.v_new
+        x = x + dt * v
+        vx.append(v[0, 0])
+        fz.append(res.f_nodes[0, 2])
+    vx = np.array(vx)
+    assert np.all(vx >= 0.0) and np.all(np.diff(vx) <= 1e-15)
+    decel = (vx[0] - vx[20]) / (20 * dt)
+    assert decel == pytest.approx(prm.mu_d * load / m, rel=0.02)
+    assert vx[-1] < 1e-9
+    assert np.mean(fz[-100:]) == pytest.approx(load, rel=0.01)

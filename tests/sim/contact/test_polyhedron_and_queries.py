@@ -140,3 +140,32 @@ def test_box_broad_phase_never_culls_a_near_box() -> None:
             culled += 1
             assert box_vs_polyhedron(half, R, p, poly)[0] > 0.05
     assert culled > 100
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(
+        st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.integers(-5, 5)),
+        min_size=8,
+        max_size=8,
+    )
+)
+def test_contact_params_validator(values: list) -> None:
+    """validate_contact_params accepts exactly the physical parameter sets and otherwise
+    names the offending field (``contact.<name>``)."""
+    from sim.physics.contact.params import ContactParams, validate_contact_params
+
+    prm = ContactParams(*values)
+    v = [float(x) for x in values]
+    ok = (
+        all(np.isfinite(v))
+        and all(v[i] > 0 for i in (0, 1, 5, 6, 7))
+        and v[2] >= 0
+        and v[4] >= 0
+        and v[3] >= v[4]
+    )
+    if ok:
+        assert validate_contact_params(prm) == ContactParams(*v)
+    else:
+        with pytest.raises(ValueError, match=r"contact\.\w+: expected"):
+            validate_contact_params(prm)
