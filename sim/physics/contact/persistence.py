@@ -39,12 +39,12 @@ class ContactState(NamedTuple):
 class SphereContacts(NamedTuple):
     """The nodes in contact after an update (K of them), all in the target frame T.
 
-    index (K,) node indices; signed_distance (K,) m (< 0; depth = -signed_distance);
+    nodes (K,) node indices; signed_distance (K,) m (< 0; depth = -signed_distance);
     normal (K, 3) unit, target → node; point (K, 3) the contact point on the target surface
     (or on the entry-face plane for a deep contact).
     """
 
-    index: NDArray[np.int64]
+    nodes: NDArray[np.int64]
     signed_distance: NDArray[np.float64]
     normal: NDArray[np.float64]
     point: NDArray[np.float64]

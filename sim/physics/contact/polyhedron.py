@@ -101,10 +101,10 @@ def compile_polyhedron(vertices_T: ArrayLike) -> Polyhedron:
 
     normals = np.empty((len(groups), 3))
     offsets = np.empty(len(groups))
-    for g, idx in enumerate(groups):
-        n = eq[idx, :3].mean(axis=0)
+    for g, members in enumerate(groups):
+        n = eq[members, :3].mean(axis=0)
         n /= np.linalg.norm(n)
-        face_verts = pts[np.unique(hull.simplices[idx])]
+        face_verts = pts[np.unique(hull.simplices[members])]
         normals[g] = n
         offsets[g] = float(np.max(face_verts @ n))
 

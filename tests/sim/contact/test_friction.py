@@ -42,7 +42,7 @@ def _run(v0: float, push: float, t_end: float, v_start_prev: float | None = None
     for _ in range(int(t_end / DT)):
         c = update_sphere_contacts(state, x[None], 0.0, CUBE)
         v_pred = v + DT * np.array([push, 0.0, -LOAD]) / M
-        if len(c.index):
+        if len(c.nodes):
             f_el = PRM.K * (-c.signed_distance) ** PRM.n
             v_new, _, _ = implicit_contact_velocity_update(
                 v_pred[None], c.normal, f_el, DT, M, PRM, v_prev=v[None]

@@ -23,7 +23,7 @@ def _accel(x: np.ndarray, state, m: float, prm: ContactParams, persistent: bool)
     """Hertz force (no damping) on one node from the cube, divided by its mass."""
     if persistent:
         c = update_sphere_contacts(state, x[None], RADIUS, CUBE)
-        if len(c.index) == 0:
+        if len(c.nodes) == 0:
             return np.zeros(3)
         sd, n = c.signed_distance[0], c.normal[0]
     else:
@@ -91,7 +91,7 @@ def test_persistent_state_kinematic_path_and_release() -> None:
             assert c.signed_distance[0] == pytest.approx(-(0.575 + RADIUS - z), abs=1e-12)
             assert state.active[0] and state.face[0] >= 0
     c = update_sphere_contacts(state, np.array([[0.2, 0.1, 5.0]]), RADIUS, CUBE)
-    assert len(c.index) == 0 and not state.active[0] and state.face[0] == -1
+    assert len(c.nodes) == 0 and not state.active[0] and state.face[0] == -1
 
 
 def test_shallow_contact_follows_the_node_over_an_edge() -> None:

@@ -42,7 +42,7 @@ def test_fused_pass_equals_composition() -> None:
         v_pred = v_prev + rng.normal(scale=1e-4, size=(n, 3))
         res = node_contact_step(s1, cube, prm, r, v_pred, v_prev, m, radius, dt, p, R, com, V, w)
         c = update_sphere_contacts(s2, (r - p) @ R, radius, cube)
-        idx = c.index
+        idx = c.nodes
         n_I = c.normal @ R.T
         v_surf = V + np.cross(w, r[idx] - com)
         v_new, f, _ = implicit_contact_velocity_update(

@@ -42,7 +42,7 @@ def test_dynamic_target_conserves_momentum_through_contact() -> None:
     touched = 0
     for _ in range(40000):
         c = update_sphere_contacts(state, (R.T @ (r - P))[None], r_node, cube)
-        if len(c.index):
+        if len(c.nodes):
             touched += 1
             n_i = (R @ c.normal[0])[None]
             v_surf = V + np.cross(w, r - P)
