@@ -193,3 +193,23 @@ def test_vision_driver_over_socket_url() -> None:
         server.close()
     assert pose.valid and frame.valid
     assert np.nanmin(frame.depth_m) == pytest.approx(2.425, abs=0.01)
+
+
+def test_every_classic_can_message_over_python_can_serial_on_loop_url() -> None:
+    """CAN over a serial line: python-can's ``serial`` interface on pyserial ``loop://``
+    (classic frames only; IMU_TLM is FD and goes over CAN FD). Each DBC message, encoded by
+    the codec, comes back decoded to the same signals."""
+    codec = default_codec()
+    bus = PythonCanBus.open(CanBusConfig(interface="serial", channel="loop://"))
+    try:
+        for msg in codec.db.messages:
+            if msg.is_fd:
+                continue
+            frame = codec.encode(msg.name, 3, {"Counter": 9})
+            bus.send(frame)
+            got = bus.receive(0.5)
+            assert got is not None and got.arbitration_id == frame.arbitration_id
+            assert got.data == frame.data
+            assert codec.decode(got).signals == codec.decode(frame).signals
+    finally:
+        bus.close()
