@@ -41,11 +41,13 @@ class PlantView(Protocol):
         ...
 
     def wheel_speed_radps(self, axis: int) -> float:
-        """Speed of reaction wheel ``axis`` (0, 1, 2) relative to the body, rad/s."""
+        """Speed of reaction wheel ``axis`` (0, 1, 2: spin axis along x, y, z of ``B``)
+        relative to the body, rad/s."""
         ...
 
     def target_vertices_C_m(self) -> np.ndarray:
-        """Vertices (N, 3) of the convex target polyhedron in the camera frame, metres."""
+        """Vertices (N, 3) of the convex target polyhedron in the camera frame, metres
+        (``target_in_camera`` computes them from inertial poses)."""
         ...
 
     def target_pose_C(self) -> tuple[np.ndarray, np.ndarray]:
@@ -66,7 +68,8 @@ class PlantInputs(Protocol):
         ...
 
     def apply_thrust(self, nozzle_thrust_n: np.ndarray, mass_flow_kg_s: float) -> None:
-        """Thrust of each nozzle (4,), newtons, and the propellant mass flow, kg/s."""
+        """Thrust of each nozzle (4,), newtons, and the propellant mass flow, kg/s. Where
+        the nozzles sit and point is the plant's geometry (SPEC §2: on the tethered face)."""
         ...
 
     def apply_dipole_am2(self, m_B_am2: np.ndarray) -> None:
@@ -80,6 +83,32 @@ class PlantInputs(Protocol):
 
 class Plant(PlantView, PlantInputs, Protocol):
     """Both sides."""
+
+
+def target_in_camera(
+    vertices_T_m: np.ndarray,
+    r_I_target_m: np.ndarray,
+    q_IT: np.ndarray,
+    r_I_body_m: np.ndarray,
+    q_IB: np.ndarray,
+    r_B_camera_m: np.ndarray | None = None,
+    q_BC: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What a ``PlantView`` needs for the vision board, from inertial poses.
+
+    ``vertices_T_m`` (N, 3) target vertices in its body frame; target at ``r_I_target_m``
+    with ``q_IT``; module at ``r_I_body_m`` with ``q_IB``; camera at ``r_B_camera_m`` in the
+    module body with ``q_BC`` (default: at the body origin, boresight along +z of B).
+    Returns (vertices_C_m (N, 3), r_C_m (3,), q_CT (4,)), quaternions scalar last.
+    """
+    rot_IT, rot_IB = Rotation.from_quat(q_IT), Rotation.from_quat(q_IB)
+    rot_BC = Rotation.from_quat(q_BC if q_BC is not None else [0.0, 0.0, 0.0, 1.0])
+    r_B_cam = np.zeros(3) if r_B_camera_m is None else np.asarray(r_B_camera_m, dtype=float)
+    rot_CI = (rot_IB * rot_BC).inv()
+    r_I_cam = np.asarray(r_I_body_m, dtype=float) + rot_IB.apply(r_B_cam)
+    r_C = rot_CI.apply(np.asarray(r_I_target_m, dtype=float) - r_I_cam)
+    rot_CT = rot_CI * rot_IT
+    return rot_CT.apply(np.asarray(vertices_T_m, dtype=float)) + r_C, r_C, rot_CT.as_quat()
 
 
 def cube_vertices(edge_m: float) -> np.ndarray:

@@ -14,7 +14,7 @@ from drivers.transports import MemoryCanHub
 from hal.transport import CanFrame
 from sim.devices.endpoints import CanEndpoint
 from sim.devices.magnetorquer import MagnetorquerEmulator
-from sim.devices.plant import StandalonePlant
+from sim.devices.plant import StandalonePlant, cube_vertices
 from sim.devices.radio import RadioEmulator
 from sim.devices.rig import InMemoryRig
 from sim.devices.valve import ARMED, CLOSED, OPEN, ValveEmulator
@@ -122,3 +122,44 @@ def test_pose_noise_quaternion_product_matches_scipy() -> None:
         ours = _quat_mul(_small_rotation(v), q)
         ref = (Rotation.from_rotvec(v) * Rotation.from_quat(q)).as_quat()
         assert np.allclose(ours, ref) or np.allclose(ours, -ref)
+
+
+def test_target_in_camera_frame() -> None:
+    """Camera-frame geometry from inertial poses (scipy Rotation as reference): with all
+    frames aligned the target 3 m ahead is at r_C = (0, 0, 3); a module turned 90° about x
+    (boresight along inertial −y) with its camera 5 cm forward sees a target at
+    (0, −3, 0) at r_C = (0, 0, 2.95), q_CT = q_IB⁻¹ ⊗ q_IT, and vertices = q_CT·v_T + r_C."""
+    from scipy.spatial.transform import Rotation
+
+    from sim.devices.plant import target_in_camera
+
+    verts = cube_vertices(1.0)
+    ident = np.array([0.0, 0.0, 0.0, 1.0])
+    v_C, r_C, q_CT = target_in_camera(verts, np.array([0, 0, 3.0]), ident, np.zeros(3), ident)
+    assert np.allclose(r_C, [0, 0, 3]) and np.allclose(v_C, verts + np.array([0, 0, 3.0]))
+    q_IB = Rotation.from_euler("x", 90, degrees=True).as_quat()  # body z → inertial −y
+    q_IT = Rotation.from_euler("z", 30, degrees=True).as_quat()
+    v_C, r_C, q_CT = target_in_camera(verts, np.array([0, -3.0, 0]), q_IT, np.zeros(3), q_IB,
+                                      r_B_camera_m=np.array([0, 0, 0.05]))  # fmt: skip
+    assert np.allclose(r_C, [0, 0, 2.95])
+    assert np.allclose(v_C, Rotation.from_quat(q_CT).apply(verts) + r_C)
+    expected = Rotation.from_quat(q_IB).inv() * Rotation.from_quat(q_IT)
+    assert np.allclose(Rotation.from_quat(q_CT).as_matrix(), expected.as_matrix())
+
+
+@pytest.mark.parametrize(
+    ("device", "signal", "call"),
+    [("imu", "Status", "imu.read"), ("nozzle", "Fault", "nozzle.read_telemetry"),
+     ("magnetorquer", "Fault", "magnetorquer.read_telemetry")],
+)  # fmt: skip
+def test_device_reported_faults_make_readings_invalid(device: str, signal: str, call: str) -> None:
+    """A device's own fault/status bit gives valid=False with Fault.DEVICE_ERROR."""
+    from hal.health import Fault
+    from sim.devices.faults import FaultConfig
+
+    rig = InMemoryRig(StandalonePlant(), {device: FaultConfig(stuck={signal: 1.0})})
+    d = rig.drivers()
+    obj, meth = call.split(".")
+    reading = getattr(getattr(d, obj), meth)()
+    assert not reading.valid and reading.fault is Fault.DEVICE_ERROR
+    assert getattr(d, obj).health.device_errors == 1
