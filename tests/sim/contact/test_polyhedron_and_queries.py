@@ -169,3 +169,32 @@ def test_contact_params_validator(values: list) -> None:
     else:
         with pytest.raises(ValueError, match=r"contact\.\w+: expected"):
             validate_contact_params(prm)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    pts=arrays(np.float64, (10, 3), elements=st.floats(-1.0, 1.0, allow_nan=False)),
+    half=arrays(np.float64, (3,), elements=st.floats(0.02, 0.5)),
+    rotvec=arrays(np.float64, (3,), elements=st.floats(-3.0, 3.0)),
+    p=arrays(np.float64, (3,), elements=st.floats(-1.5, 1.5)),
+)
+def test_box_signed_distance_is_consistent(pts, half, rotvec, p) -> None:
+    """Definition of the signed distance between convex sets: separated, the witnesses are
+    |d| apart; overlapping, translating the box by depth along the normal leaves it touching
+    (signed distance 0) — the minimum translation distance."""
+    from scipy.spatial.transform import Rotation
+
+    try:
+        poly = compile_polyhedron(pts)
+    except ValueError:
+        return
+    R = Rotation.from_rotvec(rotvec).as_matrix()
+    sd, n, wb, wt = box_vs_polyhedron(half, R, p, poly)
+    tol = 1e-9 * (poly.scale + np.linalg.norm(half))
+    assert np.linalg.norm(n) == pytest.approx(1.0, abs=1e-12)
+    if sd > 0:
+        assert np.linalg.norm(wb - wt) == pytest.approx(sd, abs=tol)
+        assert (poly.normals @ wt - poly.offsets).max() == pytest.approx(0.0, abs=tol)
+    else:
+        sd2, _, _, _ = box_vs_polyhedron(half, R, p - sd * n, poly)
+        assert sd2 == pytest.approx(0.0, abs=tol)
