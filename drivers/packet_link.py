@@ -1,0 +1,210 @@
+"""``hal.packet_link.PacketLink`` over the UHF radio driver and the CCSDS/PUS layer.
+
+Receive path (``poll``): every packet the radio got over the air is either
+
+* a telecommand (CCSDS packet type bit set): ``TelecommandAcceptor.accept`` checks tag,
+  destination, anti-replay and arm-before-execute; an acceptance report TM[1,1] or
+  TM[1,2] goes back at once (``TelemetrySource.acceptance``). Accepted TC[8,1] become
+  :class:`~hal.packet_link.Telecommand`; TC[8,200] (arm) is only acknowledged; TC[11,x]
+  go into the on-board :class:`~drivers.ccsds.TimeBasedSchedule`, whose due activities
+  are released as telecommands by later polls; TC[17,1] is answered with TM[17,2].
+  Rejections become :class:`~hal.packet_link.LinkRejection`;
+* a telemetry packet from another module (its APID) with structure id
+  :data:`CROSSLINK_SID`: a :class:`~hal.packet_link.CrosslinkMessage` (the ground
+  archives it as housekeeping too, so the swarm's heartbeats are visible on the ground);
+* anything else (our own echo, other telemetry, garbage): counted and dropped.
+
+Crosslink packets are not authenticated (each module holds only its own key,
+ground/README.md); the swarm logic treats them as advisory and validates their content.
+Send path: TM packets of this module's APID, one per radio packet (the radio driver
+KISS-frames them with the SMACK CRC, ``drivers.kiss``).
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+from drivers.ccsds import pus
+from drivers.ccsds.auth import Accepted, TelecommandAcceptor
+from drivers.ccsds.errors import DecodeError
+from drivers.ccsds.packets import MAX_APID, TcPacket, module_apid, parse_tm
+from drivers.ccsds.schedule import TimeBasedSchedule
+from drivers.ccsds.source import TelemetrySource
+from hal.devices.radio import UhfRadio
+from hal.health import CommandResult, Fault
+from hal.packet_link import CrosslinkMessage, LinkInbox, LinkRejection, Sample, Telecommand
+
+#: TM[3,25] structure id of crosslink (swarm) messages
+CROSSLINK_SID = 0xC0
+#: largest packet the radio takes (drivers.protocols.radio.MAX_PACKET)
+MAX_PACKET = 1024
+
+
+class RadioPacketLink:
+    """The module's packet link (see module docstring).
+
+    ``radio``: a ``hal.devices.UhfRadio`` (the UHF radio driver); ``module``: this module's
+    id; ``key``: its HMAC key; ``critical_opcodes``: opcodes that need an arm first;
+    ``peers``: module ids whose crosslink is accepted (default: any other module APID).
+    """
+
+    def __init__(
+        self,
+        radio: UhfRadio,
+        module: int,
+        key: bytes,
+        critical_opcodes: Iterable[int] = (),
+        arm_window_s: float = 30.0,
+        peers: Iterable[int] | None = None,
+    ) -> None:
+        self.radio = radio
+        self.module = module
+        self.acceptor = TelecommandAcceptor(
+            module, key, frozenset(critical_opcodes), arm_window_s=arm_window_s
+        )
+        self.source = TelemetrySource(module)
+        self.schedule = TimeBasedSchedule()
+        self._apid = module_apid(module)
+        self._peer_apids = (
+            None if peers is None else {module_apid(p): p for p in peers if p != module}
+        )
+        self._counts: Counter[str] = Counter()
+
+    # ------------------------------------------------------------------ receive
+    def poll(self, now_s: float) -> LinkInbox:
+        """Everything received since the last poll, plus scheduled commands now due."""
+        inbox = LinkInbox()
+        for rx in self.radio.receive_packets():
+            data = rx.data
+            self._counts["rx_packets"] += 1
+            if len(data) >= 6 and data[0] & 0x10:
+                self._telecommand(data, now_s, inbox)
+            else:
+                self._telemetry(data, now_s, inbox)
+        if len(self.schedule):
+            for released in self.schedule.due(now_s):
+                cmd = released.command
+                if isinstance(cmd, pus.FunctionCall):
+                    inbox.commands.append(
+                        Telecommand(cmd.opcode, tuple(cmd.args), now_s, released.tc)
+                    )
+                    self._counts["scheduled_released"] += 1
+        return inbox
+
+    def _telecommand(self, data: bytes, now_s: float, inbox: LinkInbox) -> None:
+        result = self.acceptor.accept(data, now_s)
+        report = self.source.acceptance(now_s, result)
+        if report is not None:
+            self._send(report)
+        if not isinstance(result, Accepted):
+            self._counts[f"rejected_{result.reason.value}"] += 1
+            inbox.rejections.append(LinkRejection(result.reason.value, result.detail, now_s))
+            return
+        cmd = result.command
+        self._counts["tc_accepted"] += 1
+        if isinstance(cmd, pus.FunctionCall):
+            inbox.commands.append(Telecommand(cmd.opcode, tuple(cmd.args), now_s, result.packet))
+        elif isinstance(cmd, pus.Ping):
+            self._send(self.source.ping_reply(now_s))
+        elif isinstance(cmd, pus.ScheduleInsert | pus.ScheduleControl):
+            try:
+                self.schedule.apply(cmd, now_s)
+            except ValueError as error:
+                self._counts["schedule_refused"] += 1
+                inbox.rejections.append(LinkRejection("schedule_refused", str(error), now_s))
+                self._completion(now_s, result.packet, False, str(error))
+            else:
+                self._completion(now_s, result.packet, True)
+        # ArmRequest: the acceptor holds the arm; TM[1,1] was the answer
+
+    def _telemetry(self, data: bytes, now_s: float, inbox: LinkInbox) -> None:
+        try:
+            tm = parse_tm(data)
+        except DecodeError:
+            self._counts["rx_undecodable"] += 1
+            return
+        if tm.apid == self._apid or tm.apid > MAX_APID:
+            self._counts["rx_own_or_idle"] += 1
+            return
+        source = self._source_module(tm.apid)
+        if source is None or (tm.service, tm.subtype) != (3, pus.HK_REPORT):
+            self._counts["rx_other_telemetry"] += 1
+            return
+        try:
+            report = pus.decode_tm_payload(tm)
+        except DecodeError:
+            self._counts["rx_undecodable"] += 1
+            return
+        assert isinstance(report, pus.HousekeepingReport)
+        if report.structure_id != CROSSLINK_SID:
+            self._counts["rx_other_telemetry"] += 1
+            return
+        self._counts["crosslink_rx"] += 1
+        inbox.crosslink.append(CrosslinkMessage(source, tm.t_s, now_s, tuple(report.samples)))
+
+    def _source_module(self, apid: int) -> int | None:
+        if self._peer_apids is not None:
+            return self._peer_apids.get(apid)
+        for m in range(1, 256):
+            if module_apid(m) == apid:
+                return m
+        return None
+
+    # ------------------------------------------------------------------ send
+    def _send(self, packet: bytes) -> CommandResult:
+        if len(packet) > MAX_PACKET:
+            self._counts["tx_too_long"] += 1
+            return CommandResult(
+                False, 0.0, Fault.REJECTED, f"packet of {len(packet)} B > {MAX_PACKET} B"
+            )
+        result = self.radio.send_packet(packet)
+        self._counts["tx_packets" if result.ok else "tx_failed"] += 1
+        return result
+
+    def send_housekeeping(
+        self, t_s: float, samples: Sequence[Sample], structure_id: int = 0
+    ) -> CommandResult:
+        """TM[3,25]."""
+        return self._send(self.source.housekeeping(t_s, samples, structure_id))
+
+    def send_event(
+        self, t_s: float, event_id: int, args: Sequence[tuple[str, Any]], severity: int
+    ) -> CommandResult:
+        """TM[5,severity]."""
+        return self._send(self.source.event(t_s, event_id, args, pus.Severity(severity)))
+
+    def _completion(self, t_s: float, tc: TcPacket, ok: bool, detail: str = "") -> CommandResult:
+        if ok:
+            return self._send(
+                self.source.verification(t_s, pus.Verification.COMPLETION_SUCCESS, tc)
+            )
+        return self._send(
+            self.source.verification(
+                t_s, pus.Verification.COMPLETION_FAILURE, tc, 0x100, [("str", detail[:200])]
+            )
+        )
+
+    def send_completion(
+        self, t_s: float, command: Telecommand, ok: bool, detail: str = ""
+    ) -> CommandResult:
+        """TM[1,7] / TM[1,8] (failure code 0x100 = execution failed, detail as str)."""
+        if not isinstance(command.ref, TcPacket):
+            return CommandResult(False, t_s, Fault.REJECTED, "command has no TC reference")
+        return self._completion(t_s, command.ref, ok, detail)
+
+    def send_crosslink(self, t_s: float, samples: Sequence[Sample]) -> CommandResult:
+        """TM[3,25] with structure id :data:`CROSSLINK_SID`."""
+        self._counts["crosslink_tx"] += 1
+        return self.send_housekeeping(t_s, samples, CROSSLINK_SID)
+
+    def set_beacon(self, enabled: bool, period_s: float, payload: bytes) -> CommandResult:
+        """Radio beacon mode."""
+        return self.radio.set_beacon(enabled, period_s, payload)
+
+    def counters(self) -> dict[str, int]:
+        """Link counters (and the acceptor's per-reason counts)."""
+        out = dict(self._counts)
+        out.update({f"acceptor_{k}": v for k, v in self.acceptor.counters_dict().items()})
+        return out

@@ -1,0 +1,264 @@
+"""Capture sequencer: the mission phases of SPEC.md §1 from sensor data.
+
+Drives ``core.modes`` (the only place the mode changes); every condition is a parameter.
+
+==============  ===========================================================  =========
+transition      condition                                                    swarm
+==============  ===========================================================  =========
+STOWED→DEPLOYED ``STOWED_DWELL_S`` after boot (the deployer's release; there  no
+                is no release switch among the devices) or ``DEPLOY``
+DEPLOYED→SEP.   body rate below ``adcs.DETUMBLED_RADPS`` (ADCS ``DETUMBLED``)  agreed
+                for ``DETUMBLE_HOLD_S``
+SEP.→APPROACH   tether taut: tension ≥ ``TAUT_TENSION_N`` for ``TAUT_HOLD_S``   agreed
+                (without a tension sensor: ``SEPARATION_MAX_S`` elapsed)
+APPROACH→CAPT.  target range (vision) ≤ ``CAPTURE_RANGE_M``, or contact: a     no
+                tension jump ≥ ``CONTACT_TENSION_N``
+CAPTURE→LATCHED wrap (tension ≥ ``WRAP_TENSION_N`` for ``WRAP_HOLD_S``, or       no
+                range ≤ ``WRAP_RANGE_M``) → gripper ENGAGE; latched when the
+                gripper reports it. No latch in ``CAPTURE_TIMEOUT_S``: back to
+                APPROACH (retry; the mode table allows it)
+LATCHED→MAPPING ``LATCHED_DWELL_S`` in LATCHED                                   agreed
+MAPPING→DISP.   map coverage ≥ ``MAP_DONE_COVERAGE`` or ``MAPPING_MAX_S``         agreed
+==============  ===========================================================  =========
+
+"agreed": the swarm app's leaderless agreement (``fsw.apps.swarm``). Tension comes from
+the tether load pin (``hal.tether``), published on ``tether.tension`` for propulsion;
+range from the vision app's ``vision.pose``. The tether is read every step in
+SEPARATION, APPROACH and CAPTURE, the gripper in CAPTURE only (and each
+``LATCH_CHECK_S`` in LATCHED and after, to notice a lost latch: SAFE).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fsw.apps.mapping import POSE_TOPIC
+from fsw.apps.propulsion import TENSION_TOPIC
+from fsw.apps.swarm import Swarm
+from fsw.core.commands import NoArgs, command
+from fsw.core.component import Component
+from fsw.core.events import EventSpec, Severity
+from fsw.core.executive import FlightCore
+from fsw.core.modes import Mode
+from fsw.core.parameters import ParameterSpec
+from fsw.core.telemetry import TelemetrySpec, TlmType
+from hal.devices.vision import PoseReading
+from hal.gripper import Gripper
+from hal.tether import TetherSensor
+
+_TETHER_MODES = (Mode.SEPARATION, Mode.APPROACH, Mode.CAPTURE)
+_LATCHED_MODES = (Mode.LATCHED, Mode.MAPPING, Mode.DISPOSAL)
+
+
+class CaptureSequencer(Component):
+    """Phase logic of one module (see module docstring)."""
+
+    NAME = "capture"
+    ID = 0x25
+    DESCRIPTION = "mission phases from sensor data, swarm-agreed transitions"
+
+    AUTO = ParameterSpec(1, True, description="advance phases automatically")
+    STOWED_DWELL_S = ParameterSpec(2, 1.0, ge=0.0, le=1e6, units="s")
+    DETUMBLE_HOLD_S = ParameterSpec(3, 2.0, ge=0.0, le=3600.0, units="s")
+    TAUT_TENSION_N = ParameterSpec(4, 0.05, ge=0.0, le=100.0, units="N")
+    TAUT_HOLD_S = ParameterSpec(5, 1.0, ge=0.0, le=600.0, units="s")
+    SEPARATION_MAX_S = ParameterSpec(6, 30.0, ge=0.0, le=1e5, units="s")
+    CAPTURE_RANGE_M = ParameterSpec(7, 2.5, ge=0.0, le=1000.0, units="m")
+    CONTACT_TENSION_N = ParameterSpec(8, 2.0, ge=0.0, le=1000.0, units="N")
+    WRAP_TENSION_N = ParameterSpec(9, 1.0, ge=0.0, le=1000.0, units="N")
+    WRAP_HOLD_S = ParameterSpec(10, 0.5, ge=0.0, le=600.0, units="s")
+    WRAP_RANGE_M = ParameterSpec(11, 1.0, ge=0.0, le=100.0, units="m")
+    CAPTURE_TIMEOUT_S = ParameterSpec(12, 60.0, ge=0.0, le=1e5, units="s")
+    LATCHED_DWELL_S = ParameterSpec(13, 5.0, ge=0.0, le=1e5, units="s")
+    MAP_DONE_COVERAGE = ParameterSpec(14, 0.4, ge=0.0, le=1.0)
+    MAPPING_MAX_S = ParameterSpec(15, 300.0, ge=0.0, le=1e7, units="s")
+    LATCH_CHECK_S = ParameterSpec(16, 5.0, ge=0.0, le=3600.0, units="s")
+    LATCH_WITHOUT_GRIPPER = ParameterSpec(
+        17, False, description="no gripper device: take wrap as latch (SITL before its emulator)"
+    )
+
+    PHASE_TIME = TelemetrySpec(1, TlmType.F64, "s", "time in the current phase")
+    TENSION = TelemetrySpec(2, TlmType.F64, "N", "tether tension (load pin)")
+    TAUT = TelemetrySpec(3, TlmType.BOOL, "", "tether taut")
+    WRAPPED = TelemetrySpec(4, TlmType.BOOL, "", "wrap detected")
+    LATCHED_FLAG = TelemetrySpec(5, TlmType.BOOL, "", "gripper latched")
+    CONTACT = TelemetrySpec(6, TlmType.BOOL, "", "contact detected")
+
+    PHASE_DONE = EventSpec(1, Severity.INFO, "{phase} complete: {why}")
+    CONTACT_EVT = EventSpec(2, Severity.INFO, "contact: {why}")
+    WRAP_EVT = EventSpec(3, Severity.INFO, "wrap detected: {why}; engaging gripper")
+    CAPTURE_ABORT = EventSpec(4, Severity.WARNING, "no latch after {t:.0f} s: back to APPROACH")
+    LATCH_LOST = EventSpec(5, Severity.ERROR, "gripper latch lost: SAFE")
+    GRIPPER_FAILED = EventSpec(6, Severity.WARNING, "gripper command failed: {reason}")
+
+    def __init__(
+        self,
+        core: FlightCore,
+        swarm: Swarm,
+        tether: TetherSensor | None = None,
+        gripper: Gripper | None = None,
+        coverage: object = None,
+    ) -> None:
+        super().__init__(core.services)
+        self.core = core
+        self.swarm = swarm
+        self.tether = tether
+        self.gripper = gripper
+        #: callable giving the map coverage 0..1 (the mapping app's ``coverage``)
+        self.coverage = coverage
+        self.tension_n = math.nan
+        self.range_m = math.nan
+        self.entered_s = 0.0
+        self._mode: Mode | None = None
+        self._since: dict[str, float] = {}
+        self._prev_tension = math.nan
+        self.contact = self.wrapped = self.latched = False
+        self._engaged = False
+        self._last_latch_check = -math.inf
+        self._tension_topic = core.bus.topic(TENSION_TOPIC, float)
+        self._poses = core.bus.subscribe(core.bus.topic(POSE_TOPIC, PoseReading), depth=1)
+        self._deploy = False
+
+    @command(1, NoArgs)
+    def deploy(self, args: NoArgs) -> str:
+        """The deployer has released the module (STOWED → DEPLOYED at the next step)."""
+        self._deploy = True
+        return "deploy noted"
+
+    def _held(self, key: str, cond: bool, now: float, hold_s: float) -> bool:
+        """``cond`` has been true continuously for ``hold_s``."""
+        if not cond:
+            self._since.pop(key, None)
+            return False
+        start = self._since.setdefault(key, now)
+        return now - start >= hold_s
+
+    def _go(self, target: Mode, why: str) -> None:
+        phase = self.core.modes.mode.value
+        if self.core.modes.request(target, f"capture: {why}"):
+            self.emit(self.PHASE_DONE, phase=phase, why=why)
+
+    def _sense(self, mode: Mode, now: float) -> None:
+        pose = self._poses.pop()
+        if pose is not None and pose.valid:
+            self.range_m = float(np.linalg.norm(pose.r_C_m))
+        if self.tether is not None and mode in _TETHER_MODES:
+            r = self.tether.read()
+            if r.valid:
+                self._prev_tension, self.tension_n = self.tension_n, r.tension_n
+                self.set_tlm(self.TENSION, r.tension_n)
+                self.core.bus.publish(self._tension_topic, float(r.tension_n))
+
+    def step(self) -> None:
+        """Sense, then check the exit condition of the current phase."""
+        now = self.clock.now_ns() * 1e-9
+        mode = self.core.modes.mode
+        if mode is not self._mode:
+            self._mode, self.entered_s = mode, now
+            self._since.clear()
+            self.swarm.propose(None)
+        self._sense(mode, now)
+        self.set_tlm(self.PHASE_TIME, now - self.entered_s)
+        if mode in _LATCHED_MODES:
+            self._check_latch(now)
+        if not self.param(self.AUTO) or mode is Mode.SAFE:
+            return
+        dwell = now - self.entered_s
+        p = self.param
+        if mode is Mode.STOWED:
+            if self._deploy or dwell >= p(self.STOWED_DWELL_S):
+                self._go(Mode.DEPLOYED, "released from the deployer")
+        elif mode is Mode.DEPLOYED:
+            detumbled = bool(self.core.telemetry.channel("adcs.DETUMBLED").value)
+            if self._held("rate", detumbled, now, p(self.DETUMBLE_HOLD_S)):
+                self._swarm_go(Mode.SEPARATION, "detumbled")
+        elif mode is Mode.SEPARATION:
+            self._separation(now, dwell)
+        elif mode is Mode.APPROACH:
+            self._approach()
+        elif mode is Mode.CAPTURE:
+            self._capture(now, dwell)
+        elif mode is Mode.LATCHED:
+            if dwell >= p(self.LATCHED_DWELL_S):
+                self._swarm_go(Mode.MAPPING, "latched dwell over")
+        elif mode is Mode.MAPPING:
+            cov = float(self.coverage()) if callable(self.coverage) else 0.0
+            if cov >= p(self.MAP_DONE_COVERAGE):
+                self._swarm_go(Mode.DISPOSAL, f"map coverage {cov:.3f}")
+            elif dwell >= p(self.MAPPING_MAX_S):
+                self._swarm_go(Mode.DISPOSAL, f"mapping time over (coverage {cov:.3f})")
+
+    def _swarm_go(self, target: Mode, why: str) -> None:
+        self.swarm.propose(target)
+        if self.swarm.agreed(target):
+            self._go(target, f"{why}; swarm agreed")
+
+    def _separation(self, now: float, dwell: float) -> None:
+        if self.tether is None:
+            if dwell >= self.param(self.SEPARATION_MAX_S):
+                self._swarm_go(Mode.APPROACH, "separation time over (no tension sensor)")
+            return
+        taut = math.isfinite(self.tension_n) and self.tension_n >= self.param(self.TAUT_TENSION_N)
+        self.set_tlm(self.TAUT, taut)
+        if self._held("taut", taut, now, self.param(self.TAUT_HOLD_S)) or (
+            self.param(self.TAUT_HOLD_S) <= 0.0 and taut
+        ):
+            self._swarm_go(Mode.APPROACH, f"tether taut at {self.tension_n:.3f} N")
+
+    def _approach(self) -> None:
+        jump = self.tension_n - self._prev_tension
+        if math.isfinite(jump) and jump >= self.param(self.CONTACT_TENSION_N):
+            why = f"tension jump {jump:.2f} N"
+        elif math.isfinite(self.range_m) and self.range_m <= self.param(self.CAPTURE_RANGE_M):
+            why = f"target at {self.range_m:.2f} m"
+        else:
+            return
+        self.contact = True
+        self.set_tlm(self.CONTACT, True)
+        self.emit(self.CONTACT_EVT, why=why)
+        self._go(Mode.CAPTURE, why)
+
+    def _capture(self, now: float, dwell: float) -> None:
+        p = self.param
+        if not self.wrapped:
+            taut = math.isfinite(self.tension_n) and self.tension_n >= p(self.WRAP_TENSION_N)
+            close = math.isfinite(self.range_m) and self.range_m <= p(self.WRAP_RANGE_M)
+            if self._held("wrap", taut, now, p(self.WRAP_HOLD_S)) or close:
+                self.wrapped = True
+                self.set_tlm(self.WRAPPED, True)
+                why = f"tension {self.tension_n:.2f} N" if taut else f"range {self.range_m:.2f} m"
+                self.emit(self.WRAP_EVT, why=why)
+        if self.wrapped and self.gripper is not None:
+            if not self._engaged:
+                result = self.gripper.engage()
+                self._engaged = result.ok
+                if not result.ok:
+                    self.emit(self.GRIPPER_FAILED, reason=result.fault.value)
+            t = self.gripper.read_telemetry()
+            if t.valid and t.latched:
+                self.latched = True
+                self.set_tlm(self.LATCHED_FLAG, True)
+                self._go(Mode.LATCHED, f"gripper latched ({t.engaged_fraction:.2f} engaged)")
+                return
+        if self.wrapped and self.gripper is None and p(self.LATCH_WITHOUT_GRIPPER):
+            self.latched = True
+            self.set_tlm(self.LATCHED_FLAG, True)
+            self._go(Mode.LATCHED, "wrapped (no gripper device: LATCH_WITHOUT_GRIPPER)")
+            return
+        if dwell >= p(self.CAPTURE_TIMEOUT_S):
+            self.emit(self.CAPTURE_ABORT, t=dwell)
+            self.wrapped = self._engaged = False
+            self._go(Mode.APPROACH, "capture timed out")
+
+    def _check_latch(self, now: float) -> None:
+        if self.gripper is None or now - self._last_latch_check < self.param(self.LATCH_CHECK_S):
+            return
+        self._last_latch_check = now
+        t = self.gripper.read_telemetry()
+        if t.valid and not t.latched and self.latched:
+            self.latched = False
+            self.set_tlm(self.LATCHED_FLAG, False)
+            self.emit(self.LATCH_LOST)
+            self.core.modes.request(Mode.SAFE, "capture: gripper latch lost")

@@ -1,0 +1,246 @@
+"""Vision and mapping: target pose for the other apps, surface map of the target.
+
+Pose: the vision board's relative pose of the target is read every ``POSE_PERIOD_S``
+during APPROACH and CAPTURE and every ``POSE_PERIOD_SLOW_S`` in SEPARATION, LATCHED and
+MAPPING, published on the bus topic ``vision.pose`` (``hal.devices.PoseReading``) and as
+range telemetry.
+
+Map: in MAPPING a depth frame is taken every ``DEPTH_PERIOD_S``. Each finite pixel
+``(row, col)`` at depth ``z`` is the camera-frame point
+``p_C = ((col − cx)/fx z, (row − cy)/fy z, z)`` (``hal.devices.vision``), taken into the
+target frame with the pose of the same moment, ``p_T = R(q_CT)ᵀ (p_C − r_C)``. The
+target is the reference cube of edge ``TARGET_EDGE_M`` *(SPEC.md §3.6; a parameter)*
+centred on its frame: a point within ``FACE_TOL_M`` of a face plane (and inside the
+face) marks the cell of a ``GRID`` × ``GRID`` grid on that face. Faces are numbered
+0 +x, 1 −x, 2 +y, 3 −y, 4 +z, 5 −z of ``T``. Coverage = marked cells / all cells.
+
+Downlink in parts: one face per part, as PUS TM[3,25] with structure id
+:data:`MAP_SID` and samples (face index u8, the face's cells packed row-major as bits,
+coverage f64); one part every ``DOWNLINK_PERIOD_S`` in MAPPING (round robin), all six on
+``DOWNLINK_MAP``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from fsw.apps import quat
+from fsw.core.commands import NoArgs, command
+from fsw.core.component import Component
+from fsw.core.events import EventSpec, Severity
+from fsw.core.executive import FlightCore
+from fsw.core.modes import Mode
+from fsw.core.parameters import ParameterSpec
+from fsw.core.telemetry import TelemetrySpec, TlmType
+from hal.devices.vision import DepthFrame, PoseReading, VisionBoard
+from hal.packet_link import PacketLink
+
+POSE_TOPIC = "vision.pose"
+MAP_SID = 0xC1
+FACES = 6
+_FAST = (Mode.APPROACH, Mode.CAPTURE)
+_SLOW = (Mode.SEPARATION, Mode.LATCHED, Mode.MAPPING)
+
+
+def quat_matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of unit quaternion ``q`` (scalar last)."""
+    x, y, z, w = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def depth_points_C(frame: DepthFrame) -> np.ndarray:
+    """Camera-frame points (N, 3) of the finite pixels of ``frame``, metres."""
+    depth = frame.depth_m
+    rows, cols = np.nonzero(np.isfinite(depth) & (depth > 0.0))
+    z = depth[rows, cols]
+    x = (cols - frame.cx_px) / frame.fx_px * z
+    y = (rows - frame.cy_px) / frame.fy_px * z
+    return np.column_stack((x, y, z))
+
+
+def mark_cube_faces(cells: np.ndarray, points_T: np.ndarray, edge_m: float, tol_m: float) -> int:
+    """Mark the face cells (``cells``: bool (6, G, G)) hit by target-frame points; returns
+    how many points fell on a face."""
+    grid = cells.shape[1]
+    h = 0.5 * edge_m
+    a = np.abs(points_T)
+    axis = np.argmax(a, axis=1)
+    idx = np.arange(len(points_T))
+    on_plane = np.abs(a[idx, axis] - h) <= tol_m
+    inside = np.all(a <= h + tol_m, axis=1)
+    keep = on_plane & inside
+    if not np.any(keep):
+        return 0
+    p, ax = points_T[keep], axis[keep]
+    sign = p[np.arange(len(p)), ax] < 0.0
+    face = 2 * ax + sign
+    # the two in-plane coordinates of each face, in axis order
+    other = np.array([[1, 2], [0, 2], [0, 1]])[ax]
+    u = p[np.arange(len(p)), other[:, 0]]
+    v = p[np.arange(len(p)), other[:, 1]]
+    iu = np.clip(((u + h) / edge_m * grid).astype(int), 0, grid - 1)
+    iv = np.clip(((v + h) / edge_m * grid).astype(int), 0, grid - 1)
+    cells[face, iu, iv] = True
+    return int(keep.sum())
+
+
+class Mapping(Component):
+    """Vision board user: pose for the swarm, surface map of the target."""
+
+    NAME = "mapping"
+    ID = 0x24
+    DESCRIPTION = "target pose, per-face surface map, map downlink in parts"
+
+    POSE_PERIOD_S = ParameterSpec(1, 0.2, ge=0.0, le=60.0, units="s")
+    POSE_PERIOD_SLOW_S = ParameterSpec(2, 1.0, ge=0.0, le=600.0, units="s")
+    DEPTH_PERIOD_S = ParameterSpec(3, 5.0, ge=0.0, le=3600.0, units="s")
+    TARGET_EDGE_M = ParameterSpec(4, 1.15, ge=0.01, le=100.0, units="m")
+    FACE_TOL_M = ParameterSpec(5, 0.03, ge=0.0, le=1.0, units="m")
+    GRID = ParameterSpec(6, 8, ge=1, le=32, description="cells per face edge")
+    DOWNLINK_PERIOD_S = ParameterSpec(7, 10.0, ge=0.0, le=3600.0, units="s")
+    POSE_MAX_AGE_S = ParameterSpec(8, 1.0, ge=0.0, le=60.0, units="s")
+
+    RANGE_M = TelemetrySpec(1, TlmType.F64, "m", "distance to the target centre")
+    TARGET_SEEN = TelemetrySpec(2, TlmType.BOOL, "", "the board has a lock")
+    COVERAGE = TelemetrySpec(3, TlmType.F64, "", "fraction of face cells mapped")
+    FACE_COVERAGE = TelemetrySpec(4, TlmType.RECORD, "", "coverage of faces +x −x +y −y +z −z")
+    FRAMES_FUSED = TelemetrySpec(5, TlmType.U64, "", "depth frames fused")
+    MAP_PARTS_SENT = TelemetrySpec(6, TlmType.U64, "", "map parts downlinked")
+    MAP_FACE = TelemetrySpec(7, TlmType.U64, "", "face index of a map part")
+    MAP_PART = TelemetrySpec(8, TlmType.RECORD, "", "face cells as bits (map part)")
+    VISION_FAILURES = TelemetrySpec(9, TlmType.U64, "", "invalid pose or depth readings")
+
+    FRAME_FUSED = EventSpec(1, Severity.DEBUG, "depth frame {frame} fused: coverage {cov:.3f}")
+    VISION_INVALID = EventSpec(2, Severity.WARNING, "vision reading invalid: {fault}")
+
+    def __init__(
+        self, core: FlightCore, vision: VisionBoard | None, link: PacketLink | None = None
+    ) -> None:
+        super().__init__(core.services)
+        self.core = core
+        self.vision = vision
+        self.link = link
+        g = self.param(self.GRID)
+        self.cells = np.zeros((FACES, g, g), dtype=bool)
+        self.pose: PoseReading | None = None
+        self.frames = 0
+        self.failures = 0
+        self.parts_sent = 0
+        self._next_part = 0
+        self._pending_parts: list[int] = []
+        self._last_pose = -math.inf
+        self._last_depth = -math.inf
+        self._last_part = -math.inf
+        self._topic = core.bus.topic(POSE_TOPIC, PoseReading)
+
+    def coverage(self) -> float:
+        """Fraction of face cells mapped."""
+        return float(self.cells.mean())
+
+    @command(1, NoArgs)
+    def downlink_map(self, args: NoArgs) -> str:
+        """Downlink every face of the map (one part per face, over the next steps)."""
+        self._pending_parts = list(range(FACES))
+        return f"{FACES} map parts queued"
+
+    @command(2, NoArgs)
+    def reset_map(self, args: NoArgs) -> str:
+        """Forget the map."""
+        g = self.param(self.GRID)
+        self.cells = np.zeros((FACES, g, g), dtype=bool)
+        return "map cleared"
+
+    def _fail(self, fault: str) -> None:
+        self.failures += 1
+        self.set_tlm(self.VISION_FAILURES, self.failures)
+        if self.failures == 1 or self.failures % 50 == 0:
+            self.emit(self.VISION_INVALID, fault=fault)
+
+    def read_pose(self) -> PoseReading | None:
+        """Read, publish and return the pose (None if invalid)."""
+        assert self.vision is not None
+        pose = self.vision.read_pose()
+        self.set_tlm(self.TARGET_SEEN, pose.target_seen)
+        if not pose.valid:
+            if pose.fault.value != "none":
+                self._fail(pose.fault.value)
+            return None
+        self.pose = pose
+        self.set_tlm(self.RANGE_M, float(np.linalg.norm(pose.r_C_m)))
+        self.core.bus.publish(self._topic, pose)
+        return pose
+
+    def fuse(self, frame: DepthFrame, pose: PoseReading) -> int:
+        """Fuse one depth frame seen from ``pose``; returns the points that hit a face."""
+        p_C = depth_points_C(frame)
+        if not len(p_C):
+            return 0
+        r = quat_matrix(quat.normalize(np.asarray(pose.q_CT, dtype=float)))
+        p_T = (p_C - np.asarray(pose.r_C_m)) @ r  # row-wise R(q_CT)ᵀ (p − r)
+        hits = mark_cube_faces(
+            self.cells, p_T, self.param(self.TARGET_EDGE_M), self.param(self.FACE_TOL_M)
+        )
+        self.frames += 1
+        cov = self.coverage()
+        self.set_tlm(self.COVERAGE, cov)
+        self.set_tlm(self.FACE_COVERAGE, self.cells.mean(axis=(1, 2)).round(4).tolist())
+        self.set_tlm(self.FRAMES_FUSED, self.frames)
+        self.emit(self.FRAME_FUSED, frame=frame.frame_id, cov=cov)
+        return hits
+
+    def send_part(self, face: int, t_s: float) -> bool:
+        """Downlink one face of the map."""
+        if self.link is None:
+            return False
+        bits = np.packbits(self.cells[face].ravel()).tobytes()
+        samples = [
+            (self.gid(self.MAP_FACE), "u8", face),
+            (self.gid(self.MAP_PART), "bytes", bits),
+            (self.gid(self.COVERAGE), "f64", self.coverage()),
+        ]
+        ok = self.link.send_housekeeping(t_s, samples, MAP_SID).ok
+        if ok:
+            self.parts_sent += 1
+            self.set_tlm(self.MAP_PARTS_SENT, self.parts_sent)
+        return ok
+
+    def step(self) -> None:
+        """Pose at the phase's rate; depth frames and map parts in MAPPING."""
+        if self.vision is None:
+            return
+        mode = self.core.modes.mode
+        now = self.clock.now_ns() * 1e-9
+        period = (
+            self.param(self.POSE_PERIOD_S) if mode in _FAST
+            else self.param(self.POSE_PERIOD_SLOW_S) if mode in _SLOW else None
+        )  # fmt: skip
+        if period is not None and now - self._last_pose >= period:
+            self._last_pose = now
+            self.read_pose()
+        if self._pending_parts:
+            self.send_part(self._pending_parts.pop(0), now)
+        if mode is not Mode.MAPPING:
+            return
+        if now - self._last_depth >= self.param(self.DEPTH_PERIOD_S):
+            self._last_depth = now
+            frame = self.vision.read_depth_frame()
+            if not frame.valid:
+                self._fail(frame.fault.value)
+            else:
+                pose = self.pose
+                if pose is None or now - pose.t_s > self.param(self.POSE_MAX_AGE_S):
+                    pose = self.read_pose()
+                if pose is not None:
+                    self.fuse(frame, pose)
+        if now - self._last_part >= self.param(self.DOWNLINK_PERIOD_S):
+            self._last_part = now
+            self.send_part(self._next_part, now)
+            self._next_part = (self._next_part + 1) % FACES
