@@ -7,11 +7,15 @@ the spirit of AUTOSAR E2E): every message ends with ``Crc`` = CRC-8 (crcmod pred
 ``"crc-8"``: polynomial 0x07, initial 0, not reflected, check 0xF4) over the identifier
 (2 bytes, little-endian) and every data byte but the last, and carries a 4-bit
 ``Counter`` that a reply echoes. Valid ranges are the DBC signal ``[min|max]``.
+
+The layouts come from cantools' parse of the DBC; the per-frame work is done by codecs
+compiled from those definitions at load time (``drivers.can.fastcodec``: shift-and-mask
+per signal, results identical to cantools', several times faster; cantools itself for any
+message they do not support).
 """
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -20,6 +24,8 @@ from typing import Any
 import cantools
 import crcmod.predefined
 
+from drivers.can.fastcodec import MessageCodec, compile_message, signal_defaults
+from drivers.can.fastcodec import raw_bounds as _raw_bounds
 from drivers.errors import CanDecodeError
 from hal.transport import CanFilter, CanFrame
 
@@ -58,14 +64,7 @@ class CanCodec:
         for m in self.db.messages:
             self._raw_bounds[m.name] = {s.name: _raw_bounds(s) for s in m.signals}
             # a signal not given is sent as 0, or its minimum when 0 is outside its range
-            self._defaults[m.name] = {
-                s.name: s.minimum
-                if s.minimum is not None
-                and s.maximum is not None
-                and not s.minimum <= 0 <= s.maximum
-                else 0
-                for s in m.signals
-            }
+            self._defaults[m.name] = signal_defaults(m)
             if m.frame_id & NODE_MASK:
                 raise ValueError(f"DBC message {m.name} id 0x{m.frame_id:x} has node bits set")
             names = [s.name for s in m.signals]
@@ -79,6 +78,16 @@ class CanCodec:
                 for s in m.signals
                 if s.minimum is not None and s.maximum is not None and s.name != "Crc"
             ]
+        #: name → (compiled codec, base id, is FD)
+        self._codecs: dict[str, tuple[MessageCodec, int, bool]] = {
+            m.name: (compile_message(m), int(m.frame_id), bool(m.is_fd)) for m in self.db.messages
+        }
+        #: base id → (compiled codec, name, length)
+        self._decoders: dict[int, tuple[MessageCodec, str, int]] = {
+            int(m.frame_id): (self._codecs[m.name][0], m.name, int(m.length))
+            for m in self.db.messages
+        }
+        self._id_crc: dict[int, int] = {}
 
     def message(self, name: str) -> Any:
         """The cantools message ``name``."""
@@ -108,38 +117,45 @@ class CanCodec:
         passes False to send deliberately bad values; values beyond what the bits can hold
         are clipped to the representable range).
         """
-        msg = self.message(name)
-        values = dict(self._defaults[name])
-        values.update(signals)
-        values["Crc"] = 0
-        if not strict:
-            bounds = self._raw_bounds[name]
-            values = {n: _clip(v, *bounds[n]) for n, v in values.items()}
+        entry = self._codecs.get(name)
+        if entry is None:
+            self.message(name)  # raises the error naming it
+        codec, base, is_fd = entry  # type: ignore[misc]
+        if not 0 <= node <= NODE_MASK:
+            raise ValueError(f"CAN node {node} outside 0..{NODE_MASK}")
         try:
-            data = bytearray(msg.encode(values, strict=strict, padding=False))
-        except (cantools.database.EncodeError, KeyError, ValueError, OverflowError) as error:
+            body = codec.encode(signals, strict)
+        except (ValueError, OverflowError, TypeError) as error:
             raise ValueError(f"cannot encode CAN message {name}: {error}") from error
-        fid = self.frame_id(name, node)
-        data[-1] = frame_crc(fid, bytes(data))
-        return CanFrame(fid, bytes(data), False, bool(msg.is_fd))
+        fid = base + node
+        return CanFrame(fid, body + bytes((CRC8(body, self._crc_init(fid)),)), False, is_fd)
+
+    def _crc_init(self, arbitration_id: int) -> int:
+        """CRC-8 register after the 2 identifier bytes (cached per identifier)."""
+        init = self._id_crc.get(arbitration_id)
+        if init is None:
+            init = self._id_crc[arbitration_id] = CRC8(arbitration_id.to_bytes(2, "little"))
+        return init
 
     def decode(self, frame: CanFrame) -> DecodedFrame:
         """Decode ``frame``. Raises CanDecodeError (unknown id, bad length or CRC)."""
+        aid = frame.arbitration_id
         if frame.is_extended_id:
-            raise CanDecodeError(f"extended identifier 0x{frame.arbitration_id:x} not used")
-        base = frame.arbitration_id & ~NODE_MASK
-        msg = self._by_base.get(base)
-        if msg is None:
-            raise CanDecodeError(f"unknown CAN identifier 0x{frame.arbitration_id:03x}")
-        if len(frame.data) != msg.length:
-            raise CanDecodeError(f"{msg.name}: {len(frame.data)} data bytes, expected {msg.length}")
-        if frame.data[-1] != frame_crc(frame.arbitration_id, frame.data):
-            raise CanDecodeError(f"{msg.name}: CRC-8 mismatch")
+            raise CanDecodeError(f"extended identifier 0x{aid:x} not used")
+        entry = self._decoders.get(aid & ~NODE_MASK)
+        if entry is None:
+            raise CanDecodeError(f"unknown CAN identifier 0x{aid:03x}")
+        codec, name, length = entry
+        data = frame.data
+        if len(data) != length:
+            raise CanDecodeError(f"{name}: {len(data)} data bytes, expected {length}")
+        if data[-1] != CRC8(data[:-1], self._crc_init(aid)):
+            raise CanDecodeError(f"{name}: CRC-8 mismatch")
         try:
-            signals = msg.decode(frame.data, decode_choices=False, scaling=True)
+            signals = codec.decode(data)
         except (cantools.database.DecodeError, ValueError) as error:
-            raise CanDecodeError(f"{msg.name}: {error}") from error
-        return DecodedFrame(msg.name, frame.arbitration_id & NODE_MASK, dict(signals))  # type: ignore[arg-type]
+            raise CanDecodeError(f"{name}: {error}") from error
+        return DecodedFrame(name, aid & NODE_MASK, signals)
 
     def out_of_range(self, name: str, signals: dict[str, float]) -> tuple[str, ...]:
         """Names of the signals of ``name`` outside their DBC ``[min|max]`` (or not finite).
@@ -152,25 +168,6 @@ class CanCodec:
             if v is not None and not (lo - tol <= v <= hi + tol):  # NaN fails too
                 bad.append(sig_name)
         return tuple(bad)
-
-
-def _raw_bounds(signal: Any) -> tuple[float, float]:
-    """Physical (low, high) that ``signal``'s bits can represent."""
-    bits = signal.length
-    if signal.is_signed:
-        lo_raw, hi_raw = -(2 ** (bits - 1)), 2 ** (bits - 1) - 1
-    else:
-        lo_raw, hi_raw = 0, 2**bits - 1
-    scale, offset = float(signal.scale), float(signal.offset)
-    lo, hi = lo_raw * scale + offset, hi_raw * scale + offset
-    return min(lo, hi), max(lo, hi)
-
-
-def _clip(value: float, lo: float, hi: float) -> float:
-    """``value`` clipped to [lo, hi] (NaN and +inf go to hi, -inf to lo)."""
-    if not math.isfinite(value):
-        return lo if value == -math.inf else hi
-    return min(max(value, lo), hi)
 
 
 @cache
