@@ -108,7 +108,7 @@ class Comms(Component):
         self.hk_sent = self.events_sent = self.events_dropped = self.tx_failed = 0
         self.crosslink_rx = 0
         self.rejections: Counter[str] = Counter()
-        self._events: deque[EventRecord] = deque(maxlen=64)
+        self._tm_events: deque[EventRecord] = deque(maxlen=64)
         self._last_hk = -math.inf
         self._hk_seq: dict[int, int] = {}
         self._crosslink = core.bus.topic(CROSSLINK_TOPIC, CrosslinkMessage)
@@ -117,9 +117,9 @@ class Comms(Component):
     def _on_event(self, record: EventRecord) -> None:
         if record.severity < self.param(self.EVENT_MIN_SEVERITY):
             return
-        if len(self._events) == self._events.maxlen:
+        if len(self._tm_events) == self._tm_events.maxlen:
             self.events_dropped += 1
-        self._events.append(record)
+        self._tm_events.append(record)
 
     @command(1, NoArgs)
     def send_housekeeping(self, args: CommandArgs) -> str:
@@ -198,12 +198,12 @@ class Comms(Component):
             self.crosslink_rx += len(inbox.crosslink)
             self.set_tlm(self.CROSSLINK_RX, self.crosslink_rx)
         if not self.param(self.DOWNLINK):
-            self._events.clear()
+            self._tm_events.clear()
             return
         n = 0
         limit = self.param(self.EVENTS_PER_STEP)
-        while self._events and n < limit:
-            r = self._events.popleft()
+        while self._tm_events and n < limit:
+            r = self._tm_events.popleft()
             self._ok(
                 self.link.send_event(
                     r.t_ns * 1e-9, r.event_id, event_args(r), _PUS_SEVERITY[r.severity]

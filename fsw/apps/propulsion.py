@@ -152,6 +152,15 @@ class Propulsion(Component):
         self.emit(self.FIRED, mask=mask, pulse_s=pulse_s, dv=dv)
         return None
 
+    def _quantize(self, pulse_s: float) -> float:
+        """``pulse_s`` on the chip's 0.1 ms grid, rounded down if rounding to nearest would
+        use more propellant than is left."""
+        thrust = NOZZLE_COUNT * self.param(self.NOZZLE_THRUST_N)
+        q = round(pulse_s, 4)
+        if q * thrust / self.exhaust_speed() > self.propellant_left_kg():
+            q = math.floor(pulse_s * 1e4) / 1e4
+        return max(q, 0.0001)
+
     # ---------------------------------------------------------------- commands
     @command(1, DeltaVArgs)
     def delta_v(self, args: DeltaVArgs) -> str:
@@ -168,8 +177,8 @@ class Propulsion(Component):
         while total_s > 1e-9:
             pulses.append(min(total_s, MAX_PULSE_S))
             total_s -= pulses[-1]
-        first, rest = pulses[0], pulses[1:]
-        why = self.fire(ALL_NOZZLES, round(first, 4) or 0.0001)
+        first, rest = self._quantize(pulses[0]), pulses[1:]
+        why = self.fire(ALL_NOZZLES, first)
         if why is not None:
             raise CommandError(why)
         self._queue.extend((ALL_NOZZLES, p) for p in rest)
@@ -194,7 +203,7 @@ class Propulsion(Component):
             return
         if self._queue:
             mask, pulse = self._queue.pop(0)
-            if self.fire(mask, pulse) is not None:
+            if self.fire(mask, self._quantize(pulse)) is not None:
                 self._queue.clear()
             return
         if self.core.modes.mode not in (Mode.SEPARATION, Mode.APPROACH):

@@ -1,0 +1,74 @@
+"""``bolas fsw run --config FLIGHT.toml``: the flight main (wall clock, real transports).
+
+The lead wires it from ``fsw/cli.py``'s ``register`` with ``register_run(sub)``, ``sub``
+being the ``bolas fsw`` subparsers. ``--check`` validates the configuration and exits
+without opening a port; ``--seconds`` stops after that long (default: run until
+SIGINT/SIGTERM); ``--realtime`` asks for SCHED_FIFO (``fsw.core.realtime``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+from typing import Any
+
+
+def run(args: argparse.Namespace) -> dict[str, Any]:
+    """Build the module from ``--config`` and run it on the monotonic clock."""
+    from fsw.core.clock import MonotonicClock
+    from fsw.flight.config import FlightConfig
+
+    config = FlightConfig.from_toml(args.config)
+    if args.seconds is not None and not args.seconds > 0:
+        raise ValueError(f"--seconds = {args.seconds!r}: expected > 0")
+    summary: dict[str, Any] = {"config": str(args.config), "module": config.core.module_id}
+    if args.check:
+        return {**summary, "ok": True, "checked": True}
+    from fsw.flight.module import build_module
+
+    if args.realtime:
+        from fsw.core.realtime import enter_realtime
+
+        summary["realtime"] = str(enter_realtime())
+    clock = MonotonicClock()
+    module = build_module(config, clock=clock)
+    stop = {"flag": False}
+
+    def _stop(signum: int, frame: Any) -> None:
+        stop["flag"] = True
+        module.core.scheduler.stop()
+
+    old = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        until = None if args.seconds is None else clock.now_ns() + round(args.seconds * 1e9)
+        frames = 0
+        while not stop["flag"]:
+            n = module.core.run(until_ns=until, frames=None if until else 1_000_000)
+            frames += n
+            if until is not None and module.next_frame_ns >= until:
+                break
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, handler)
+        module.close()
+    sched = module.core.scheduler
+    return {
+        **summary,
+        "ok": True,
+        "frames": frames,
+        "mode": module.mode.value,
+        "overruns": sched.overruns,
+        "skipped_frames": sched.skipped_frames,
+        "faults": sched.faults,
+        "link": module.link.counters() if module.link else {},
+    }
+
+
+def register_run(fsw_subparsers: argparse._SubParsersAction) -> None:
+    """Add ``run`` to the ``bolas fsw`` group."""
+    p = fsw_subparsers.add_parser("run", help="run the flight software of one module")
+    p.add_argument("--config", required=True, help="flight configuration TOML")
+    p.add_argument("--seconds", type=float, default=None, help="stop after this long [s]")
+    p.add_argument("--check", action="store_true", help="validate the configuration only")
+    p.add_argument("--realtime", action="store_true", help="SCHED_FIFO (needs CAP_SYS_NICE)")
+    p.set_defaults(handler=run)

@@ -1,0 +1,186 @@
+"""Capture sequencer from synthetic sensor histories; swarm agreement with a lost module."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fsw.apps.adcs import Adcs
+from fsw.apps.capture import CaptureSequencer
+from fsw.apps.comms import CROSSLINK_TOPIC
+from fsw.apps.mapping import POSE_TOPIC
+from fsw.apps.swarm import Swarm
+from fsw.core.executive import FlightCore
+from fsw.core.modes import Mode
+from hal.devices.vision import PoseReading
+from hal.packet_link import CrosslinkMessage
+from tests.fsw.apps.fakes import FakeGripper, FakeLink, FakeTether
+
+DT = 0.1
+
+
+class Rig:
+    """One module: core + ADCS (for its DETUMBLED flag) + swarm + sequencer on fakes."""
+
+    def __init__(self, module: int = 1, swarm_enabled: bool = False) -> None:
+        self.core = FlightCore({"module_id": module})
+        self.link = FakeLink()
+        self.adcs = self.core.add_component(Adcs(self.core, None))
+        self.swarm = self.core.add_component(Swarm(self.core, self.link))
+        self.core.parameters.set("swarm.ENABLED", swarm_enabled)
+        self.tether, self.gripper = FakeTether(), FakeGripper()
+        self.coverage = 0.0
+        self.seq = self.core.add_component(
+            CaptureSequencer(
+                self.core, self.swarm, self.tether, self.gripper, lambda: self.coverage
+            )
+        )
+        self.pose_topic = self.core.bus.topic(POSE_TOPIC, PoseReading)
+
+    def pose(self, range_m: float) -> None:
+        p = PoseReading(t_s=0.0, r_C_m=np.array([0.0, 0.0, range_m]),
+                        q_CT=np.array([0, 0, 0, 1.0]), quality=1.0, target_seen=True)  # fmt: skip
+        self.core.bus.publish(self.pose_topic, p)
+
+    def tick(self, n: int = 1) -> None:
+        for _ in range(n):
+            self.swarm.step()
+            self.seq.step()
+            self.core.clock.advance(round(DT * 1e9))
+
+    @property
+    def mode(self) -> Mode:
+        return self.core.modes.mode
+
+
+def test_phases_follow_the_sensor_history() -> None:
+    """Synthetic history: release dwell, detumbled rate, a short taut blip (< TAUT_HOLD_S,
+    no transition), sustained tension, target range closing, wrap tension, gripper latch,
+    dwell, coverage. Each phase is left exactly when its condition holds, never before."""
+    r = Rig()
+    r.tick(5)
+    assert r.mode is Mode.STOWED  # STOWED_DWELL_S = 1 s not yet over
+    r.tick(6)
+    assert r.mode is Mode.DEPLOYED
+    r.tick(30)
+    assert r.mode is Mode.DEPLOYED  # not detumbled
+    r.adcs.set_tlm(Adcs.DETUMBLED, True)
+    r.tick(25)
+    assert r.mode is Mode.SEPARATION  # after DETUMBLE_HOLD_S = 2 s
+    r.tether.tension_n = 0.2
+    r.tick(5)
+    r.tether.tension_n = 0.0
+    r.tick(5)
+    assert r.mode is Mode.SEPARATION  # 0.5 s blip < TAUT_HOLD_S = 1 s
+    r.tether.tension_n = 0.2
+    r.tick(12)
+    assert r.mode is Mode.APPROACH
+    r.pose(10.0)
+    r.tick(3)
+    assert r.mode is Mode.APPROACH
+    r.pose(2.4)  # ≤ CAPTURE_RANGE_M = 2.5 m: contact phase
+    r.tick(2)
+    assert r.mode is Mode.CAPTURE
+    r.tether.tension_n = 1.5  # wrap: ≥ WRAP_TENSION_N for WRAP_HOLD_S
+    r.tick(8)
+    assert r.mode is Mode.LATCHED and r.gripper.engaged == 1
+    r.tick(52)
+    assert r.mode is Mode.MAPPING  # LATCHED_DWELL_S = 5 s
+    r.coverage = 0.45
+    r.tick(2)
+    assert r.mode is Mode.DISPOSAL
+    done = [e.args["phase"] for e in r.core.events.records() if e.name == "PHASE_DONE"]
+    assert done == ["STOWED", "DEPLOYED", "SEPARATION", "APPROACH", "CAPTURE", "LATCHED",
+                    "MAPPING"]  # fmt: skip
+
+
+def test_capture_without_latch_backs_off_to_approach() -> None:
+    """No latch within CAPTURE_TIMEOUT_S: CAPTURE_ABORT and back to APPROACH (retry)."""
+    r = Rig()
+    r.core.parameters.set("capture.CAPTURE_TIMEOUT_S", 3.0)
+    r.gripper.latch_on_engage = False
+    for m in (Mode.DEPLOYED, Mode.SEPARATION, Mode.APPROACH, Mode.CAPTURE):
+        r.core.modes.request(m, "test")
+    r.tether.tension_n = 1.5
+    r.tick(40)
+    assert "capture.CAPTURE_ABORT" in r.core.events.names()
+    assert r.mode is Mode.APPROACH
+
+
+def test_lost_latch_goes_safe() -> None:
+    """Latched, then the gripper reports no latch: LATCH_LOST and SAFE."""
+    r = Rig()
+    for m in (Mode.DEPLOYED, Mode.SEPARATION, Mode.APPROACH, Mode.CAPTURE):
+        r.core.modes.request(m, "test")
+    r.tether.tension_n = 1.5
+    r.tick(8)
+    assert r.mode is Mode.LATCHED
+    r.gripper.latched = False
+    r.tick(60)
+    assert r.mode is Mode.SAFE and "capture.LATCH_LOST" in r.core.events.names()
+
+
+def connect(rigs: list[Rig], alive: set[int]) -> None:
+    """Deliver each heartbeat sent since the last call to every other live module."""
+    for src in rigs:
+        sent, src.link.crosslink = src.link.crosslink, []
+        mid = src.core.config.module_id
+        if mid not in alive:
+            continue
+        for t, samples in sent:
+            for dst in rigs:
+                did = dst.core.config.module_id
+                if dst is not src and did in alive:
+                    topic = dst.core.bus.topic(CROSSLINK_TOPIC, CrosslinkMessage)
+                    now = dst.core.clock.now_ns() * 1e-9
+                    dst.core.bus.publish(topic, CrosslinkMessage(mid, t, now, tuple(samples)))
+
+
+def run_swarm(lose_at: float | None, seconds: float) -> list[list[tuple[float, Mode]]]:
+    rigs = [Rig(m, swarm_enabled=True) for m in (1, 2, 3)]
+    for r in rigs:
+        for m in (Mode.DEPLOYED, Mode.SEPARATION):
+            r.core.modes.request(m, "test")
+    alive = {1, 2, 3}
+    history: list[list[tuple[float, Mode]]] = [[] for _ in rigs]
+    for k in range(round(seconds / DT)):
+        t = k * DT
+        if lose_at is not None and t >= lose_at:
+            alive.discard(3)
+        if t >= 8.0:  # modules 1 and 2 taut at 8 s; module 3 only at 20 s
+            rigs[0].tether.tension_n = rigs[1].tether.tension_n = 0.2
+        if t >= 20.0:
+            rigs[2].tether.tension_n = 0.2
+        for i, r in enumerate(rigs):
+            if r.core.config.module_id in alive:
+                r.tick()
+            else:
+                r.core.clock.advance(round(DT * 1e9))
+            if not history[i] or history[i][-1][1] is not r.mode:
+                history[i].append((round(t, 3), r.mode))
+        connect(rigs, alive)
+    return history
+
+
+def test_swarm_waits_for_every_live_module() -> None:
+    """All three alive: nobody enters APPROACH before module 3 is taut (≥ 21 s)."""
+    h = run_swarm(None, 30.0)
+    for module in h:
+        t_approach = next(t for t, m in module if m is Mode.APPROACH)
+        assert 21.0 <= t_approach <= 22.5
+
+
+def test_swarm_drops_a_silent_module_and_carries_on() -> None:
+    """Module 3 goes silent at 10 s: TIMEOUT_S (5 s) after its last heartbeat (sent within
+    HEARTBEAT_PERIOD_S = 1 s before) modules 1 and 2 drop it and agree on APPROACH on
+    their own — between 14 s and 16.5 s — without any master."""
+    h = run_swarm(10.0, 20.0)
+    for module in h[:2]:
+        t_approach = next(t for t, m in module if m is Mode.APPROACH)
+        assert 14.0 <= t_approach <= 16.5
+    assert all(m is not Mode.APPROACH for _, m in h[2])
+
+
+def test_swarm_is_deterministic() -> None:
+    """Same inputs, same transition times (message handling and timeouts use only the
+    clock and the received messages)."""
+    assert run_swarm(10.0, 20.0) == run_swarm(10.0, 20.0)

@@ -1,0 +1,154 @@
+"""The composition root over the real drivers and the sim.devices emulators (in-memory)."""
+
+from __future__ import annotations
+
+import argparse
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pydantic import ValidationError
+
+from drivers.ccsds import pus
+from drivers.ccsds.packets import build_tc, module_apid, parse_tm
+from fsw.core.modes import Mode
+from fsw.flight import FlightConfig, build_module, components, critical_opcodes
+from fsw.flight.cli import register_run
+from sim.devices.plant import StandalonePlant
+from sim.devices.rig import InMemoryRig
+
+KEY = bytes(range(32))
+EXAMPLE = Path(__file__).resolve().parents[3] / "deploy" / "flight.example.toml"
+CAN_DEVICES = ("wheel0", "wheel1", "wheel2", "battery", "valve", "nozzle", "imu",
+               "magnetorquer")  # fmt: skip
+
+
+def transports(rig: InMemoryRig) -> dict[str, Any]:
+    """One in-memory endpoint per driver (its own CAN node, as one socket per driver)."""
+    t: dict[str, Any] = {"vision": rig.vision_stream, "radio": rig.radio_stream}
+    for name in CAN_DEVICES:
+        t[name] = rig.hub.node(f"obc-{name}")
+    return t
+
+
+def fly(frames: int, module_id: int = 1, uplink: list[tuple[int, bytes]] | None = None):
+    """Build a module on a fresh rig and run ``frames`` lock-step frames of 20 ms."""
+    plant = StandalonePlant()
+    rig = InMemoryRig(plant)
+    m = build_module(FlightConfig.for_module(module_id), transports(rig), key=KEY)
+    snapshots = []
+    pending = dict(uplink or [])
+    for k in range(frames):
+        if k in pending:
+            rig.radio.deliver(pending[k], -80.0)
+        m.step()
+        rig.prepare(0.02)
+        plant.advance(0.02)
+        rig.advance()
+        snapshots.append(repr(sorted(m.telemetry().items())))
+    return m, rig, snapshots
+
+
+def test_100_frames_are_deterministic() -> None:
+    """Two runs from the same start give identical telemetry every frame and identical
+    bytes on the air (SimulatedClock, no wall-clock or random input anywhere)."""
+    m1, rig1, s1 = fly(100)
+    _m2, rig2, s2 = fly(100)
+    assert s1 == s2
+    assert rig1.radio.air_out == rig2.radio.air_out
+    assert m1.mode is Mode.DEPLOYED  # STOWED_DWELL_S = 1 s after boot
+    assert m1.core.scheduler.faults == 0
+
+
+def test_uplinked_telecommand_runs_and_is_reported() -> None:
+    """A TC[8,1] built and signed as the ground does (drivers.ccsds.build_tc), delivered
+    over the air to the radio emulator, goes through the real radio driver, KISS/SMACK,
+    the acceptor (TM[1,1]) and core.command; a forged copy is rejected with an event."""
+    opcode = next(o for o, n, _ in _table() if n == "cmd.NOOP")
+    payload = pus.encode_function(opcode, [])
+    good = build_tc(module_apid(1), 0, 8, 1, payload, key=KEY, spi=1, sequence_number=1)
+    forged = build_tc(module_apid(1), 1, 8, 1, payload, key=bytes(32), spi=1, sequence_number=2)
+    m, rig, _ = fly(30, uplink=[(10, good), (20, forged)])
+    assert m.core.dispatcher.noops == 1
+    assert m.telemetry()["comms.TC_REJECTED_COUNT"] == 1
+    assert "comms.TC_REJECTED" in m.core.events.names()
+    kinds = [(p.service, p.subtype) for p in (parse_tm(raw) for _, raw in rig.radio.air_out)]
+    assert (1, 1) in kinds and (1, 2) in kinds and (1, 7) in kinds and (3, 25) in kinds
+
+
+def test_inflate_is_critical_at_the_link() -> None:
+    """disposal.INFLATE needs a TC[8,200] arm at the acceptor (on top of disposal.ARM)."""
+    (op,) = critical_opcodes()
+    assert any(o == op and n == "disposal.INFLATE" for o, n, _ in _table())
+
+
+def _table():
+    plant = StandalonePlant()
+    rig = InMemoryRig(plant)
+    m = build_module(FlightConfig.for_module(1), transports(rig), key=KEY)
+    return m.core.dispatcher.table()
+
+
+def test_example_configuration_validates_as_a_whole() -> None:
+    """deploy/flight.example.toml is a FlightConfig (every section, every device)."""
+    cfg = FlightConfig.from_toml(EXAMPLE)
+    assert cfg.core.module_id == 1 and cfg.devices.wheels.nodes == (0, 1, 2)
+    assert cfg.serial["uhf"].baudrate == 115200 and cfg.can["can0"].fd
+
+
+def test_bad_configuration_names_the_field() -> None:
+    """A device on an undeclared bus, or an app in an unknown rate group, is refused with
+    the field and the value in the message."""
+    data = tomllib.loads(EXAMPLE.read_text())
+    data["devices"]["imu"]["bus"] = "can7"
+    with pytest.raises(ValidationError, match=r"devices.imu.bus = 'can7'"):
+        FlightConfig.model_validate(data)
+    with pytest.raises(ValidationError, match=r"apps.adcs = 'turbo'"):
+        FlightConfig.model_validate({"apps": {"adcs": "turbo"}})
+
+
+@settings(max_examples=50, deadline=None)
+@given(st.lists(st.integers(-5, 20), min_size=3, max_size=3))
+def test_wheel_nodes_validator(nodes: list[int]) -> None:
+    """Wheel nodes are accepted iff three distinct values in 0..15."""
+    ok = len(set(nodes)) == 3 and all(0 <= n <= 15 for n in nodes)
+    try:
+        FlightConfig.model_validate({"devices": {"wheels": {"bus": "memory", "nodes": nodes}}})
+    except ValidationError as error:
+        assert not ok and "nodes" in str(error)
+    else:
+        assert ok
+
+
+def test_missing_or_unknown_transports_are_refused() -> None:
+    """A 'memory' device without an endpoint, or an unknown endpoint name: ValueError."""
+    rig = InMemoryRig(StandalonePlant())
+    t = transports(rig)
+    del t["imu"]
+    with pytest.raises(ValueError, match="imu"):
+        build_module(FlightConfig.for_module(1), t, key=KEY)
+    with pytest.raises(ValueError, match="unknown device"):
+        build_module(FlightConfig.for_module(1), {**transports(rig), "laser": None}, key=KEY)
+
+
+def test_components_hold_core_and_apps_once() -> None:
+    """The dictionary set: core services then the eight apps, names unique."""
+    names = [c.NAME for c in components()]
+    assert len(names) == len(set(names))
+    assert {"adcs", "propulsion", "power", "comms", "mapping", "capture", "disposal",
+            "swarm", "modes", "cmd"} <= set(names)  # fmt: skip
+
+
+def test_run_check_validates_without_opening_ports() -> None:
+    """``bolas fsw run --config X --check`` (register_run) validates the example only."""
+    parser = argparse.ArgumentParser()
+    register_run(parser.add_subparsers())
+    args = parser.parse_args(["run", "--config", str(EXAMPLE), "--check"])
+    assert args.handler(args) == {"config": str(EXAMPLE), "module": 1, "ok": True,
+                                  "checked": True}  # fmt: skip
+    bad = parser.parse_args(["run", "--config", "/nonexistent.toml", "--check"])
+    with pytest.raises(ValueError, match="no such file"):
+        bad.handler(bad)
