@@ -101,6 +101,10 @@ def compile_scene(scene: Scene) -> tuple[Model, State]:
             parent[first + j] = first + j - 1
         parent[N + a] = first + n_arm - 1
         point_body[N + a] = a
+    depth = np.zeros(P, dtype=np.int64)
+    for i in range(1, P):
+        depth[i] = depth[parent[i]] + 1
+    elim_order = np.array(sorted(range(1, P), key=lambda i: (-depth[i], i)), dtype=np.int64)
     mass = np.zeros(P)
     for i in range(1, P):
         mass[i] += 0.5 * seg_mass
@@ -280,6 +284,7 @@ def compile_scene(scene: Scene) -> tuple[Model, State]:
     model = Model(
         name=scene.name,
         n_nodes=N,
+        elim_order=elim_order,
         n_modules=M,
         arms=arms,
         nodes_per_arm=n_arm,

@@ -25,8 +25,11 @@ import math
 import numpy as np
 from numba import njit
 
+from sim.physics import _numba_cache
 from sim.physics.contact.forces import slip_speed_solve_kernel
 from sim.physics.contact.queries import point_polytope_kernel
+
+_numba_cache.refresh()
 
 # flag indices (model.flags)
 F_ELASTIC, F_DAMPING, F_DRAG, F_CONTACT, F_FRICTION, F_MODCONTACT, F_THRUST = range(7)
@@ -34,6 +37,10 @@ F_ELASTIC, F_DAMPING, F_DRAG, F_CONTACT, F_FRICTION, F_MODCONTACT, F_THRUST = ra
 C_KN, C_DN, C_KM, C_DM, C_EXP, C_MUS, C_MUD, C_VS, C_P, C_KT, C_MAXPEN = range(11)
 # methods
 SYMPLECTIC_EULER, IMPLICIT_EULER, RK4 = 0, 1, 2
+# fast-math flags that keep NaN/inf semantics (the guards must still see them)
+FAST = {"reassoc", "contract", "arcp"}
+# rows of the (WORK_ROWS, 3) scratch array the steppers pass down (no allocation per step)
+WORK_ROWS = 48
 # target kinds
 TARGET_NONE, TARGET_KINEMATIC, TARGET_DYNAMIC = 0, 1, 2
 
@@ -147,13 +154,13 @@ def anderson(s, mus, mud, vs, p, kt):
     return (mud + (mus - mud) * math.exp(-((s / vs) ** p))) * math.tanh(kt * s)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def compute_forces(
     x, v, q, L, hw, tr, tv, tq, tL,
     mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
     drag_factor, air_v, node_radius, tkind, t_inertia, normals, offsets, verts, edges, tol,
     bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, explicit_contact_damping, update,
-    F, tau, FT, tauT, stats,
+    F, tau, FT, tauT, stats, W, WM,
 ):  # fmt: skip
     """Forces on the points F (P, 3), torques on modules tau (M, 3) about their centres,
     force and torque on the target (FT, tauT), all in I, at the given state.
@@ -171,12 +178,12 @@ def compute_forces(
     FT[:] = 0.0
     tauT[:] = 0.0
     status = 0
-    R = np.empty((3, 3))
-    w_B = np.empty(3)
-    w_I = np.empty(3)
-    A = np.empty((M, 3))  # attachment points, I
-    vA = np.empty((M, 3))
-    a_I = np.empty((M, 3))
+    R = W[0:3]
+    w_B = W[3]
+    w_I = W[4]
+    A = WM[0]  # attachment points, I
+    vA = WM[1]
+    a_I = WM[2]
     for b in range(M):
         body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
         for a in range(3):
@@ -251,16 +258,17 @@ def compute_forces(
         status = 2
     # --- contact with the target (SPEC.md §3.2, §3.3)
     if tkind != TARGET_NONE and (flags[F_CONTACT] or flags[F_MODCONTACT]):
-        RT = np.empty((3, 3))
+        RT = W[5:8]
         quat_to_R(tq, RT)
-        wT_B = np.empty(3)
-        wT_I = np.empty(3)
-        body_rates(tq, tL, np.zeros(3), t_inertia, RT, wT_B, wT_I)
-        pT = np.empty(3)
+        wT_B = W[8]
+        wT_I = W[9]
+        W[11, :] = 0.0
+        body_rates(tq, tL, W[11], t_inertia, RT, wT_B, wT_I)
+        pT = W[10]
         st = contact_points(
             x, v, N, M, tr, tv, RT, wT_I, node_radius, normals, offsets, verts, edges, tol, bradius,
             box_B, q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm,
-            explicit_contact_damping, update, F, tau, FT, tauT, stats, pT,
+            explicit_contact_damping, update, F, tau, FT, tauT, stats, pT, W,
         )  # fmt: skip
         if st != 0:
             status = st
@@ -297,11 +305,11 @@ def _contact_force(
             out[2] -= fn * phi * tz / s
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FAST)
 def contact_points(
     x, v, N, M, tr, tv, RT, wT_I, radius, normals, offsets, verts, edges, tol, bradius, box_B,
     q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, damped, update,
-    F, tau, FT, tauT, stats, pT,
+    F, tau, FT, tauT, stats, pT, W,
 ):  # fmt: skip
     """Node spheres and module box corners against the target; forces into F/tau/FT/tauT.
 
@@ -311,9 +319,9 @@ def contact_points(
     angular momentum of the whole system are conserved exactly by the force pair.
     """
     status = 0
-    f = np.empty(3)
-    lo = np.empty(3)
-    hi = np.empty(3)
+    f = W[12]
+    lo = W[13]
+    hi = W[14]
     for a in range(3):
         lo[a] = verts[:, a].min()
         hi[a] = verts[:, a].max()
@@ -362,9 +370,9 @@ def contact_points(
         tauT[1] -= dz * f[0] - dx * f[2]
         tauT[2] -= dx * f[1] - dy * f[0]
     if flags[F_MODCONTACT]:
-        R = np.empty((3, 3))
-        w_B = np.empty(3)
-        w_I = np.empty(3)
+        R = W[15:18]
+        w_B = W[18]
+        w_I = W[19]
         half_diag = 0.0
         for j in range(box_B.shape[0]):
             half_diag = max(
@@ -442,7 +450,7 @@ def _inv_mass_along(m, R, inertia, ox, oy, oz, ux, uy, uz):
 def contact_implicit(
     h, x, v, q, L, hw, tr, tv, tq, tL, mass, inertia_B, N, M, tkind, t_mass, t_inertia,
     radius, normals, offsets, verts, edges, tol, bradius, box_B, cparams, flags, n_e, in_c,
-    n_em, in_cm, prm_n, prm_m, v_prev,
+    n_em, in_cm, prm_n, prm_m, v_prev, W,
 ):  # fmt: skip
     """IMEX contact step: contact damping and friction implicit, point by point.
 
@@ -457,14 +465,18 @@ def contact_implicit(
     """
     if tkind == TARGET_NONE:
         return
-    RT = np.empty((3, 3))
-    wT_B = np.empty(3)
-    wT_I = np.empty(3)
-    body_rates(tq, tL, np.zeros(3), t_inertia, RT, wT_B, wT_I)
-    pT = np.empty(3)
-    J = np.zeros(3)
-    JT = np.zeros(3)
-    tauJ = np.zeros(3)
+    RT = W[20:23]
+    wT_B = W[23]
+    wT_I = W[24]
+    W[29, :] = 0.0
+    body_rates(tq, tL, W[29], t_inertia, RT, wT_B, wT_I)
+    pT = W[25]
+    J = W[26]
+    JT = W[27]
+    tauJ = W[28]
+    J[:] = 0.0
+    JT[:] = 0.0
+    tauJ[:] = 0.0
     expo = cparams[C_EXP]
     fric = flags[F_FRICTION]
     if flags[F_CONTACT]:
@@ -501,9 +513,9 @@ def contact_implicit(
             tauJ[2] -= dx * J[1] - dy * J[0]
     if flags[F_MODCONTACT]:
         Km, dm = cparams[C_KM], cparams[C_DM]
-        R = np.empty((3, 3))
-        w_B = np.empty(3)
-        w_I = np.empty(3)
+        R = W[30:33]
+        w_B = W[33]
+        w_I = W[34]
         for b in range(M):
             i = N + b
             for j in range(box_B.shape[0]):
@@ -596,31 +608,30 @@ def _implicit_point(h, m_n, m_t, ux, uy, uz, wx, wy, wz, nx, ny, nz, f_el, dc, f
             J[2] += jt * tz
 
 
-@njit(cache=True, fastmath=True)
+@njit(cache=True, fastmath=FAST)
 def tree_solve(h, x, v, q, L, hw, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B,
-               flags, F, dv, Dm, rhs, Bm):  # fmt: skip
+               flags, order, F, dv, Dm, rhs, Bm, W):  # fmt: skip
     """Linearly implicit backward Euler velocity increment on the tether tree.
 
     Solves (M + h D + h² K) Δv = h F − h² K v exactly, where K and D are the tether's
     stiffness and damping Jacobians (3 × 3 blocks per taut segment, the geometric term
     included; zero when slack) — the matrix of a tree, so eliminating leaves first
-    (parent[i] < i) has no fill-in: O(P) work with 3 × 3 blocks. Module rotation and the
-    attachment lever are explicit. Result in ``dv`` (P, 3); Dm, rhs, Bm are workspaces.
+    (parent[i] < i) has no fill-in: O(P) work with symmetric 3 × 3 blocks (stored as 6
+    numbers: xx, xy, xz, yy, yz, zz). Module rotation and the attachment lever are
+    explicit. ``order`` (P − 1,): the non-root points by depth, deepest first — siblings
+    at one depth are independent, so the arms' elimination chains interleave (the CPU
+    overlaps them). Result in ``dv`` (P, 3); Dm (P, 6), rhs (P, 3), Bm (P, 6) workspaces.
     """
     P = x.shape[0]
-    M = q.shape[0]
-    N = P - M
-    R = np.empty((3, 3))
-    w_B = np.empty(3)
-    w_I = np.empty(3)
-    sv = np.empty(3)
-    duv = np.empty(3)
-    kvv = np.empty(3)
+    R = W[35:38]
+    w_B = W[38]
+    w_I = W[39]
+    d_on = flags[F_DAMPING]
     for i in range(P):
-        for a in range(3):
-            for c in range(3):
-                Dm[i, a, c] = mass[i] if a == c else 0.0
-            rhs[i, a] = h * F[i, a]
+        m = mass[i]
+        Dm[i, 0], Dm[i, 1], Dm[i, 2], Dm[i, 3], Dm[i, 4], Dm[i, 5] = m, 0.0, 0.0, m, 0.0, m
+        rhs[i, 0], rhs[i, 1], rhs[i, 2] = h * F[i, 0], h * F[i, 1], h * F[i, 2]
+    h2 = h * h
     for i in range(1, P):
         p = parent[i]
         b = point_body[i]
@@ -637,84 +648,110 @@ def tree_solve(h, x, v, q, L, hw, mass, parent, l0, kk, dd, point_body, attach_B
             uz += w_I[0] * ay - w_I[1] * ax
         r0, r1, r2 = cx - x[p, 0], cy - x[p, 1], cz - x[p, 2]
         ln = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
-        for a in range(3):
-            for c in range(3):
-                Bm[i, a, c] = 0.0
-        if not (ln > l0[i] and flags[F_ELASTIC]):
+        for c in range(6):
+            Bm[i, c] = 0.0
+        if not flags[F_ELASTIC] or ln <= 0.0:
             continue
-        s = sv
-        s[0], s[1], s[2] = r0 / ln, r1 / ln, r2 / ln
-        T = kk[i] * (ln - l0[i])
-        du = duv
-        du[0], du[1], du[2] = ux - v[p, 0], uy - v[p, 1], uz - v[p, 2]
-        d_on = flags[F_DAMPING]
-        if d_on:
-            T += dd[i] * (du[0] * s[0] + du[1] * s[1] + du[2] * s[2])
-        if T <= 0.0:
+        s0, s1, s2 = r0 / ln, r1 / ln, r2 / ln
+        d0, d1, d2 = ux - v[p, 0], uy - v[p, 1], uz - v[p, 2]
+        sd = d0 * s0 + d1 * s1 + d2 * s2
+        if ln > l0[i]:
+            T = kk[i] * (ln - l0[i])
+            if d_on:
+                T += dd[i] * sd
+            if T <= 0.0:
+                continue
+            g = kk[i] * (1.0 - l0[i] / ln)  # geometric (transverse) stiffness T_el / l
+        elif ln + h * sd > l0[i]:
+            # slack now, taut by the end of the step (a snap): linearise the spring from
+            # here, T_lin = k (l − l0) + d l̇ (< 0 now), so the step sees the end-of-step
+            # stretch instead of integrating the snap explicitly
+            T = kk[i] * (ln - l0[i]) + (dd[i] * sd if d_on else 0.0)
+            rhs[i, 0] -= h * T * s0
+            rhs[i, 1] -= h * T * s1
+            rhs[i, 2] -= h * T * s2
+            rhs[p, 0] += h * T * s0
+            rhs[p, 1] += h * T * s1
+            rhs[p, 2] += h * T * s2
+            g = 0.0
+        else:
             continue
-        g = kk[i] * (1.0 - l0[i] / ln)  # geometric (transverse) stiffness T_el / l
-        kd = kk[i] - g + (h * dd[i] if d_on else 0.0) / h
-        # block B = h D + h² K = h² (g I + (k − g) s sᵀ) + h d s sᵀ
-        kv = kvv
-        for a in range(3):
-            for c in range(3):
-                val = h * h * (kd * s[a] * s[c] + (g if a == c else 0.0))
-                Bm[i, a, c] = val
-            kv[a] = (kk[i] - g) * s[a] * (du[0] * s[0] + du[1] * s[1] + du[2] * s[2]) + g * du[a]
-        for a in range(3):
-            rhs[i, a] -= h * h * kv[a]
-            rhs[p, a] += h * h * kv[a]
-            for c in range(3):
-                Dm[i, a, c] += Bm[i, a, c]
-                Dm[p, a, c] += Bm[i, a, c]
+        # block B = h D + h² K = (h² (k − g) + h d) s sᵀ + h² g I
+        a = h2 * (kk[i] - g) + (h * dd[i] if d_on else 0.0)
+        e = h2 * g
+        b0, b1, b2 = a * s0 * s0 + e, a * s0 * s1, a * s0 * s2
+        b3, b4, b5 = a * s1 * s1 + e, a * s1 * s2, a * s2 * s2 + e
+        Bm[i, 0], Bm[i, 1], Bm[i, 2], Bm[i, 3], Bm[i, 4], Bm[i, 5] = b0, b1, b2, b3, b4, b5
+        # h² K du with K = (k − g) s sᵀ + g I
+        kc = h2 * (kk[i] - g) * sd
+        k0, k1, k2 = kc * s0 + e * d0, kc * s1 + e * d1, kc * s2 + e * d2
+        rhs[i, 0] -= k0
+        rhs[i, 1] -= k1
+        rhs[i, 2] -= k2
+        rhs[p, 0] += k0
+        rhs[p, 1] += k1
+        rhs[p, 2] += k2
+        for c in range(6):
+            Dm[i, c] += Bm[i, c]
+            Dm[p, c] += Bm[i, c]
     # eliminate leaves first: D_p ← D_p − B D_i⁻¹ B,  r_p ← r_p + B D_i⁻¹ r_i
-    Inv = np.empty((P, 3, 3))
-    BI = np.empty((3, 3))
-    for i in range(P - 1, 0, -1):
-        _inv3(Dm[i], Inv[i])
+    for k in range(order.shape[0]):
+        i = order[k]
+        _inv_sym(Dm, i)  # Dm[i] now holds D_i⁻¹
         p = parent[i]
-        for a in range(3):
-            for c in range(3):
-                BI[a, c] = (
-                    Bm[i, a, 0] * Inv[i, 0, c]
-                    + Bm[i, a, 1] * Inv[i, 1, c]
-                    + Bm[i, a, 2] * Inv[i, 2, c]
-                )
-        for a in range(3):
-            rhs[p, a] += BI[a, 0] * rhs[i, 0] + BI[a, 1] * rhs[i, 1] + BI[a, 2] * rhs[i, 2]
-            for c in range(3):
-                Dm[p, a, c] -= (
-                    BI[a, 0] * Bm[i, 0, c] + BI[a, 1] * Bm[i, 1, c] + BI[a, 2] * Bm[i, 2, c]
-                )
-    _inv3(Dm[0], Inv[0])
-    for a in range(3):
-        dv[0, a] = Inv[0, a, 0] * rhs[0, 0] + Inv[0, a, 1] * rhs[0, 1] + Inv[0, a, 2] * rhs[0, 2]
-    for i in range(1, P):
-        p = parent[i]
-        t0 = rhs[i, 0] + Bm[i, 0, 0] * dv[p, 0] + Bm[i, 0, 1] * dv[p, 1] + Bm[i, 0, 2] * dv[p, 2]
-        t1 = rhs[i, 1] + Bm[i, 1, 0] * dv[p, 0] + Bm[i, 1, 1] * dv[p, 1] + Bm[i, 1, 2] * dv[p, 2]
-        t2 = rhs[i, 2] + Bm[i, 2, 0] * dv[p, 0] + Bm[i, 2, 1] * dv[p, 1] + Bm[i, 2, 2] * dv[p, 2]
-        for a in range(3):
-            dv[i, a] = Inv[i, a, 0] * t0 + Inv[i, a, 1] * t1 + Inv[i, a, 2] * t2
-    _ = N
+        b0, b1, b2, b3, b4, b5 = Bm[i, 0], Bm[i, 1], Bm[i, 2], Bm[i, 3], Bm[i, 4], Bm[i, 5]
+        if b0 == 0.0 and b3 == 0.0 and b5 == 0.0:
+            continue  # slack: no coupling
+        i0, i1, i2, i3, i4, i5 = Dm[i, 0], Dm[i, 1], Dm[i, 2], Dm[i, 3], Dm[i, 4], Dm[i, 5]
+        # C = B D⁻¹ (general 3 × 3)
+        c00 = b0 * i0 + b1 * i1 + b2 * i2
+        c01 = b0 * i1 + b1 * i3 + b2 * i4
+        c02 = b0 * i2 + b1 * i4 + b2 * i5
+        c10 = b1 * i0 + b3 * i1 + b4 * i2
+        c11 = b1 * i1 + b3 * i3 + b4 * i4
+        c12 = b1 * i2 + b3 * i4 + b4 * i5
+        c20 = b2 * i0 + b4 * i1 + b5 * i2
+        c21 = b2 * i1 + b4 * i3 + b5 * i4
+        c22 = b2 * i2 + b4 * i4 + b5 * i5
+        ri0, ri1, ri2 = rhs[i, 0], rhs[i, 1], rhs[i, 2]
+        rhs[p, 0] += c00 * ri0 + c01 * ri1 + c02 * ri2
+        rhs[p, 1] += c10 * ri0 + c11 * ri1 + c12 * ri2
+        rhs[p, 2] += c20 * ri0 + c21 * ri1 + c22 * ri2
+        # C B (symmetric)
+        Dm[p, 0] -= c00 * b0 + c01 * b1 + c02 * b2
+        Dm[p, 1] -= c00 * b1 + c01 * b3 + c02 * b4
+        Dm[p, 2] -= c00 * b2 + c01 * b4 + c02 * b5
+        Dm[p, 3] -= c10 * b1 + c11 * b3 + c12 * b4
+        Dm[p, 4] -= c10 * b2 + c11 * b4 + c12 * b5
+        Dm[p, 5] -= c20 * b2 + c21 * b4 + c22 * b5
+    _inv_sym(Dm, 0)
+    for k in range(-1, order.shape[0]):
+        i = 0 if k < 0 else order[order.shape[0] - 1 - k]
+        i0, i1, i2, i3, i4, i5 = Dm[i, 0], Dm[i, 1], Dm[i, 2], Dm[i, 3], Dm[i, 4], Dm[i, 5]
+        t0, t1, t2 = rhs[i, 0], rhs[i, 1], rhs[i, 2]
+        if i > 0:
+            p = parent[i]
+            b0, b1, b2, b3, b4, b5 = Bm[i, 0], Bm[i, 1], Bm[i, 2], Bm[i, 3], Bm[i, 4], Bm[i, 5]
+            t0 += b0 * dv[p, 0] + b1 * dv[p, 1] + b2 * dv[p, 2]
+            t1 += b1 * dv[p, 0] + b3 * dv[p, 1] + b4 * dv[p, 2]
+            t2 += b2 * dv[p, 0] + b4 * dv[p, 1] + b5 * dv[p, 2]
+        dv[i, 0] = i0 * t0 + i1 * t1 + i2 * t2
+        dv[i, 1] = i1 * t0 + i3 * t1 + i4 * t2
+        dv[i, 2] = i2 * t0 + i4 * t1 + i5 * t2
 
 
-@njit(cache=True, fastmath=True)
-def _inv3(A, out):
-    a, b, c = A[0, 0], A[0, 1], A[0, 2]
-    d, e, f = A[1, 0], A[1, 1], A[1, 2]
-    g, hh, k = A[2, 0], A[2, 1], A[2, 2]
-    c00 = e * k - f * hh
-    c01 = -(d * k - f * g)
-    c02 = d * hh - e * g
-    det = a * c00 + b * c01 + c * c02
+@njit(cache=True, fastmath=FAST)
+def _inv_sym(D, i):
+    """In place: row i of D (symmetric 3 × 3 as xx, xy, xz, yy, yz, zz) ← its inverse."""
+    a, b, c, d, e, f = D[i, 0], D[i, 1], D[i, 2], D[i, 3], D[i, 4], D[i, 5]
+    A = d * f - e * e
+    B = c * e - b * f
+    C = b * e - c * d
+    det = a * A + b * B + c * C
     inv = 1.0 / det
-    out[0, 0] = c00 * inv
-    out[1, 0] = c01 * inv
-    out[2, 0] = c02 * inv
-    out[0, 1] = -(b * k - c * hh) * inv
-    out[1, 1] = (a * k - c * g) * inv
-    out[2, 1] = -(a * hh - b * g) * inv
-    out[0, 2] = (b * f - c * e) * inv
-    out[1, 2] = -(a * f - c * d) * inv
-    out[2, 2] = (a * e - b * d) * inv
+    D[i, 0] = A * inv
+    D[i, 1] = B * inv
+    D[i, 2] = C * inv
+    D[i, 3] = (a * f - c * c) * inv
+    D[i, 4] = (b * c - a * e) * inv
+    D[i, 5] = (a * d - b * b) * inv

@@ -30,6 +30,7 @@ class Model:
     nodes_per_arm: int
     mass: FloatArray  # (P,) kg
     parent: IntArray  # (P,) parent point, -1 for the hub
+    elim_order: IntArray  # (P-1,) non-root points, deepest first (tree elimination order)
     l0: FloatArray  # (P,) m
     k: FloatArray  # (P,) N/m
     d: FloatArray  # (P,) N s/m

@@ -53,7 +53,7 @@ def _args(model: Model) -> tuple[Any, ...]:
         model.air_velocity_I, model.node_radius, model.target_kind, model.target_mass,
         model.target_inertia, model.normals, model.offsets, model.vertices, model.edges,
         model.contact_tol, model.bounding_radius, model.box_B, model.cparams, model.flags,
-        model.prm_node, model.prm_module,
+        model.prm_node, model.prm_module, model.elim_order,
     )  # fmt: skip
 
 
@@ -292,7 +292,7 @@ def forces(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Forces (P, 3) and module torques (M, 3) on the plant and force/torque on the target,
     all in I, at ``state`` (no state change). The kernels' force evaluation, for tests."""
-    from sim.physics.kernels import compute_forces
+    from sim.physics.kernels import WORK_ROWS, compute_forces
 
     P, M = model.n_points, model.n_modules
     F, tau, FT, tauT = np.zeros((P, 3)), np.zeros((M, 3)), np.zeros(3), np.zeros(3)
@@ -305,5 +305,6 @@ def forces(
         model.normals, model.offsets, model.vertices, model.edges, model.contact_tol,
         model.bounding_radius, model.box_B, model.cparams, model.flags, s.n_e, s.in_c, s.n_em,
         s.in_cm, explicit_contact_damping, True, F, tau, FT, tauT, new_stats(model),
+        np.zeros((WORK_ROWS, 3)), np.zeros((3, M, 3)),
     )  # fmt: skip
     return F, tau, FT, tauT

@@ -33,6 +33,7 @@ from sim.physics.kernels import (
     RK4,
     TARGET_DYNAMIC,
     TARGET_NONE,
+    WORK_ROWS,
     body_rates,
     compute_forces,
     contact_depth,
@@ -44,22 +45,23 @@ from sim.physics.kernels import (
 
 
 @njit(cache=True)
-def _advance_positions(h, x, v, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia):
+def _advance_positions(h, x, v, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W):
     P = x.shape[0]
     M = q.shape[0]
     for i in range(P):
         for a in range(3):
             x[i, a] += h * v[i, a]
-    R = np.empty((3, 3))
-    w_B = np.empty(3)
-    w_I = np.empty(3)
+    R = W[40:43]
+    w_B = W[43]
+    w_I = W[44]
     for b in range(M):
         body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
         quat_integrate(q[b], w_B, h)
     if tkind != TARGET_NONE:
         for a in range(3):
             tr[a] += h * tv[a]
-        body_rates(tq, tL, np.zeros(3), t_inertia, R, w_B, w_I)
+        W[45, :] = 0.0
+        body_rates(tq, tL, W[45], t_inertia, R, w_B, w_I)
         quat_integrate(tq, w_B, h)
 
 
@@ -89,7 +91,7 @@ def run_steps(
     method, nsteps, h,
     mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B, wheel_tq_B,
     drag_factor, air_v, node_radius, tkind, t_mass, t_inertia, normals, offsets, verts, edges, tol,
-    bradius, box_B, cparams, flags, prm_n, prm_m,
+    bradius, box_B, cparams, flags, prm_n, prm_m, order,
     x, v, q, L, hw, tr, tv, tq, tL, n_e, in_c, n_em, in_cm, stats,
 ):  # fmt: skip
     """Advance the state arrays in place by ``nsteps`` steps of size ``h`` (s).
@@ -104,10 +106,12 @@ def run_steps(
     FT = np.zeros(3)
     tauT = np.zeros(3)
     dv = np.zeros((P, 3))
-    Dm = np.zeros((P, 3, 3))
+    Dm = np.zeros((P, 6))
     rhs = np.zeros((P, 3))
-    Bm = np.zeros((P, 3, 3))
+    Bm = np.zeros((P, 6))
     v_prev = np.zeros((P, 3))
+    W = np.zeros((WORK_ROWS, 3))
+    WM = np.zeros((3, M, 3))
     dynamic = tkind == TARGET_DYNAMIC
     use_contact = tkind != TARGET_NONE and (flags[F_CONTACT] or flags[F_MODCONTACT])
     if method == RK4:
@@ -125,7 +129,7 @@ def run_steps(
             mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
             drag_factor, air_v, node_radius, tkind, t_inertia, normals, offsets, verts, edges, tol,
             bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, False, True,
-            F, tau, FT, tauT, stats,
+            F, tau, FT, tauT, stats, W, WM,
         )  # fmt: skip
         if st != 0:
             if st == 2:
@@ -134,7 +138,7 @@ def run_steps(
         if method == IMPLICIT_EULER:
             tree_solve(
                 h, x, v, q, L, hw, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B,
-                flags, F, dv, Dm, rhs, Bm,
+                flags, order, F, dv, Dm, rhs, Bm, W,
             )  # fmt: skip
             for i in range(P):
                 for a in range(3):
@@ -156,9 +160,9 @@ def run_steps(
             contact_implicit(
                 h, x, v, q, L, hw, tr, tv, tq, tL, mass, inertia_B, P - M, M, tkind, t_mass,
                 t_inertia, node_radius, normals, offsets, verts, edges, tol, bradius, box_B,
-                cparams, flags, n_e, in_c, n_em, in_cm, prm_n, prm_m, v_prev,
+                cparams, flags, n_e, in_c, n_em, in_cm, prm_n, prm_m, v_prev, W,
             )  # fmt: skip
-        _advance_positions(h, x, v, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia)
+        _advance_positions(h, x, v, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W)
         if _finite_check(x, v, stats):
             return 1, step + 1
     return 0, nsteps
@@ -170,14 +174,14 @@ def _deriv(
     mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
     drag_factor, air_v, node_radius, tkind, t_mass, t_inertia, normals, offsets, verts, edges, tol,
     bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, update,
-    F, tau, FT, tauT, stats, dq, dtq,
+    F, tau, FT, tauT, stats, dq, dtq, W, WM,
 ):  # fmt: skip
     st = compute_forces(
         x, v, q, L, hw, tr, tv, tq, tL,
         mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
         drag_factor, air_v, node_radius, tkind, t_inertia, normals, offsets, verts, edges, tol,
         bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, True, update,
-        F, tau, FT, tauT, stats,
+        F, tau, FT, tauT, stats, W, WM,
     )  # fmt: skip
     for i in range(x.shape[0]):
         for a in range(3):
@@ -210,6 +214,8 @@ def _run_rk4(
     P = x.shape[0]
     M = q.shape[0]
     ks_x = np.zeros((4, P, 3))
+    W = np.zeros((WORK_ROWS, 3))
+    WM = np.zeros((3, M, 3))
     ks_v = np.zeros((4, P, 3))
     ks_q = np.zeros((4, M, 4))
     ks_L = np.zeros((4, M, 3))
@@ -255,7 +261,7 @@ def _run_rk4(
                 mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
                 drag_factor, air_v, node_radius, tkind, t_mass, t_inertia, normals, offsets,
                 verts, edges, tol, bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, s == 0,
-                ks_v[s], ks_L[s], ks_tv[s], ks_tL[s], stats, ks_q[s], ks_tq[s],
+                ks_v[s], ks_L[s], ks_tv[s], ks_tL[s], stats, ks_q[s], ks_tq[s], W, WM,
             )  # fmt: skip
             if st != 0:
                 if st == 2:

@@ -1,0 +1,1 @@
+"""Peer engines for side-by-side benchmarks: the same tether built in MuJoCo."""
