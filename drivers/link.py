@@ -244,36 +244,44 @@ class CanLink:
         self, request: str, signals: Mapping[str, float], reply: str
     ) -> DecodedFrame | Fault:
         """Send ``request`` (its ``Counter`` set here) and wait for ``reply`` echoing it."""
-        corrupt_before = self.health.corrupt_frames
-        policy = self.tracker.policy
-        for attempt in range(self.tracker.attempts):
+        health, tracker, codec, bus, node = (
+            self.health,
+            self.tracker,
+            self.codec,
+            self.bus,
+            self.node,
+        )
+        corrupt_before = health.corrupt_frames
+        policy = tracker.policy
+        timeout_s, max_reads = policy.timeout_s, policy.max_reads
+        for attempt in range(tracker.attempts):
             if attempt:
-                self.health.retries += 1
-            self._counter = (self._counter + 1) & 0xF
-            frame = self.codec.encode(request, self.node, {**signals, "Counter": self._counter})
+                health.retries += 1
+            counter = self._counter = (self._counter + 1) & 0xF
+            frame = codec.encode(request, node, {**signals, "Counter": counter})
             try:
-                self.bus.send(frame)
-                self.health.requests += 1
-                for _ in range(policy.max_reads):
-                    got = self.bus.receive(policy.timeout_s)
+                bus.send(frame)
+                health.requests += 1
+                for _ in range(max_reads):
+                    got = bus.receive(timeout_s)
                     if got is None:
                         break
                     try:
-                        decoded = self.codec.decode(got)
+                        decoded = codec.decode(got)
                     except ValueError:
-                        self.health.corrupt_frames += 1
+                        health.corrupt_frames += 1
                         continue
-                    if decoded.name != reply or decoded.node != self.node:
+                    if decoded.name != reply or decoded.node != node:
                         continue  # other traffic on the bus
-                    if int(decoded.signals["Counter"]) != self._counter:
-                        self.health.stale_replies += 1
+                    if decoded.signals["Counter"] != counter:
+                        health.stale_replies += 1
                         continue
-                    self.tracker.succeeded()
+                    tracker.succeeded()
                     return decoded
             except TransportError:
-                self.tracker.failed(Fault.TRANSPORT)
+                tracker.failed(Fault.TRANSPORT)
                 return Fault.TRANSPORT
-            self.health.timeouts += 1
-        fault = Fault.CORRUPT if self.health.corrupt_frames > corrupt_before else Fault.TIMEOUT
-        self.tracker.failed(fault)
+            health.timeouts += 1
+        fault = Fault.CORRUPT if health.corrupt_frames > corrupt_before else Fault.TIMEOUT
+        tracker.failed(fault)
         return fault

@@ -64,6 +64,36 @@ class CanFrame:
     timestamp_s: float = 0.0
 
 
+_new = object.__new__
+_set_id, _set_data, _set_ext, _set_fd, _set_brs, _set_ts = (
+    CanFrame.__dict__[f].__set__  # the slots' own setters (the frozen check is __setattr__)
+    for f in (
+        "arbitration_id", "data", "is_extended_id", "is_fd", "bitrate_switch", "timestamp_s",
+    )
+)  # fmt: skip
+
+
+def make_can_frame(
+    arbitration_id: int,
+    data: bytes,
+    is_extended_id: bool = False,
+    is_fd: bool = False,
+    bitrate_switch: bool = False,
+    timestamp_s: float = 0.0,
+) -> CanFrame:
+    """``CanFrame(...)`` without the frozen dataclass's per-field ``object.__setattr__``
+    (about 3× cheaper; for the per-frame paths of codecs and in-memory buses). The result
+    is an ordinary, equal, immutable ``CanFrame``; no argument is checked."""
+    f = _new(CanFrame)
+    _set_id(f, arbitration_id)
+    _set_data(f, data)
+    _set_ext(f, is_extended_id)
+    _set_fd(f, is_fd)
+    _set_brs(f, bitrate_switch)
+    _set_ts(f, timestamp_s)
+    return f
+
+
 @dataclass(frozen=True, slots=True)
 class CanFilter:
     """Accept frames with ``(arbitration_id & can_mask) == (can_id & can_mask)``.

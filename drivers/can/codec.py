@@ -24,10 +24,15 @@ from typing import Any
 import cantools
 import crcmod.predefined
 
-from drivers.can.fastcodec import MessageCodec, compile_message, signal_defaults
+from drivers.can.fastcodec import (
+    CompiledMessageCodec,
+    MessageCodec,
+    compile_message,
+    signal_defaults,
+)
 from drivers.can.fastcodec import raw_bounds as _raw_bounds
 from drivers.errors import CanDecodeError
-from hal.transport import CanFilter, CanFrame
+from hal.transport import CanFilter, CanFrame, make_can_frame
 
 DBC_PATH = Path(__file__).with_name("bolas.dbc")
 CRC8 = crcmod.predefined.mkPredefinedCrcFun("crc-8")
@@ -41,6 +46,35 @@ class DecodedFrame:
     name: str
     node: int
     signals: dict[str, float]
+
+
+_set_name, _set_node, _set_signals = (
+    DecodedFrame.__dict__[f].__set__
+    for f in ("name", "node", "signals")  # type: ignore[attr-defined]
+)
+
+
+def c_crc(crcfun: Any) -> tuple[Any, bytes] | None:
+    """``(fun, table)`` so that ``fun(data, crc, table) == crcfun(data, crc)``: the C routine
+    of crcmod's extension without its Python wrapper; None when crcmod runs without its C
+    extension or the CRC has a final XOR (then call ``crcfun`` itself)."""
+    if crcfun.__closure__ is not None or len(crcfun.__defaults__ or ()) != 3:
+        return None
+    _, table, fun = crcfun.__defaults__
+    if not isinstance(table, bytes) or type(fun).__name__ != "builtin_function_or_method":
+        return None
+    return fun, table
+
+
+_CRC8_C = c_crc(CRC8)
+
+
+def _new_decoded(name: str, node: int, signals: dict[str, Any]) -> DecodedFrame:
+    d = object.__new__(DecodedFrame)
+    _set_name(d, name)
+    _set_node(d, node)
+    _set_signals(d, signals)
+    return d
 
 
 def frame_crc(arbitration_id: int, data: bytes) -> int:
@@ -78,16 +112,25 @@ class CanCodec:
                 for s in m.signals
                 if s.minimum is not None and s.maximum is not None and s.name != "Crc"
             ]
-        #: name → (compiled codec, base id, is FD)
-        self._codecs: dict[str, tuple[MessageCodec, int, bool]] = {
-            m.name: (compile_message(m), int(m.frame_id), bool(m.is_fd)) for m in self.db.messages
+        #: name → codec of the message's signals (compiled from cantools' definitions)
+        self.message_codecs: dict[str, MessageCodec] = {
+            m.name: compile_message(m) for m in self.db.messages
         }
-        #: base id → (compiled codec, name, length)
-        self._decoders: dict[int, tuple[MessageCodec, str, int]] = {
-            int(m.frame_id): (self._codecs[m.name][0], m.name, int(m.length))
-            for m in self.db.messages
-        }
-        self._id_crc: dict[int, int] = {}
+        # per-frame tables: name → (encode(signals, strict), base id, is FD);
+        # base id → (decode(data), name, length)
+        self._enc: dict[str, tuple[Any, int, bool]] = {}
+        self._dec: dict[int, tuple[Any, str, int]] = {}
+        for m in self.db.messages:
+            c = self.message_codecs[m.name]
+            fast = isinstance(c, CompiledMessageCodec)
+            enc = c.encoder if fast else c.encode  # type: ignore[union-attr]
+            dec = c.decoder if fast else c.decode  # type: ignore[union-attr]
+            self._enc[m.name] = (enc, int(m.frame_id), bool(m.is_fd))
+            self._dec[int(m.frame_id)] = (dec, m.name, int(m.length))
+        #: CRC-8 as ``crc(data, init, table)``: crcmod's C routine called directly
+        self._crc_c: tuple[Any, bytes] = _CRC8_C or (lambda d, i, _t: CRC8(d, i), b"")
+        #: identifier → CRC-8 register after its 2 bytes
+        self._id_crc = {i: CRC8(i.to_bytes(2, "little")) for i in range(0x800)}
 
     def message(self, name: str) -> Any:
         """The cantools message ``name``."""
@@ -117,45 +160,41 @@ class CanCodec:
         passes False to send deliberately bad values; values beyond what the bits can hold
         are clipped to the representable range).
         """
-        entry = self._codecs.get(name)
+        entry = self._enc.get(name)
         if entry is None:
             self.message(name)  # raises the error naming it
-        codec, base, is_fd = entry  # type: ignore[misc]
+        enc, base, is_fd = entry  # type: ignore[misc]
         if not 0 <= node <= NODE_MASK:
             raise ValueError(f"CAN node {node} outside 0..{NODE_MASK}")
         try:
-            body = codec.encode(signals, strict)
+            body = enc(signals, strict)
         except (ValueError, OverflowError, TypeError) as error:
             raise ValueError(f"cannot encode CAN message {name}: {error}") from error
         fid = base + node
-        return CanFrame(fid, body + bytes((CRC8(body, self._crc_init(fid)),)), False, is_fd)
-
-    def _crc_init(self, arbitration_id: int) -> int:
-        """CRC-8 register after the 2 identifier bytes (cached per identifier)."""
-        init = self._id_crc.get(arbitration_id)
-        if init is None:
-            init = self._id_crc[arbitration_id] = CRC8(arbitration_id.to_bytes(2, "little"))
-        return init
+        crc, table = self._crc_c
+        return make_can_frame(fid, body + bytes((crc(body, self._id_crc[fid], table),)), False,
+                              is_fd)  # fmt: skip
 
     def decode(self, frame: CanFrame) -> DecodedFrame:
         """Decode ``frame``. Raises CanDecodeError (unknown id, bad length or CRC)."""
         aid = frame.arbitration_id
         if frame.is_extended_id:
             raise CanDecodeError(f"extended identifier 0x{aid:x} not used")
-        entry = self._decoders.get(aid & ~NODE_MASK)
+        entry = self._dec.get(aid & ~NODE_MASK)
         if entry is None:
             raise CanDecodeError(f"unknown CAN identifier 0x{aid:03x}")
-        codec, name, length = entry
+        dec, name, length = entry
         data = frame.data
         if len(data) != length:
             raise CanDecodeError(f"{name}: {len(data)} data bytes, expected {length}")
-        if data[-1] != CRC8(data[:-1], self._crc_init(aid)):
+        crc, table = self._crc_c
+        if data[-1] != crc(data[:-1], self._id_crc[aid], table):
             raise CanDecodeError(f"{name}: CRC-8 mismatch")
         try:
-            signals = codec.decode(data)
+            signals = dec(data)
         except (cantools.database.DecodeError, ValueError) as error:
             raise CanDecodeError(f"{name}: {error}") from error
-        return DecodedFrame(name, aid & NODE_MASK, signals)
+        return _new_decoded(name, aid & NODE_MASK, signals)
 
     def out_of_range(self, name: str, signals: dict[str, float]) -> tuple[str, ...]:
         """Names of the signals of ``name`` outside their DBC ``[min|max]`` (or not finite).

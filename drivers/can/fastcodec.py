@@ -153,17 +153,18 @@ class CompiledMessageCodec:
         }
         exec(compile(self.encode_source, f"<encode {message.name}>", "exec"), ns)
         exec(compile(self.decode_source, f"<decode {message.name}>", "exec"), ns)
-        self._encode = ns["encode"]
-        self._decode = ns["decode"]
+        #: the generated functions themselves (what ``encode``/``decode`` call)
+        self.encoder = ns["encode"]
+        self.decoder = ns["decode"]
 
     def encode(self, signals: Mapping[str, Any], strict: bool) -> bytes:
         """See ``MessageCodec.encode``."""
-        result: bytes = self._encode(signals, strict)
+        result: bytes = self.encoder(signals, strict)
         return result
 
     def decode(self, data: bytes) -> dict[str, Any]:
         """See ``MessageCodec.decode``."""
-        result: dict[str, Any] = self._decode(data)
+        result: dict[str, Any] = self.decoder(data)
         return result
 
 

@@ -13,7 +13,7 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable, Sequence
 
-from hal.transport import CanFilter, CanFrame, TransportError
+from hal.transport import CanFilter, CanFrame, TransportError, make_can_frame
 
 Service = Callable[[], None]
 
@@ -215,7 +215,7 @@ class MemoryCanHub:
         """Deliver ``frame`` from ``sender`` to every other node, then run their services."""
         self.frames_sent += 1
         if self._clock is not None:
-            frame = CanFrame(
+            frame = make_can_frame(
                 frame.arbitration_id,
                 frame.data,
                 frame.is_extended_id,
@@ -223,9 +223,19 @@ class MemoryCanHub:
                 frame.bitrate_switch,
                 self._clock(),
             )
-        candidates = self._general
-        if not frame.is_extended_id and frame.arbitration_id in self._by_id:
-            candidates = candidates + self._by_id[frame.arbitration_id]
+        exact = None if frame.is_extended_id else self._by_id.get(frame.arbitration_id)
+        general = self._general
+        if exact is None:
+            candidates = general
+        elif general:
+            candidates = general + exact
+        else:
+            candidates = exact
+        if len(candidates) == 1:  # the usual case: one device node, one driver node
+            node = candidates[0]
+            if node is not sender and node._deliver(frame):
+                node._run_service()
+            return
         receivers = [n for n in candidates if n is not sender and n._deliver(frame)]
         for node in receivers:
             node._run_service()

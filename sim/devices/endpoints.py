@@ -223,35 +223,42 @@ class CanEndpoint(_Endpoint):
         return self
 
     def _send(self, frame: CanFrame) -> None:
-        out = self.faults.outgoing(frame.data)
-        if out is not None:
-            self.bus.send(CanFrame(frame.arbitration_id, out[-len(frame.data) :], False,
-                                   frame.is_fd))  # fmt: skip
+        data = frame.data
+        out = self.faults.outgoing(data)
+        if out is data:  # untouched (the usual case): send the frame as it is
+            self.bus.send(frame)
+        elif out is not None:
+            self.bus.send(CanFrame(frame.arbitration_id, out[-len(data) :], False, frame.is_fd))
 
     def service(self, timeout_s: float = 0.0) -> None:
         """Answer every request queued on the bus."""
-        self._release(self._send)
+        if self._delayed:
+            self._release(self._send)
+        bus, device, codec, faults = self.bus, self.device, self.codec, self.faults
+        node, requests = device.node, device.REQUESTS
         wait = timeout_s
-        while (frame := self.bus.receive(wait)) is not None:
+        while (frame := bus.receive(wait)) is not None:
             wait = 0.0
-            if self.faults.dead:
+            if faults.config.dead:
                 continue
             try:
-                decoded = self.codec.decode(frame)
+                decoded = codec.decode(frame)
             except ValueError:
                 self.bad_requests += 1
                 continue
-            if decoded.node != self.device.node or decoded.name not in self.device.REQUESTS:
+            if decoded.node != node or decoded.name not in requests:
                 continue
             self.requests += 1
-            self.device.advance()
+            device.advance()
             counter = int(decoded.signals["Counter"])
-            for name, signals in self.device.handle(decoded.name, decoded.signals):
-                signals = self.faults.telemetry(signals)
-                reply = self.codec.encode(
-                    name, self.device.node, {**signals, "Counter": counter}, strict=False
-                )
-                self._emit(reply, self._send)
+            for name, signals in device.handle(decoded.name, decoded.signals):
+                signals = faults.telemetry(signals)
+                reply = codec.encode(name, node, {**signals, "Counter": counter}, strict=False)
+                if faults.config.delay_s > 0.0:
+                    self._emit(reply, self._send)
+                else:
+                    self._send(reply)
+                    self.replies_sent += 1
 
 
 def _plant_clock(device: Any) -> Callable[[], float]:
