@@ -245,7 +245,7 @@ class Adcs(Component):
             if self.b_ref_I is None:
                 self.b_ref_I = quat.rotate(self.q_IB, b_hat)
             b_pred = quat.rotate(quat.conj(self.q_IB), self.b_ref_I)
-            w_c = w_B + self.param(self.MAG_GAIN) * np.cross(b_hat, b_pred)
+            w_c = w_B + self.param(self.MAG_GAIN) * quat.cross(b_hat, b_pred)
         if dt > 0.0:
             self.q_IB = quat.normalize(quat.mul(self.q_IB, quat.from_rotvec(w_c * dt)))
 
@@ -267,7 +267,7 @@ class Adcs(Component):
     # ---------------------------------------------------------------- control laws
     def bdot_dipole(self, w_B: np.ndarray, b_B: np.ndarray) -> np.ndarray:
         """``m = k (ω × b)`` (A·m²), before clipping."""
-        return self.param(self.BDOT_GAIN) * np.cross(w_B, b_B)
+        return self.param(self.BDOT_GAIN) * quat.cross(w_B, b_B)
 
     def pd_torque(self, w_B: np.ndarray) -> np.ndarray:
         """Body torque (N·m) of the PD law towards ``q_target``."""
@@ -281,7 +281,7 @@ class Adcs(Component):
         nb2 = float(b_B @ b_B)
         if not nb2 > 0.0:
             return np.zeros(3)
-        return self.param(self.DUMP_GAIN) * np.cross(h, b_B) / nb2
+        return self.param(self.DUMP_GAIN) * quat.cross(h, b_B) / nb2
 
     # ---------------------------------------------------------------- the task
     def step(self) -> None:

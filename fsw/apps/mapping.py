@@ -1,8 +1,9 @@
 """Vision and mapping: target pose for the other apps, surface map of the target.
 
 Pose: the vision board's relative pose of the target is read every ``POSE_PERIOD_S``
-during APPROACH and CAPTURE and every ``POSE_PERIOD_SLOW_S`` in SEPARATION, LATCHED and
-MAPPING, published on the bus topic ``vision.pose`` (``hal.devices.PoseReading``) and as
+during APPROACH and CAPTURE, every ``POSE_PERIOD_SLOW_S`` in SEPARATION and every
+``POSE_PERIOD_LATCHED_S`` in LATCHED and MAPPING (the module moves with the target then;
+a depth frame takes a fresh pose when the last is older than ``POSE_MAX_AGE_S``), published on the bus topic ``vision.pose`` (``hal.devices.PoseReading``) and as
 range telemetry.
 
 Map: in MAPPING a depth frame is taken every ``DEPTH_PERIOD_S``. Each finite pixel
@@ -41,7 +42,8 @@ POSE_TOPIC = "vision.pose"
 MAP_SID = 0xC1
 FACES = 6
 _FAST = (Mode.APPROACH, Mode.CAPTURE)
-_SLOW = (Mode.SEPARATION, Mode.LATCHED, Mode.MAPPING)
+_SLOW = (Mode.SEPARATION,)
+_LATCHED = (Mode.LATCHED, Mode.MAPPING)
 
 
 def quat_matrix(q: np.ndarray) -> np.ndarray:
@@ -101,12 +103,13 @@ class Mapping(Component):
 
     POSE_PERIOD_S = ParameterSpec(1, 0.2, ge=0.0, le=60.0, units="s")
     POSE_PERIOD_SLOW_S = ParameterSpec(2, 1.0, ge=0.0, le=600.0, units="s")
-    DEPTH_PERIOD_S = ParameterSpec(3, 5.0, ge=0.0, le=3600.0, units="s")
+    DEPTH_PERIOD_S = ParameterSpec(3, 10.0, ge=0.0, le=3600.0, units="s")
     TARGET_EDGE_M = ParameterSpec(4, 1.15, ge=0.01, le=100.0, units="m")
     FACE_TOL_M = ParameterSpec(5, 0.03, ge=0.0, le=1.0, units="m")
     GRID = ParameterSpec(6, 8, ge=1, le=32, description="cells per face edge")
     DOWNLINK_PERIOD_S = ParameterSpec(7, 10.0, ge=0.0, le=3600.0, units="s")
     POSE_MAX_AGE_S = ParameterSpec(8, 1.0, ge=0.0, le=60.0, units="s")
+    POSE_PERIOD_LATCHED_S = ParameterSpec(9, 5.0, ge=0.0, le=3600.0, units="s")
 
     RANGE_M = TelemetrySpec(1, TlmType.F64, "m", "distance to the target centre")
     TARGET_SEEN = TelemetrySpec(2, TlmType.BOOL, "", "the board has a lock")
@@ -220,7 +223,8 @@ class Mapping(Component):
         now = self.clock.now_ns() * 1e-9
         period = (
             self.param(self.POSE_PERIOD_S) if mode in _FAST
-            else self.param(self.POSE_PERIOD_SLOW_S) if mode in _SLOW else None
+            else self.param(self.POSE_PERIOD_SLOW_S) if mode in _SLOW
+            else self.param(self.POSE_PERIOD_LATCHED_S) if mode in _LATCHED else None
         )  # fmt: skip
         if period is not None and now - self._last_pose >= period:
             self._last_pose = now

@@ -40,12 +40,25 @@ def normalize(q: np.ndarray) -> np.ndarray:
     return q / n if q[3] >= 0.0 else -q / n
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a × b`` of two (3,) vectors (a few times faster than ``np.cross`` for one pair)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """``v`` rotated by unit ``q`` (``R(q) v``)."""
-    u = q[:3]
-    w = q[3]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
+    x, y, z, w = q
+    v0, v1, v2 = v
+    t0, t1, t2 = 2.0 * (y * v2 - z * v1), 2.0 * (z * v0 - x * v2), 2.0 * (x * v1 - y * v0)
+    return np.array(
+        [
+            v0 + w * t0 + y * t2 - z * t1,
+            v1 + w * t1 + z * t0 - x * t2,
+            v2 + w * t2 + x * t1 - y * t0,
+        ]
+    )
 
 
 def from_rotvec(phi: np.ndarray) -> np.ndarray:
