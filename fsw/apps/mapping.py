@@ -3,8 +3,9 @@
 Pose: the vision board's relative pose of the target is read every ``POSE_PERIOD_S``
 during APPROACH and CAPTURE, every ``POSE_PERIOD_SLOW_S`` in SEPARATION and every
 ``POSE_PERIOD_LATCHED_S`` in LATCHED and MAPPING (the module moves with the target then;
-a depth frame takes a fresh pose when the last is older than ``POSE_MAX_AGE_S``), published on the bus topic ``vision.pose`` (``hal.devices.PoseReading``) and as
-range telemetry.
+a depth frame takes a fresh pose when the last is older than ``POSE_MAX_AGE_S``),
+published on the bus topic ``vision.pose`` (``hal.devices.PoseReading``) and as range
+telemetry.
 
 Map: in MAPPING a depth frame is taken every ``DEPTH_PERIOD_S``. Each finite pixel
 ``(row, col)`` at depth ``z`` is the camera-frame point

@@ -130,11 +130,14 @@ class Swarm(Component):
             return
         values = {cid: v for cid, _, v in msg.samples}
         try:
-            phase = MODE_CODES[int(values[self._ids[0]])]
-            ready = int(values[self._ids[1]])
-            seq = int(values[self._ids[2]])
+            code, ready, seq = (int(values[i]) for i in self._ids)
+            if not 0 <= code < len(MODE_CODES):
+                raise ValueError(f"phase code {code} outside 0..{len(MODE_CODES) - 1}")
+            if ready != NO_PROPOSAL and not 0 <= ready < len(MODE_CODES):
+                raise ValueError(f"proposal code {ready} outside 0..{len(MODE_CODES) - 1}")
+            phase = MODE_CODES[code]
             ready_for = None if ready == NO_PROPOSAL else MODE_CODES[ready]
-        except (KeyError, IndexError, TypeError, ValueError) as error:
+        except (KeyError, TypeError, ValueError, OverflowError) as error:
             self.emit(self.BAD_HEARTBEAT, module=msg.source, why=repr(error)[:80])
             return
         self.rx += 1

@@ -231,13 +231,8 @@ def build_module(
     groups = config.apps.model_dump()
     for priority, (name, app) in enumerate(apps.items()):
         core.add_component(app)
-        core.scheduler.add_task(
-            name,
-            app.step,
-            groups[name],
-            priority=10 * priority,
-            restart="always",  # type: ignore[attr-defined]
-        )
+        step = app.step  # type: ignore[attr-defined]
+        core.scheduler.add_task(name, step, groups[name], priority=10 * priority, restart="always")
     module = FlightModule(config, core, apps, dev, link, mine)
     if start:
         core.start()
