@@ -31,6 +31,7 @@ RETURN = 0xFF
 CRC16_ARC = crcmod.predefined.mkPredefinedCrcFun("crc-16")
 #: Largest unescaped frame (command byte + data + CRC) the decoder accepts.
 MAX_FRAME = 2048
+_FEND, _FESC = bytes([FEND]), bytes([FESC])
 
 
 class KissCommand(enum.IntEnum):
@@ -67,22 +68,23 @@ def escape(data: bytes) -> bytes:
 
 def unescape(data: bytes) -> bytes:
     """Undo ``escape``. Raises KissError on FESC followed by anything but TFEND/TFESC."""
-    out = bytearray()
-    it = iter(data)
-    for b in it:
-        if b == FESC:
-            nxt = next(it, None)
-            if nxt == TFEND:
-                out.append(FEND)
-            elif nxt == TFESC:
-                out.append(FESC)
-            else:
-                raise KissError(f"FESC followed by {nxt!r}, expected TFEND or TFESC")
-        elif b == FEND:
-            raise KissError("unescaped FEND inside a frame")
+    data = bytes(data)
+    if _FEND in data:
+        raise KissError("unescaped FEND inside a frame")
+    if _FESC not in data:
+        return data
+    parts = data.split(_FESC)
+    out = [parts[0]]
+    for part in parts[1:]:  # each part follows one FESC: it must start with TFEND / TFESC
+        nxt = part[0] if part else None  # None: FESC FESC, or FESC at the end
+        if nxt == TFEND:
+            out.append(_FEND)
+        elif nxt == TFESC:
+            out.append(_FESC)
         else:
-            out.append(b)
-    return bytes(out)
+            raise KissError(f"FESC followed by {nxt!r}, expected TFEND or TFESC")
+        out.append(part[1:])
+    return b"".join(out)
 
 
 def encode(data: bytes, command: int = KissCommand.DATA, port: int = 0, crc: bool = False) -> bytes:

@@ -127,6 +127,7 @@ class CanCodec:
             dec = c.decoder if fast else c.decode  # type: ignore[union-attr]
             self._enc[m.name] = (enc, int(m.frame_id), bool(m.is_fd))
             self._dec[int(m.frame_id)] = (dec, m.name, int(m.length))
+        self._range_checks: dict[str, Any] = {}
         #: CRC-8 as ``crc(data, init, table)``: crcmod's C routine called directly
         self._crc_c: tuple[Any, bytes] = _CRC8_C or (lambda d, i, _t: CRC8(d, i), b"")
         #: identifier → CRC-8 register after its 2 bytes
@@ -201,12 +202,27 @@ class CanCodec:
 
         A tolerance of half a scale step admits the rounding of an in-range value.
         """
-        bad = []
-        for sig_name, lo, hi, tol in self._ranges[name]:
-            v = signals.get(sig_name)
-            if v is not None and not (lo - tol <= v <= hi + tol):  # NaN fails too
-                bad.append(sig_name)
-        return tuple(bad)
+        check = self._range_checks.get(name)
+        if check is None:
+            check = self._range_checks[name] = _compile_range_check(self._ranges[name])
+        result: tuple[str, ...] = check(signals)
+        return result
+
+
+def _compile_range_check(ranges: list[tuple[str, float, float, float]]) -> Any:
+    """``check(signals)`` → names outside ``[lo - tol, hi + tol]`` (NaN too), generated
+    straight-line code for one message (same bounds as the loop it replaces)."""
+    lines = ["def check(signals):", "    get = signals.get", "    bad = None"]
+    for sig_name, lo, hi, tol in ranges:
+        lines += [
+            f"    v = get({sig_name!r})",
+            f"    if v is not None and not ({lo - tol!r} <= v <= {hi + tol!r}):",
+            f"        bad = (bad or ()) + ({sig_name!r},)",
+        ]
+    lines.append("    return bad or ()")
+    ns: dict[str, Any] = {}
+    exec("\n".join(lines) + "\n", ns)
+    return ns["check"]
 
 
 @cache

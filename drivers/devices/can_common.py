@@ -59,11 +59,13 @@ class CanDriver:
         """
         if isinstance(result, Fault):
             return Checked(self._now(), {}, (), result)
-        t = self.link.health.last_reply_t_s
-        signals = dict(result.signals)
-        flags = self.link.codec.out_of_range(result.name, signals)
+        link = self.link
+        t = link.health.last_reply_t_s
+        signals = result.signals
+        flags = link.codec.out_of_range(result.name, signals)
         fault = Fault.NONE
         if flags:
+            signals = dict(signals)
             fault = Fault.OUT_OF_RANGE
             for f in flags:
                 signals[f] = NAN

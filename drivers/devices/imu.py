@@ -23,7 +23,7 @@ class ImuDriver(CanDriver):
             valid=c.valid and bool(s),
             fault=c.fault,
             flags=c.flags,
-            w_B_radps=np.array([s.get(k, NAN) for k in ("RateX", "RateY", "RateZ")]),
-            b_B_t=np.array([s.get(k, NAN) for k in ("FieldX", "FieldY", "FieldZ")]),
+            w_B_radps=np.array((s.get("RateX", NAN), s.get("RateY", NAN), s.get("RateZ", NAN))),
+            b_B_t=np.array((s.get("FieldX", NAN), s.get("FieldY", NAN), s.get("FieldZ", NAN))),
             temperature_k=s.get("Temperature", NAN),
         )

@@ -7,6 +7,8 @@ constant ``am2_per_a`` (A·m² per A, = turns × area × core gain; *assumed* 0.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from drivers.can.codec import CanCodec
@@ -58,16 +60,20 @@ class MagnetorquerDriver(CanDriver):
     def set_dipole_am2(self, m_B_am2: np.ndarray) -> CommandResult:
         """Command dipole (3,) A·m²; each axis within ±``max_dipole_am2``."""
         m = np.asarray(m_B_am2, dtype=float)
-        if m.shape != (3,) or not np.all(np.isfinite(m)):
+        if m.shape != (3,):
             return self._rejected(f"m_B_am2={m_B_am2!r}: expected 3 finite values")
-        if np.any(np.abs(m) > self.max_dipole_am2):
+        mx, my, mz = m.tolist()
+        if not (math.isfinite(mx) and math.isfinite(my) and math.isfinite(mz)):
+            return self._rejected(f"m_B_am2={m_B_am2!r}: expected 3 finite values")
+        lim = self.max_dipole_am2
+        if abs(mx) > lim or abs(my) > lim or abs(mz) > lim:
             return self._rejected(
                 f"m_B_am2={m.tolist()}: each axis must be within ±{self.max_dipole_am2} A·m²"
             )
-        current = m / self.am2_per_a
-        signals = {k: float(v) for k, v in zip(_AXES, current, strict=True)}
+        k = self.am2_per_a
+        signals = {"CurrentX": mx / k, "CurrentY": my / k, "CurrentZ": mz / k, "Action": 1}
         c = self._check(
-            self.link.exchange("MTQ_CMD", {**signals, "Action": 1}, "MTQ_TLM"),
+            self.link.exchange("MTQ_CMD", signals, "MTQ_TLM"),
             fault_signals=("Fault",),
         )
         return self._result(c)

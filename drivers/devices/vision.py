@@ -58,11 +58,13 @@ class VisionDriver:
             self.link.health.corrupt_frames += 1
             self.link.tracker.flag(Fault.CORRUPT)
             return PoseReading(t_s=t, valid=False, fault=Fault.CORRUPT)
-        r, q = np.array(m.r_C_m), np.array(m.q_CT)
         flags = []
-        if not (np.all(np.isfinite(r)) and np.linalg.norm(r) <= MAX_RANGE_M):
+        rx, ry, rz = m.r_C_m
+        qx, qy, qz, qw = m.q_CT
+        # finite and within range (NaN fails the comparison; inf gives an inf norm)
+        if not math.sqrt(rx * rx + ry * ry + rz * rz) <= MAX_RANGE_M:
             flags.append("r_C_m")
-        if not (np.all(np.isfinite(q)) and abs(np.linalg.norm(q) - 1.0) <= QUAT_NORM_TOL):
+        if not abs(math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw) - 1.0) <= QUAT_NORM_TOL:
             flags.append("q_CT")
         if not (math.isfinite(m.quality) and 0.0 <= m.quality <= 1.0):
             flags.append("quality")
@@ -73,7 +75,8 @@ class VisionDriver:
                 target_seen=m.target_seen,
             )  # fmt: skip
         return PoseReading(
-            t_s=t, valid=m.target_seen, r_C_m=r, q_CT=q, quality=m.quality,
+            t_s=t, valid=m.target_seen, r_C_m=np.array(m.r_C_m), q_CT=np.array(m.q_CT),
+            quality=m.quality,
             target_seen=m.target_seen,
         )  # fmt: skip
 

@@ -38,20 +38,23 @@ class ImuEmulator(Emulator):
         self.node = node
         self.p = params or ImuParams()
         self.rng = np.random.default_rng(self.p.seed)
+        self._gyro_bias = np.array(self.p.gyro_bias_radps, dtype=float)
+        self._mag_bias = np.array(self.p.mag_bias_t, dtype=float)
 
     def sample(self) -> tuple[np.ndarray, np.ndarray]:
         """One (gyro rad/s, field T) sample."""
         p = self.p
-        w = self.plant.w_B_radps() + np.array(p.gyro_bias_radps)
-        b = self.plant.b_B_t() + np.array(p.mag_bias_t)
+        w = self.plant.w_B_radps() + self._gyro_bias
+        b = self.plant.b_B_t() + self._mag_bias
         return (w + self.rng.normal(0.0, p.gyro_noise_radps, 3),
                 b + self.rng.normal(0.0, p.mag_noise_t, 3))  # fmt: skip
 
     def handle(self, name: str, s: dict[str, float]) -> list[tuple[str, dict[str, Any]]]:
         """One sample."""
         w, b = self.sample()
+        (wx, wy, wz), (bx, by, bz) = w.tolist(), b.tolist()
         return [("IMU_TLM", {
-            "RateX": w[0], "RateY": w[1], "RateZ": w[2],
-            "FieldX": b[0], "FieldY": b[1], "FieldZ": b[2],
+            "RateX": wx, "RateY": wy, "RateZ": wz,
+            "FieldX": bx, "FieldY": by, "FieldZ": bz,
             "Temperature": self.p.temperature_k, "Status": 0,
         })]  # fmt: skip

@@ -36,15 +36,16 @@ class VisionEmulator(Emulator):
         self.frame_id = 0
         self.transfer_id = 0
         self._last: dict[int, list[bytes]] = {}
+        self._fx_px = self.p.camera.fx_px  # (a computed property: once, not per pose)
 
     def pose(self) -> vp.PoseMsg:
         """Noisy pose, or no lock when the target centre is behind or out of view."""
         r, q = self.plant.target_pose_C()
-        cam = self.p.camera
+        cam, fx = self.p.camera, self._fx_px
         seen = (
             r[2] > 0
-            and abs(r[0] / r[2]) * cam.fx_px <= cam.width_px / 2
-            and (abs(r[1] / r[2]) * cam.fx_px <= cam.height_px / 2)
+            and abs(r[0] / r[2]) * fx <= cam.width_px / 2
+            and (abs(r[1] / r[2]) * fx <= cam.height_px / 2)
         )
         f = self.telemetry_filter({"r_C_m": r, "q_CT": q})
         r = np.asarray(f["r_C_m"], dtype=float) + self.rng.normal(0.0, self.p.position_noise_m, 3)

@@ -97,3 +97,38 @@ def _valid(body: bytes) -> bool:
     except KissError:
         return False
     return bool(body)
+
+
+def _unescape_bytewise(data: bytes) -> bytes | None:
+    """Reference: the KISS rule applied byte by byte (None where it is an error)."""
+    out = bytearray()
+    it = iter(data)
+    for b in it:
+        if b == kiss.FESC:
+            nxt = next(it, None)
+            if nxt == kiss.TFEND:
+                out.append(kiss.FEND)
+            elif nxt == kiss.TFESC:
+                out.append(kiss.FESC)
+            else:
+                return None
+        elif b == kiss.FEND:
+            return None
+        else:
+            out.append(b)
+    return bytes(out)
+
+
+@settings(max_examples=300, derandomize=True, deadline=None)
+@given(st.lists(st.sampled_from([0x00, 0x41, kiss.FEND, kiss.FESC, kiss.TFEND, kiss.TFESC])))
+def test_unescape_matches_the_bytewise_rule(values: list[int]) -> None:
+    """``unescape`` (split-based, no per-byte loop) accepts exactly what the byte-by-byte
+    KISS rule accepts and gives the same bytes (reference: the rule of the module
+    docstring, applied one byte at a time)."""
+    data = bytes(values)
+    ref = _unescape_bytewise(data)
+    if ref is None:
+        with pytest.raises(KissError):
+            kiss.unescape(data)
+    else:
+        assert kiss.unescape(data) == ref
