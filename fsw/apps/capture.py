@@ -171,7 +171,10 @@ class CaptureSequencer(Component):
             if self._deploy or dwell >= p(self.STOWED_DWELL_S):
                 self._go(Mode.DEPLOYED, "released from the deployer")
         elif mode is Mode.DEPLOYED:
-            detumbled = bool(self.core.telemetry.channel("adcs.DETUMBLED").value)
+            try:
+                detumbled = bool(self.core.telemetry.channel("adcs.DETUMBLED").value)
+            except ValueError:  # no ADCS on this module: nothing to wait for
+                detumbled = True
             if self._held("rate", detumbled, now, p(self.DETUMBLE_HOLD_S)):
                 self._swarm_go(Mode.SEPARATION, "detumbled")
         elif mode is Mode.SEPARATION:

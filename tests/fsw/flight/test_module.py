@@ -152,3 +152,52 @@ def test_run_check_validates_without_opening_ports() -> None:
     bad = parser.parse_args(["run", "--config", "/nonexistent.toml", "--check"])
     with pytest.raises(ValueError, match="no such file"):
         bad.handler(bad)
+
+
+def test_run_on_real_transports_with_nothing_attached(tmp_path: Path) -> None:
+    """``bolas fsw run`` opens pyserial ``loop://`` ports and python-can ``virtual`` buses
+    (the real transport classes), runs 0.3 s on the monotonic clock with no device
+    answering — every driver times out, no task faults, the module stays up — and closes."""
+    from drivers.ccsds.keys import write_key_file
+
+    key = write_key_file(tmp_path / "module_2.key", KEY)
+    cfg = f"""
+[core]
+module_id = 2
+[keys]
+key_file = "{key}"
+[serial.vision]
+url = "loop://"
+[serial.uhf]
+url = "loop://"
+[can.can0]
+interface = "virtual"
+channel = "bolas-test-run"
+[link]
+timeout_s = 0.0
+retries = 0
+[devices.vision]
+port = "vision"
+[devices.radio]
+port = "uhf"
+[devices.wheels]
+bus = "can0"
+[devices.battery]
+bus = "can0"
+[devices.valve]
+bus = "can0"
+[devices.nozzle]
+bus = "can0"
+[devices.imu]
+bus = "can0"
+[devices.magnetorquer]
+bus = "can0"
+"""
+    path = tmp_path / "flight.toml"
+    path.write_text(cfg)
+    parser = argparse.ArgumentParser()
+    register_run(parser.add_subparsers())
+    args = parser.parse_args(["run", "--config", str(path), "--seconds", "0.3"])
+    result = args.handler(args)
+    assert result["ok"] and result["module"] == 2 and result["faults"] == 0
+    assert 5 <= result["frames"] <= 16  # 50 Hz for 0.3 s (loaded machine: slips allowed)
