@@ -34,8 +34,10 @@ class Disposal(Component):
     DESCRIPTION = "arm-and-inflate of the drag device, pressure check, beacon"
 
     ARM_WINDOW_S = ParameterSpec(1, 30.0, ge=0.1, le=3600.0, units="s")
-    MIN_PRESSURE_PA = ParameterSpec(2, 50.0, ge=0.0, le=1e6, units="Pa")
-    VERIFY_TIMEOUT_S = ParameterSpec(3, 60.0, ge=0.1, le=3600.0, units="s")
+    MIN_PRESSURE_PA = ParameterSpec(
+        2, 0.05, ge=0.0, le=1e6, units="Pa", description="half benzoic acid p_vap at 298 K"
+    )
+    VERIFY_TIMEOUT_S = ParameterSpec(3, 180.0, ge=0.1, le=3600.0, units="s")
     BEACON_PERIOD_S = ParameterSpec(4, 10.0, ge=1.0, le=3600.0, units="s")
     AUTO = ParameterSpec(5, True, description="arm and inflate on entering DISPOSAL")
     AUTO_DELAY_S = ParameterSpec(6, 2.0, ge=0.0, le=600.0, units="s")

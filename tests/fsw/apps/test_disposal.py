@@ -32,11 +32,11 @@ def test_arm_then_inflate_within_window_opens_then_verifies_and_beacons() -> Non
     core.clock.advance(5_000_000_000)
     assert core.command("disposal.INFLATE").ok
     assert valve.state is ValveState.OPEN
-    valve.pressure_pa = 10.0
+    valve.pressure_pa = 0.01
     core.clock.advance(1_000_000_000)
     disp.step()
     assert not disp.verified
-    valve.pressure_pa = 120.0
+    valve.pressure_pa = 0.08
     core.clock.advance(1_000_000_000)
     disp.step()
     assert disp.verified and "disposal.INFLATED" in core.events.names()

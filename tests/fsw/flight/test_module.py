@@ -201,3 +201,45 @@ bus = "can0"
     result = args.handler(args)
     assert result["ok"] and result["module"] == 2 and result["faults"] == 0
     assert 5 <= result["frames"] <= 16  # 50 Hz for 0.3 s (loaded machine: slips allowed)
+
+
+def test_one_module_flies_the_whole_mission_on_the_emulators() -> None:
+    """Real drivers + sim.devices emulators: STOWED → … → DISPOSAL driven only by what the
+    devices report (target range from the vision emulator as the plant's target is
+    brought closer; no gripper or tether emulator yet, so separation ends on time and the
+    wrap is taken as latch — LATCH_WITHOUT_GRIPPER); the map covers only the face the
+    camera sees; the valve emulator's pressure (benzoic acid, ≤ 0.1 Pa) verifies the
+    inflation and the radio emulator's beacon is on."""
+    import numpy as np
+
+    plant = StandalonePlant()
+    rig = InMemoryRig(plant)
+    m = build_module(FlightConfig.for_module(1), transports(rig), key=KEY)
+    for name, value in {
+        "capture.SEPARATION_MAX_S": 2.0, "capture.LATCHED_DWELL_S": 1.0,
+        "capture.MAPPING_MAX_S": 12.0, "capture.LATCH_WITHOUT_GRIPPER": True,
+        "mapping.DEPTH_PERIOD_S": 2.0,
+    }.items():  # fmt: skip
+        m.core.parameters.set(name, value)
+    entered: dict[str, float] = {}
+    for _ in range(round(120.0 / 0.02)):
+        mode = m.mode
+        entered.setdefault(mode.value, plant.t)
+        if mode is Mode.APPROACH:
+            plant.target_r_C_m = np.array([0.0, 0.0, 2.0])
+        elif mode is Mode.CAPTURE:
+            plant.target_r_C_m = np.array([0.0, 0.0, 0.9])
+        m.step()
+        rig.prepare(0.02)
+        plant.advance(0.02)
+        rig.advance()
+    order = ["STOWED", "DEPLOYED", "SEPARATION", "APPROACH", "CAPTURE", "LATCHED", "MAPPING",
+             "DISPOSAL"]  # fmt: skip
+    assert list(entered) == order
+    assert [entered[k] for k in order] == sorted(entered[k] for k in order)
+    faces = m.apps["mapping"].cells.mean(axis=(1, 2))  # type: ignore[attr-defined]
+    assert faces[5] > 0 and not faces[:5].any()
+    disposal = m.apps["disposal"]
+    assert disposal.verified  # type: ignore[attr-defined]
+    assert rig.radio.beacon_enabled and rig.valve.model.pressure_pa >= 0.05
+    assert m.core.scheduler.faults == 0
