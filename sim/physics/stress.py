@@ -1,0 +1,103 @@
+"""Stress sweep (``bolas sim stress``): each case runs stably with bounded energy or stops
+with a named cause — never a silent NaN.
+
+Cases: Young's modulus 1–200 GPa (tether-snap), impact speed 1–50 m/s (capture-spin),
+node count 31–1201 (tether-snap), and deep penetration (the study's soft K = 500 N/m^1.5
+for tether nodes and for the modules). Tether-only cases use the tree-implicit Euler at
+20 µs (its snap peaks stay within 1 % of the converged strain there; at 50 µs and above
+the peak strain of a snap is overestimated); capture cases the IMEX symplectic Euler.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sim.physics import run
+from sim.physics.compile import StepLimitError, compile_scene
+from sim.scenes import load_scene
+
+
+def _case(name: str, scene: str, overrides: dict[str, Any], samples: int = 40) -> dict[str, Any]:
+    try:
+        model, state = compile_scene(load_scene(scene, overrides))
+    except StepLimitError as error:
+        return {"case": name, "status": "refused", "message": str(error)}
+    res = run.simulate(model, state, samples=samples, raise_on_guard=False)
+    s = res.summary
+    row = {
+        "case": name,
+        "scene": scene,
+        "integrator": model.method_name,
+        "dt_s": model.dt_s,
+        "horizon_s": model.horizon_s,
+        "sim_s": s["sim_s"],
+        "wall_s": s["wall_s"],
+        "status": "ok" if res.error is None else f"stopped: {res.error.cause}",
+        "energy_max_rel_growth": s["energy"]["max_rel_growth"],
+        "max_strain": s["max_strain"],
+        "max_penetration_m": s["max_penetration_m"],
+    }
+    if res.error is not None:
+        row["message"] = str(res.error)
+    return row
+
+
+def stress(horizon_s: float = 60.0) -> dict[str, Any]:
+    """Run every case for ``horizon_s`` seconds (60 by default); rows + an overall verdict."""
+    be = {"method": "implicit_euler", "dt_s": 2e-5, "substep": True}
+    rows = []
+    for e_gpa in (1.0, 25.0, 200.0):
+        rows.append(
+            _case(
+                f"E = {e_gpa:g} GPa",
+                "tether-snap",
+                {
+                    "horizon_s": horizon_s,
+                    "tether": {"youngs_modulus_pa": e_gpa * 1e9},
+                    "integrator": be,
+                },
+            )
+        )
+    for n_total, per_arm in ((31, 10), (121, 40), (1201, 400)):
+        rows.append(
+            _case(
+                f"nodes = {n_total}",
+                "tether-snap",
+                {"horizon_s": horizon_s, "tether": {"nodes_per_arm": per_arm}, "integrator": be},
+            )
+        )
+    for speed in (1.0, 15.0, 50.0):
+        rows.append(
+            _case(
+                f"impact {speed:g} m/s",
+                "capture-spin",
+                {"horizon_s": horizon_s, "initial": {"velocity_I_m_s": [0.0, speed, 0.0]}},
+            )
+        )
+    rows.append(
+        _case(
+            "deep penetration: tether nodes with K = 500",
+            "capture-spin",
+            {"horizon_s": horizon_s, "contact": {"node_stiffness": 500.0}},
+        )
+    )
+    rows.append(
+        _case(
+            "deep penetration: modules with K = 500 (SPEC: ~0.9 m at 15 m/s)",
+            "capture-still",
+            {
+                "horizon_s": horizon_s,
+                "contact": {"module_stiffness": 500.0, "max_penetration_m": 0.3},
+                "initial": {"hub_position_I_m": [1.775, -3.0, 1.025]},  # module 2 aimed at the face
+            },
+        )
+    )
+    ok = all(r["status"] == "ok" or r["status"].startswith("stopped:") for r in rows)
+    return {
+        "horizon_s": horizon_s,
+        "rows": rows,
+        "all_stable_or_named": ok,
+        "ok": ok,
+        "note": "every case either completes with bounded energy (growth guard "
+        "integrator.guard_energy_growth) or stops with a named cause",
+    }
