@@ -10,14 +10,16 @@ Each step (``poll``) takes what the packet link (``hal.packet_link.PacketLink``)
 * crosslink messages from the other modules are published on the bus topic
   ``comms.crosslink`` for the swarm app.
 
-Housekeeping (PUS TM[3,25]) every ``HK_PERIOD_S``: every numeric, boolean or text
-channel written since the last report, split into packets of at most ``HK_MAX_SAMPLES``.
+Housekeeping (PUS TM[3,25]) every ``HK_PERIOD_S``: every channel written since the last
+report (records as JSON text, as the ground dictionary reads them), split into packets
+of at most ``HK_MAX_SAMPLES``.
 Events at or above ``EVENT_MIN_SEVERITY`` are queued by a listener and sent as PUS
 TM[5,x] (at most ``EVENTS_PER_STEP`` per step; overflow counted).
 """
 
 from __future__ import annotations
 
+import json
 import math
 from collections import Counter, deque
 from typing import Any
@@ -47,6 +49,9 @@ def wire_value(channel: Channel) -> tuple[str, Any] | None:
     kind = channel.spec.type
     if kind is TlmType.STR:
         return "str", str(value)[:200]
+    if kind is TlmType.RECORD:  # JSON text, as the ground dictionary reads records
+        text = json.dumps(value, separators=(",", ":"), default=str)
+        return ("str", text) if len(text) <= 400 else None
     wire = _WIRE.get(kind)
     if wire is None:
         return None
@@ -59,10 +64,13 @@ def wire_value(channel: Channel) -> tuple[str, Any] | None:
     return wire, int(value)
 
 
-def event_args(record: EventRecord) -> list[tuple[str, Any]]:
-    """Typed event arguments for the wire, in the event's field order."""
+def event_args(record: EventRecord, fields: tuple[str, ...] = ()) -> list[tuple[str, Any]]:
+    """Typed event arguments for the wire, in the order of the format's ``fields`` (what
+    the ground formats with), then any others."""
+    names = [f for f in fields if f in record.args]
+    names += [k for k in record.args if k not in names]
     out: list[tuple[str, Any]] = []
-    for value in record.args.values():
+    for value in (record.args[k] for k in names):
         if isinstance(value, bool):
             out.append(("bool", value))
         elif isinstance(value, int) and -(2**63) <= value < 2**63:
@@ -112,6 +120,7 @@ class Comms(Component):
         self._last_hk = -math.inf
         self._hk_seq: dict[int, int] = {}
         self._crosslink = core.bus.topic(CROSSLINK_TOPIC, CrosslinkMessage)
+        self._fields: dict[int, tuple[str, ...]] = {}
         core.events.subscribe(self._on_event)
 
     def _on_event(self, record: EventRecord) -> None:
@@ -127,6 +136,14 @@ class Comms(Component):
         self._hk_seq.clear()
         self._last_hk = -math.inf
         return "housekeeping requested"
+
+    def _event_fields(self, event_id: int) -> tuple[str, ...]:
+        """Format fields of event ``event_id`` (from the registered components)."""
+        if event_id not in self._fields:
+            for comp in self.core.components:
+                for spec in comp.EVENTS.values():
+                    self._fields[comp.gid(spec)] = spec.fields
+        return self._fields.get(event_id, ())
 
     def _ok(self, result: Any) -> None:
         if not result.ok:
@@ -206,7 +223,10 @@ class Comms(Component):
             r = self._tm_events.popleft()
             self._ok(
                 self.link.send_event(
-                    r.t_ns * 1e-9, r.event_id, event_args(r), _PUS_SEVERITY[r.severity]
+                    r.t_ns * 1e-9,
+                    r.event_id,
+                    event_args(r, self._event_fields(r.event_id)),
+                    _PUS_SEVERITY[r.severity],
                 )
             )
             n += 1

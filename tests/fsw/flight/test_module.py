@@ -243,3 +243,32 @@ def test_one_module_flies_the_whole_mission_on_the_emulators() -> None:
     assert disposal.verified  # type: ignore[attr-defined]
     assert rig.radio.beacon_enabled and rig.valve.model.pressure_pa >= 0.05
     assert m.core.scheduler.faults == 0
+
+
+def test_the_ground_decodes_everything_the_module_sends() -> None:
+    """The ground segment (ground.station with the exported dictionary) decodes every
+    downlinked packet of a 3 s run — housekeeping samples match their declared types
+    (records as JSON), events format with their fields — and its TC runs on board."""
+    from drivers.ccsds.framing import encode_frame
+    from fsw.core.dictionary import Dictionary as FswDictionary
+    from ground.dictionary import Dictionary
+    from ground.station import GroundStation
+
+    export = FswDictionary(components()).export()
+    station = GroundStation(Dictionary.from_data(export), {1: KEY})
+    up = station.command(1, "modes.SET_MODE", {"mode": "SAFE"})
+    m, rig, _ = fly(150, uplink=[(60, up.packet)])
+    assert m.mode is Mode.SAFE
+    rows = []
+    for t, raw in rig.radio.air_out:
+        for rec in station.receive(1, t, encode_frame(raw)):
+            assert not hasattr(rec, "reason"), rec
+            rows.append(rec.decoded)  # type: ignore[union-attr]
+    hk = [s for r in rows if r["kind"] == "housekeeping" for s in r["samples"]]
+    assert hk and not [s for s in hk if "error" in s]
+    names = {s["channel"] for s in hk}
+    assert {"adcs.Q_IB", "power.SOC", "modes.MODE", "swarm.PHASE"} <= names
+    texts = [r["text"] for r in rows if r["kind"] == "event"]
+    assert any("mode STOWED -> DEPLOYED" in t for t in texts)
+    stages = [r["stage"] for r in rows if r["kind"] == "verification"]
+    assert "acceptance_success" in stages and "completion_success" in stages
