@@ -7,8 +7,9 @@ Side by side with an older tree: ``--baseline DIR`` where ``DIR`` holds the pack
 measurements once in a subprocess on ``DIR`` and once here, alternately, so a change in
 machine load affects both alike, and the report gives both medians and their ratio.
 
-What is measured (wall time, ``time.perf_counter_ns``, median over ``rounds`` rounds of
-``n`` calls each, µs per call). Every call goes the whole way: driver encode → in-memory
+What is measured: CPU time of this process (``time.process_time_ns``: on a shared, loaded
+machine the wall clock also counts the time other processes hold the cores), µs per call,
+median over ``rounds`` rounds of ``n`` calls each. Every call goes the whole way: driver encode → in-memory
 transport → device endpoint decode → emulator → endpoint encode → transport → driver
 decode, CRC and range checks → reading object.
 
@@ -121,10 +122,10 @@ def one_round(scale: float) -> dict[str, float]:
     for name, (fn, n) in operations().items():
         n = max(1, int(n * scale))
         fn()  # warm
-        t0 = time.perf_counter_ns()
+        t0 = time.process_time_ns()
         for _ in range(n):
             fn()
-        out[name] = (time.perf_counter_ns() - t0) / n / 1000.0
+        out[name] = (time.process_time_ns() - t0) / n / 1000.0
     return out
 
 
@@ -146,7 +147,7 @@ def run(rounds: int = 5, scale: float = 1.0, baseline: Path | None = None) -> di
         cur.append(one_round(scale))
     names = list(cur[0])
     report: dict[str, Any] = {
-        "unit": "us_per_call",
+        "unit": "cpu_us_per_call",
         "rounds": rounds,
         "scale": scale,
         "current": {k: round(statistics.median(r[k] for r in cur), 2) for k in names},

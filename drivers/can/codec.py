@@ -11,7 +11,10 @@ the spirit of AUTOSAR E2E): every message ends with ``Crc`` = CRC-8 (crcmod pred
 The layouts come from cantools' parse of the DBC; the per-frame work is done by codecs
 compiled from those definitions at load time (``drivers.can.fastcodec``: shift-and-mask
 per signal, results identical to cantools', several times faster; cantools itself for any
-message they do not support).
+message they do not support). Encoding (strict) and decoding are pure functions of their
+inputs and most frames on a lock-step bus repeat (queries differ only in a 4-bit counter),
+so both are memoised (bounded, exact: a hit returns what the computation would; decoded
+signals are handed out as a fresh dict each time).
 """
 
 from __future__ import annotations
@@ -37,6 +40,8 @@ from hal.transport import CanFilter, CanFrame, make_can_frame
 DBC_PATH = Path(__file__).with_name("bolas.dbc")
 CRC8 = crcmod.predefined.mkPredefinedCrcFun("crc-8")
 NODE_MASK = 0x00F
+#: Entries kept by each of the codec's memos (frames by values, signals by frame bytes).
+MEMO_SIZE = 4096
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,6 +133,9 @@ class CanCodec:
             self._enc[m.name] = (enc, int(m.frame_id), bool(m.is_fd))
             self._dec[int(m.frame_id)] = (dec, m.name, int(m.length))
         self._range_checks: dict[str, Any] = {}
+        # memos of pure functions (see encode/decode), cleared when MEMO_SIZE entries full
+        self._enc_memo: dict[Any, CanFrame] = {}
+        self._dec_memo: dict[tuple[int, bytes], tuple[str, dict[str, Any]]] = {}
         #: CRC-8 as ``crc(data, init, table)``: crcmod's C routine called directly
         self._crc_c: tuple[Any, bytes] = _CRC8_C or (lambda d, i, _t: CRC8(d, i), b"")
         #: identifier → CRC-8 register after its 2 bytes
@@ -161,6 +169,25 @@ class CanCodec:
         passes False to send deliberately bad values; values beyond what the bits can hold
         are clipped to the representable range).
         """
+        if strict:
+            # requests repeat (queries, held setpoints): the frame is a pure function of
+            # (name, node, values), so an identical call gets the frame made last time
+            try:
+                key: Any = (name, node, tuple(signals.items()))
+                hit = self._enc_memo.get(key)
+            except TypeError:  # an unhashable value: encode without the memo
+                key = hit = None
+            if hit is not None:
+                return hit
+            frame = self._encode(name, node, signals, strict)
+            if key is not None:
+                if len(self._enc_memo) >= MEMO_SIZE:
+                    self._enc_memo.clear()
+                self._enc_memo[key] = frame
+            return frame
+        return self._encode(name, node, signals, strict)
+
+    def _encode(self, name: str, node: int, signals: dict[str, float], strict: bool) -> CanFrame:
         entry = self._enc.get(name)
         if entry is None:
             self.message(name)  # raises the error naming it
@@ -181,11 +208,16 @@ class CanCodec:
         aid = frame.arbitration_id
         if frame.is_extended_id:
             raise CanDecodeError(f"extended identifier 0x{aid:x} not used")
+        data = frame.data
+        key = (aid, data) if type(data) is bytes else None
+        if key is not None:
+            hit = self._dec_memo.get(key)
+            if hit is not None:  # the same good frame as before: same signals (a copy)
+                return _new_decoded(hit[0], aid & NODE_MASK, dict(hit[1]))
         entry = self._dec.get(aid & ~NODE_MASK)
         if entry is None:
             raise CanDecodeError(f"unknown CAN identifier 0x{aid:03x}")
         dec, name, length = entry
-        data = frame.data
         if len(data) != length:
             raise CanDecodeError(f"{name}: {len(data)} data bytes, expected {length}")
         crc, table = self._crc_c
@@ -195,6 +227,10 @@ class CanCodec:
             signals = dec(data)
         except (cantools.database.DecodeError, ValueError) as error:
             raise CanDecodeError(f"{name}: {error}") from error
+        if key is not None:
+            if len(self._dec_memo) >= MEMO_SIZE:
+                self._dec_memo.clear()
+            self._dec_memo[key] = (name, dict(signals))
         return _new_decoded(name, aid & NODE_MASK, signals)
 
     def out_of_range(self, name: str, signals: dict[str, float]) -> tuple[str, ...]:

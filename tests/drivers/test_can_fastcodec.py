@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drivers.can.codec import DBC_PATH
+from drivers.can.codec import CRC8, DBC_PATH, CanCodec, c_crc
 from drivers.can.fastcodec import (
     CantoolsMessageCodec,
     CompiledMessageCodec,
@@ -125,3 +125,34 @@ def test_unknown_signal_is_an_error_naming_it() -> None:
     for strict in (True, False):
         with pytest.raises(ValueError, match="Bogus"):
             codec.encode({"Bogus": 1.0}, strict=strict)
+
+
+MEMO_CODEC = CanCodec()
+REF_CODEC = CanCodec()  # a second instance: its memos never saw MEMO_CODEC's calls
+NAMES = sorted(m.name for m in MEMO_CODEC.db.messages)
+
+
+@SETTINGS
+@given(st.sampled_from(NAMES), st.integers(0, 15), st.data())
+def test_memoised_frames_equal_fresh_ones(name: str, node: int, data: st.DataObject) -> None:
+    """The codec's memos are exact: encoding the same values again (a memo hit) and
+    decoding the same frame again give what a fresh codec computes, and a caller
+    mutating the decoded signals does not change what the next decode returns."""
+    msg = MEMO_CODEC.message(name)
+    values = _physical(msg, data.draw)
+    first = MEMO_CODEC.encode(name, node, values)
+    again = MEMO_CODEC.encode(name, node, dict(values))
+    fresh = REF_CODEC.encode(name, node, values)
+    assert first == again == fresh
+    d1 = MEMO_CODEC.decode(first)
+    d1.signals.clear()
+    d2 = MEMO_CODEC.decode(fresh)
+    assert d2.signals == REF_CODEC.decode(fresh).signals != {}
+
+
+def test_c_crc_routine_matches_crcmod() -> None:
+    """crcmod's C routine called directly gives crcmod's CRC-8 (check value 0xF4 for
+    b"123456789", CRC catalogue) and the same chained value as id bytes + data."""
+    fun, table = c_crc(CRC8)  # type: ignore[misc]
+    assert fun(b"123456789", 0, table) == 0xF4
+    assert fun(b"data", CRC8(b"\x10\x01"), table) == CRC8(b"\x10\x01data")
