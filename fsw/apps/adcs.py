@@ -25,7 +25,8 @@ inertial frame ``I``; wheels 0, 1, 2 spin about body x, y, z; a wheel motor torq
 * **Saturation** — a wheel at ``SAT_FRACTION`` of its speed limit (or reporting its
   limit flag) raises ``WHEEL_SATURATED``; saturated for ``SAT_TIMEOUT_S``, or a wheel that
   stops answering, makes the ADCS fall back to magnetic-only control (wheels idle,
-  B-dot) with ``WHEELS_FALLBACK`` until ``RESET_WHEELS``.
+  B-dot) with ``WHEELS_FALLBACK`` until ``RESET_WHEELS``. ``IMU_SAFE_COUNT`` invalid IMU
+  readings in a row put the module in SAFE (``IMU_LOST``): no attitude knowledge.
 
 Modes by mission phase: STOWED off; DEPLOYED and SAFE detumble; SEPARATION, APPROACH,
 CAPTURE point; LATCHED, MAPPING, DISPOSAL hold (estimation only, every
@@ -112,6 +113,9 @@ class Adcs(Component):
     HOLD_PERIOD_S = ParameterSpec(14, 1.0, ge=0.0, le=60.0, units="s")
     WHEEL_TLM_PERIOD_S = ParameterSpec(15, 1.0, ge=0.0, le=60.0, units="s")
     DETUMBLED_RADPS = ParameterSpec(16, 0.01, ge=0.0, le=1.0, units="rad/s")
+    IMU_SAFE_COUNT = ParameterSpec(
+        17, 50, ge=1, le=100000, description="consecutive invalid IMU readings before SAFE"
+    )
 
     Q_IB = TelemetrySpec(1, TlmType.RECORD, "", "estimated attitude q_IB (x, y, z, w)")
     RATE = TelemetrySpec(2, TlmType.F64, "rad/s", "body rate magnitude (gyro)")
@@ -130,6 +134,7 @@ class Adcs(Component):
         3, Severity.WARNING, "wheels unusable ({reason}): magnetic-only control"
     )
     IMU_INVALID = EventSpec(4, Severity.WARNING, "IMU reading invalid: {fault}")
+    IMU_LOST = EventSpec(6, Severity.ERROR, "IMU invalid {count} times in a row: SAFE")
     MOMENTUM_DUMP = EventSpec(5, Severity.INFO, "momentum dump started at |h| = {h:.2e} N·m·s")
 
     def __init__(
@@ -164,6 +169,7 @@ class Adcs(Component):
         self._wheel_failures = 0
         self.saturations = 0
         self.imu_failures = 0
+        self._imu_streak = 0
         self._poses = core.bus.subscribe(core.bus.topic(POSE_TOPIC, PoseReading), depth=1)
         self.set_tlm(self.ADCS_MODE, self.mode.name)
 
@@ -302,7 +308,12 @@ class Adcs(Component):
             self.set_tlm(self.IMU_FAILURES, self.imu_failures)
             if self.imu_failures == 1 or self.imu_failures % 50 == 0:
                 self.emit(self.IMU_INVALID, fault=r.fault.value)
+            self._imu_streak += 1
+            if self._imu_streak == self.param(self.IMU_SAFE_COUNT):
+                self.emit(self.IMU_LOST, count=self._imu_streak)
+                self.core.modes.request(Mode.SAFE, f"adcs: IMU invalid ({r.fault.value})")
             return
+        self._imu_streak = 0
         w, b = r.w_B_radps, r.b_B_t
         dt = 0.0 if self._last_t is None else min(max(r.t_s - self._last_t, 0.0), 1.0)
         self._last_t = r.t_s

@@ -13,7 +13,9 @@ Budget (Tsiolkovsky, SPEC.md §2): a firing of thrust ``F`` for ``t`` seconds us
 Isp = 0.6 s, 1.3 kg wet and 60 g of propellant). Every firing is booked after the chip
 accepted it; one the budget cannot pay is refused before anything is sent
 (``BUDGET_REFUSED`` event, the command fails). Tension-keeping pulses never dig into
-the last ``RESERVE_KG`` (kept for trajectory corrections).
+the last ``RESERVE_KG`` (kept for trajectory corrections). Every ``CHECK_PERIOD_S`` after
+a first firing the chip is asked which nozzles are open: open ones while no pulse runs
+are stuck open (``STUCK_OPEN``, SAFE).
 """
 
 from __future__ import annotations
@@ -64,6 +66,7 @@ class Propulsion(Component):
     TENSION_PERIOD_S = ParameterSpec(7, 2.0, ge=0.1, le=600.0, units="s")
     RESERVE_KG = ParameterSpec(8, 0.02, ge=0.0, le=1.0, units="kg")
     TENSION_KEEPING = ParameterSpec(9, True, description="fire to keep the tether taut")
+    CHECK_PERIOD_S = ParameterSpec(10, 2.0, ge=0.1, le=600.0, units="s")
 
     PROPELLANT_USED = TelemetrySpec(1, TlmType.F64, "kg", "propellant used")
     DV_USED = TelemetrySpec(2, TlmType.F64, "m/s", "Δv given so far")
@@ -77,6 +80,7 @@ class Propulsion(Component):
         2, Severity.WARNING, "firing refused: needs {need_kg:.6f} kg, {left_kg:.6f} kg left"
     )
     FIRE_FAILED = EventSpec(3, Severity.WARNING, "nozzle chip refused firing: {reason}")
+    STUCK_OPEN = EventSpec(4, Severity.ERROR, "nozzles {mask} open with no firing commanded: SAFE")
 
     def __init__(self, core: FlightCore, nozzle: NozzleChip | None) -> None:
         super().__init__(core.services)
@@ -89,6 +93,7 @@ class Propulsion(Component):
         self._busy_until = -math.inf
         self._last_open_loop = -math.inf
         self._queue: list[tuple[int, float]] = []
+        self._last_check = -math.inf
         self.tension_n = math.nan
         self._tension = core.bus.subscribe(core.bus.topic(TENSION_TOPIC, float), depth=1)
         self._publish_budget()
@@ -192,6 +197,17 @@ class Propulsion(Component):
             raise CommandError(why)
         return f"fired {args.mask} for {args.pulse_s} s"
 
+    def _stuck_open(self, now: float) -> bool:
+        """A chip that reports open nozzles while no pulse is running: stuck open."""
+        assert self.nozzle is not None
+        t = self.nozzle.read_telemetry()
+        if not (t.valid and t.firing_mask) or now < self._busy_until + 0.1:
+            return False
+        if self.core.modes.mode is not Mode.SAFE:
+            self.emit(self.STUCK_OPEN, mask=t.firing_mask)
+            self.core.modes.request(Mode.SAFE, f"propulsion: nozzles {t.firing_mask} stuck open")
+        return True
+
     # ---------------------------------------------------------------- the task
     def step(self) -> None:
         """Queued pulses, then tension keeping in SEPARATION and APPROACH."""
@@ -201,6 +217,10 @@ class Propulsion(Component):
             self.tension_n = sample
         if now < self._busy_until:
             return
+        if self.nozzle is not None and now - self._last_check >= self.param(self.CHECK_PERIOD_S):
+            self._last_check = now
+            if self.firings and self._stuck_open(now):
+                return
         if self._queue:
             mask, pulse = self._queue.pop(0)
             if self.fire(mask, self._quantize(pulse)) is not None:

@@ -272,3 +272,34 @@ def test_the_ground_decodes_everything_the_module_sends() -> None:
     assert any("mode STOWED -> DEPLOYED" in t for t in texts)
     stages = [r["stage"] for r in rows if r["kind"] == "verification"]
     assert "acceptance_success" in stages and "completion_success" in stages
+
+
+def _fly_with_faults(faults: dict[str, Any], seconds: float) -> Any:
+    from sim.devices.faults import FaultConfig
+
+    plant = StandalonePlant()
+    rig = InMemoryRig(plant, {k: FaultConfig(**v) for k, v in faults.items()})
+    m = build_module(FlightConfig.for_module(1), transports(rig), key=KEY)
+    for _ in range(round(seconds / 0.02)):
+        m.step()
+        rig.prepare(0.02)
+        plant.advance(0.02)
+        rig.advance()
+    return m
+
+
+def test_dead_imu_ends_in_safe_with_the_reason() -> None:
+    """IMU emulator dead: after IMU_SAFE_COUNT (50) invalid readings at 10 Hz in DEPLOYED
+    the module is in SAFE, IMU_LOST names it, nothing crashed."""
+    m = _fly_with_faults({"imu": {"dead": True}}, 10.0)
+    assert m.mode is Mode.SAFE
+    texts = [r.text for r in m.core.events.records() if r.name in ("IMU_LOST", "ENTERED_SAFE")]
+    assert any("IMU" in t for t in texts) and m.core.scheduler.faults == 0
+
+
+def test_nozzle_stuck_open_ends_in_safe() -> None:
+    """Nozzle chip reporting all four nozzles open between pulses (stuck-open fault):
+    STUCK_OPEN and SAFE at the first check after the first firing."""
+    m = _fly_with_faults({"nozzle": {"stuck": {"FiringMask": 15}}}, 12.0)
+    assert m.mode is Mode.SAFE
+    assert "propulsion.STUCK_OPEN" in m.core.events.names()
