@@ -9,6 +9,7 @@ from fsw.flight.module import (
     build_module,
     components,
     critical_opcodes,
+    memory_transports,
 )
 
 __all__ = [
@@ -18,4 +19,5 @@ __all__ = [
     "build_module",
     "components",
     "critical_opcodes",
+    "memory_transports",
 ]

@@ -51,6 +51,26 @@ DEVICE_NAMES = (
 OPTIONAL_DEVICES = ("gripper", "tether")
 
 
+#: CAN devices of an in-memory rig: one hub node per driver
+RIG_CAN_DEVICES = (
+    "wheel0", "wheel1", "wheel2", "battery", "valve", "nozzle", "imu", "magnetorquer",
+)  # fmt: skip
+
+
+def memory_transports(rig: Any) -> dict[str, Any]:
+    """The ``transports`` mapping for an in-memory rig (duck-typed, e.g.
+    ``sim.devices.rig.InMemoryRig``: ``vision_stream``, ``radio_stream``, ``hub``; a true
+    ``has_gripper`` / ``has_tether`` when its hub carries those emulators): one CAN hub node
+    per driver, named ``obc-<device>``. Do not also call ``rig.drivers()``."""
+    out: dict[str, Any] = {"vision": rig.vision_stream, "radio": rig.radio_stream}
+    for name in RIG_CAN_DEVICES:
+        out[name] = rig.hub.node(f"obc-{name}")
+    for name in OPTIONAL_DEVICES:
+        if getattr(rig, f"has_{name}", False):
+            out[name] = rig.hub.node(f"obc-{name}")
+    return out
+
+
 def components() -> tuple[type[Component], ...]:
     """The full declared component set of a module (core + apps), for the dictionary."""
     return (*CORE_COMPONENTS, *COMPONENTS)

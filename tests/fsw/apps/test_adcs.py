@@ -121,3 +121,37 @@ def test_wheel_saturation_event_then_magnetic_fallback() -> None:
     assert adcs.mode is AdcsMode.DETUMBLE and adcs.wheels_failed
     assert all(w.torque == 0.0 for w in wheels)
     assert adcs.reset_wheels(adcs.COMMANDS["RESET_WHEELS"].args()) == "wheels enabled"
+
+
+def _hold_with_bias(vision: bool) -> float:
+    """Latched (HOLD), truly at rest; the gyro has a 1 mrad/s bias about x — along the
+    field, so the magnetometer cannot see that drift. Returns the final estimate error."""
+    from fsw.apps.mapping import POSE_TOPIC
+    from hal.devices.vision import PoseReading
+
+    body = Body([0.0, 0.0, 0.0])
+    core = FlightCore({"module_id": 1})
+    bias = np.array([1e-3, 0.0, 0.0])
+    imu = FakeImu(lambda: (bias, body.b_B()), lambda: core.clock.now_ns() * 1e-9)
+    adcs = core.add_component(Adcs(core, imu, [FakeWheel() for _ in range(3)], FakeMtq()))
+    adcs.set_adcs_mode(adcs.COMMANDS["SET_ADCS_MODE"].args(mode="HOLD"))
+    topic = core.bus.topic(POSE_TOPIC, PoseReading)
+    q_CT = quat.from_rotvec(np.array([0.1, 0.2, -0.3]))  # target fixed relative to the body
+    for _ in range(100):
+        if vision:
+            pose = PoseReading(
+                t_s=0.0, r_C_m=np.array([0.0, 0.0, 0.8]), q_CT=q_CT, quality=1.0, target_seen=True
+            )
+            core.bus.publish(topic, pose)
+        adcs.step()
+        core.clock.advance(1_000_000_000)
+    return quat.error_angle(adcs.q_IB, body.q)
+
+
+def test_vision_bounds_the_drift_while_latched() -> None:
+    """Reference: without vision the unobservable gyro bias integrates to θ = b·t
+    (≈ 0.1 rad after 100 s, the magnetometer does not help about b); with the latched
+    vision correction (q_IT frozen at the first pose) the error stays below 0.02 rad."""
+    drift = _hold_with_bias(vision=False)
+    assert abs(drift - 1e-3 * 99) < 0.01
+    assert _hold_with_bias(vision=True) < 0.02

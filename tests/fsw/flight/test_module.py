@@ -15,7 +15,13 @@ from pydantic import ValidationError
 from drivers.ccsds import pus
 from drivers.ccsds.packets import build_tc, module_apid, parse_tm
 from fsw.core.modes import Mode
-from fsw.flight import FlightConfig, build_module, components, critical_opcodes
+from fsw.flight import (
+    FlightConfig,
+    build_module,
+    components,
+    critical_opcodes,
+    memory_transports,
+)
 from fsw.flight.cli import register_run
 from sim.devices.plant import StandalonePlant
 from sim.devices.rig import InMemoryRig
@@ -28,9 +34,8 @@ CAN_DEVICES = ("wheel0", "wheel1", "wheel2", "battery", "valve", "nozzle", "imu"
 
 def transports(rig: InMemoryRig) -> dict[str, Any]:
     """One in-memory endpoint per driver (its own CAN node, as one socket per driver)."""
-    t: dict[str, Any] = {"vision": rig.vision_stream, "radio": rig.radio_stream}
-    for name in CAN_DEVICES:
-        t[name] = rig.hub.node(f"obc-{name}")
+    t = memory_transports(rig)
+    assert set(t) == {"vision", "radio", *CAN_DEVICES}
     return t
 
 
