@@ -99,13 +99,14 @@ class StreamDecoder:
         """Payloads completed by ``data``, in order."""
         out: list[bytes] = []
         buf = self._buf
-        buf += data
-        while True:
-            end = buf.find(0)
-            if end < 0:
-                break
-            body = bytes(buf[:end])
-            del buf[: end + 1]
+        if 0 in data:
+            # every candidate completed by ``data`` at once: split at the delimiters
+            bodies = (bytes(buf) + bytes(data)).split(DELIMITER)
+            buf[:] = bodies.pop()  # the unfinished tail
+        else:
+            bodies = []
+            buf += data
+        for body in bodies:
             if self._discarding:
                 self._discarding = False
                 self.stats.garbage_bytes += len(body) + 1

@@ -9,6 +9,8 @@ With u = ((col − cx)/fx, (row − cy)/fy, 1), t_in is the z-depth directly.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 from scipy.spatial import ConvexHull
@@ -40,16 +42,26 @@ class CameraParams(BaseModel):
         return (self.height_px - 1) / 2.0
 
     def ray_directions(self) -> np.ndarray:
-        """(h·w, 3) ray directions with z = 1, row-major over pixels."""
-        rows, cols = np.mgrid[0 : self.height_px, 0 : self.width_px]
-        x = (cols.ravel() - self.cx_px) / self.fx_px
-        y = (rows.ravel() - self.cy_px) / self.fx_px
-        return np.column_stack([x, y, np.ones_like(x)])
+        """(h·w, 3) ray directions with z = 1, row-major over pixels (a new array)."""
+        return _ray_directions(self).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _ray_directions(camera: CameraParams) -> np.ndarray:
+    """``camera.ray_directions()``, computed once per camera (read-only)."""
+    rows, cols = np.mgrid[0 : camera.height_px, 0 : camera.width_px]
+    x = (cols.ravel() - camera.cx_px) / camera.fx_px
+    y = (rows.ravel() - camera.cy_px) / camera.fx_px
+    dirs = np.column_stack([x, y, np.ones_like(x)])
+    dirs.flags.writeable = False
+    return dirs
 
 
 def halfspaces(vertices: np.ndarray) -> np.ndarray:
     """(F, 4) outward half-spaces [n, d] (n unit, n·x + d ≤ 0 inside) of the hull."""
-    return ConvexHull(np.asarray(vertices, dtype=float)).equations
+    eq = ConvexHull(np.asarray(vertices, dtype=float)).equations
+    # qhull gives one plane per triangle: coplanar facets repeat a plane (a cube: 12 → 6)
+    return np.unique(np.round(eq, 12), axis=0)
 
 
 def raycast(planes: np.ndarray, dirs: np.ndarray) -> np.ndarray:
@@ -60,7 +72,8 @@ def raycast(planes: np.ndarray, dirs: np.ndarray) -> np.ndarray:
         t = -d[None, :] / denom
     t_in = np.where(denom < 0, t, -np.inf).max(axis=1)
     t_out = np.where(denom > 0, t, np.inf).min(axis=1)
-    parallel_out = ((np.abs(denom) < 1e-15) & (d[None, :] > 0)).any(axis=1)
+    outside = d > 0  # faces the origin is outside of: a ray parallel to one misses
+    parallel_out = (np.abs(denom[:, outside]) < 1e-15).any(axis=1)
     hit = (t_in <= t_out) & (t_in > 0) & ~parallel_out
     return np.where(hit, t_in, np.inf)
 
@@ -72,7 +85,7 @@ def depth_image(
     rng: np.random.Generator | None = None,
 ) -> np.ndarray:
     """(h, w) z-depth of the polyhedron, metres; NaN where no return (miss, beyond range)."""
-    t = raycast(halfspaces(vertices_C_m), camera.ray_directions())
+    t = raycast(halfspaces(vertices_C_m), _ray_directions(camera))
     if noise_std_m > 0.0:
         rng = rng or np.random.default_rng()
         t = t + rng.normal(0.0, noise_std_m, t.shape)
@@ -84,4 +97,4 @@ def depth_to_points(camera: CameraParams, depth_m: np.ndarray) -> np.ndarray:
     """(N, 3) camera-frame points of the valid pixels of ``depth_m``."""
     z = depth_m.ravel()
     ok = np.isfinite(z)
-    return camera.ray_directions()[ok] * z[ok, None]
+    return _ray_directions(camera)[ok] * z[ok, None]
