@@ -147,10 +147,7 @@ class RadioPacketLink:
     def _source_module(self, apid: int) -> int | None:
         if self._peer_apids is not None:
             return self._peer_apids.get(apid)
-        for m in range(1, 256):
-            if module_apid(m) == apid:
-                return m
-        return None
+        return apid if 1 <= apid <= MAX_APID else None  # module m has APID m
 
     # ------------------------------------------------------------------ send
     def _send(self, packet: bytes) -> CommandResult:

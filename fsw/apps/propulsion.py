@@ -3,7 +3,8 @@
 The MEMS chip has 4 nozzles on the tethered face (SPEC.md §2), so any firing pushes the
 module away from its tether attachment: during SEPARATION and APPROACH the app fires
 short pulses of all four nozzles whenever the tether tension (``tether.tension`` on the
-bus, from the capture sequencer's load-pin readings) drops below ``TAUT_TENSION_N``;
+bus, from the capture sequencer's load-pin readings) drops below ``TAUT_TENSION_N`` (at
+most one every ``TENSION_MIN_INTERVAL_S``);
 without a tension sensor it pulses open-loop every ``TENSION_PERIOD_S``.
 
 Budget (Tsiolkovsky, SPEC.md §2): a firing of thrust ``F`` for ``t`` seconds uses
@@ -67,6 +68,9 @@ class Propulsion(Component):
     RESERVE_KG = ParameterSpec(8, 0.02, ge=0.0, le=1.0, units="kg")
     TENSION_KEEPING = ParameterSpec(9, True, description="fire to keep the tether taut")
     CHECK_PERIOD_S = ParameterSpec(10, 2.0, ge=0.1, le=600.0, units="s")
+    TENSION_MIN_INTERVAL_S = ParameterSpec(
+        11, 0.5, ge=0.0, le=600.0, units="s", description="between closed-loop tension pulses"
+    )
 
     PROPELLANT_USED = TelemetrySpec(1, TlmType.F64, "kg", "propellant used")
     DV_USED = TelemetrySpec(2, TlmType.F64, "m/s", "Δv given so far")
@@ -232,6 +236,8 @@ class Propulsion(Component):
             return
         if math.isfinite(self.tension_n):
             if self.tension_n >= self.param(self.TAUT_TENSION_N):
+                return
+            if now - self._last_open_loop < self.param(self.TENSION_MIN_INTERVAL_S):
                 return
         elif now - self._last_open_loop < self.param(self.TENSION_PERIOD_S):
             return
