@@ -108,11 +108,14 @@ def _load_benchmark() -> Any:
 
 
 def register(top: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
-    fsw = top.add_parser("fsw", help="flight software: dictionary")
+    fsw = top.add_parser("fsw", help="flight software: dictionary, run")
     sub = fsw.add_subparsers(dest="fsw_command", metavar="COMMAND")
     d = sub.add_parser("dictionary", help="export commands, telemetry, events, parameters")
     d.add_argument("--out", default=None, help="also write the dictionary to this JSON file")
     d.set_defaults(handler=dictionary)
+    from fsw.flight.cli import register_run
+
+    register_run(sub)
 
     b = bench.add_parser(
         "scheduler", help="scheduler dispatch cost vs asyncio; frame-start jitter at 50 Hz"

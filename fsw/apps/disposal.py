@@ -92,7 +92,7 @@ class Disposal(Component):
         self.emit(self.ARMED_EVT, window_s=self.param(self.ARM_WINDOW_S))
         return "armed"
 
-    @command(2, NoArgs)
+    @command(2, NoArgs, critical=True)
     def inflate(self, args: NoArgs) -> str:
         """Step 2: open the valve (only within the arm window)."""
         valve = self._device()

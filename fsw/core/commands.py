@@ -97,11 +97,16 @@ class CommandError(Exception):
 
 @dataclass(frozen=True, slots=True)
 class CommandSpec:
-    """Declaration of one command: local opcode (1..255), argument model, description."""
+    """Declaration of one command: local opcode (1..255), argument model, description.
+
+    ``critical``: the uplink executes it only after an authenticated arm, within a window
+    (two-step commanding, e.g. inflating the drag device); the dictionary exports the flag.
+    """
 
     local_id: int
     args: type[CommandArgs]
     description: str = ""
+    critical: bool = False
     name: str = field(default="", compare=False)
     method: str = field(default="", compare=False)
 
@@ -113,18 +118,22 @@ class CommandSpec:
 
 
 def command(
-    local_id: int, args: type[CommandArgs] = NoArgs, description: str = ""
+    local_id: int,
+    args: type[CommandArgs] = NoArgs,
+    description: str = "",
+    *,
+    critical: bool = False,
 ) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
     """Declare a component method as a command handler ``handler(self, args) -> str | None``.
 
     The command's name is the method name in upper case; the returned string (if any) is
-    the completion message.
+    the completion message. ``critical=True`` marks a two-step (arm, then execute) command.
     """
 
     def decorate(fn: Callable[..., Any]) -> Callable[..., Any]:
         doc = description or (fn.__doc__ or "").strip().split("\n")[0]
         fn.__command_spec__ = CommandSpec(  # type: ignore[attr-defined]
-            local_id, args, doc, name=fn.__name__.upper(), method=fn.__name__
+            local_id, args, doc, critical, name=fn.__name__.upper(), method=fn.__name__
         )
         return fn
 

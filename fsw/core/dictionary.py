@@ -71,6 +71,7 @@ class Dictionary:
                         "name": f"{name}.{cspec.name}",
                         "component": name,
                         "description": cspec.description,
+                        "critical": cspec.critical,
                         "args": arg_table(cspec.args),
                     }
                 )

@@ -77,9 +77,14 @@ def components() -> tuple[type[Component], ...]:
 
 
 def critical_opcodes() -> frozenset[int]:
-    """Opcodes the link accepts only after an arm (TC[8,200]): disposal.INFLATE."""
-    spec = Disposal.COMMANDS["INFLATE"]
-    return frozenset({global_id(Disposal.ID, spec.local_id)})
+    """Opcodes the link accepts only after an arm (TC[8,200]): every command declared
+    ``critical`` (e.g. disposal.INFLATE), the same set the dictionary marks for the ground."""
+    return frozenset(
+        global_id(cls.ID, spec.local_id)
+        for cls in components()
+        for spec in cls.COMMANDS.values()
+        if spec.critical
+    )
 
 
 @dataclass
