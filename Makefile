@@ -35,6 +35,12 @@ sitl: setup
 bench: setup-bench
 	$(BIN)/bolas bench all --json --out benchmarks/results
 
+# Hardware-in-the-loop: bench server and flight software as two processes over ptys and
+# cross-process CAN (udp_multicast on loopback inside a network namespace). Also part of
+# `make test` (tests/hil is under tests/).
+hil: setup
+	$(BIN)/python -m pytest -q tests/hil
+
 lint: setup
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
