@@ -29,6 +29,11 @@ decode, CRC and range checks → reading object.
                         command, vision pose, radio status (11 exchanges, 10 devices)
 ``module_tick_with_step`` the same plus ``rig.prepare(0.02)``, the standalone plant's
                         ``advance(0.02)`` and ``rig.advance()`` (device models stepped)
+``adcs_frame_with_step`` what a 50 Hz attitude frame touches (the SITL's every-frame
+                        devices; battery, valve, nozzle, vision run at 1 Hz there): IMU
+                        read, three wheel torque commands, three wheel telemetry reads,
+                        radio ``receive_packets`` (nothing pending), then the rig step
+``radio_receive_idle``  ``RadioDriver.receive_packets`` with nothing pending
 """
 
 from __future__ import annotations
@@ -82,6 +87,17 @@ def operations() -> dict[str, tuple[Callable[[], Any], int]]:
         plant.advance(DT_S)
         rig.advance()
 
+    def adcs_frame() -> None:
+        d.imu.read()
+        for w in d.wheels:
+            w.set_torque_nm(1.0e-4)
+        for w in d.wheels:
+            w.read_telemetry()
+        d.radio.receive_packets()
+        rig.prepare(DT_S)
+        plant.advance(DT_S)
+        rig.advance()
+
     def check(ok: bool, what: str) -> None:
         if not ok:
             raise RuntimeError(f"benchmark precondition failed: {what}")
@@ -113,6 +129,8 @@ def operations() -> dict[str, tuple[Callable[[], Any], int]]:
         "depth_frame": (d.vision.read_depth_frame, 20),
         "module_tick": (tick, 40),
         "module_tick_with_step": (tick_with_step, 40),
+        "adcs_frame_with_step": (adcs_frame, 80),
+        "radio_receive_idle": (d.radio.receive_packets, 400),
     }
 
 

@@ -14,7 +14,8 @@ per signal, results identical to cantools', several times faster; cantools itsel
 message they do not support). Encoding (strict) and decoding are pure functions of their
 inputs and most frames on a lock-step bus repeat (queries differ only in a 4-bit counter),
 so both are memoised (bounded, exact: a hit returns what the computation would; decoded
-signals are handed out as a fresh dict each time).
+signals are handed out as a fresh dict each time); decoding only for the messages the OBC
+sends (requests), since telemetry carrying live values seldom repeats.
 """
 
 from __future__ import annotations
@@ -90,7 +91,9 @@ def frame_crc(arbitration_id: int, data: bytes) -> int:
 class CanCodec:
     """Codec for every message of one DBC file (default: ``drivers/can/bolas.dbc``)."""
 
-    def __init__(self, dbc_path: Path = DBC_PATH) -> None:
+    def __init__(self, dbc_path: Path = DBC_PATH, memo_senders: tuple[str, ...] = ("OBC",)) -> None:
+        """``memo_senders``: DBC nodes whose messages' decoding is memoised (requests
+        repeat; telemetry carrying live values rarely does, so memoising it only costs)."""
         db = cantools.database.load_file(str(dbc_path))
         if not isinstance(db, cantools.database.can.Database):
             raise ValueError(f"{dbc_path} is not a CAN database")
@@ -136,6 +139,9 @@ class CanCodec:
         # memos of pure functions (see encode/decode), cleared when MEMO_SIZE entries full
         self._enc_memo: dict[Any, CanFrame] = {}
         self._dec_memo: dict[tuple[int, bytes], tuple[str, dict[str, Any]]] = {}
+        self._memo_bases = frozenset(
+            int(m.frame_id) for m in self.db.messages if set(m.senders) & set(memo_senders)
+        )
         #: CRC-8 as ``crc(data, init, table)``: crcmod's C routine called directly
         self._crc_c: tuple[Any, bytes] = _CRC8_C or (lambda d, i, _t: CRC8(d, i), b"")
         #: identifier → CRC-8 register after its 2 bytes
@@ -209,7 +215,7 @@ class CanCodec:
         if frame.is_extended_id:
             raise CanDecodeError(f"extended identifier 0x{aid:x} not used")
         data = frame.data
-        key = (aid, data) if type(data) is bytes else None
+        key = (aid, data) if type(data) is bytes and aid & ~NODE_MASK in self._memo_bases else None
         if key is not None:
             hit = self._dec_memo.get(key)
             if hit is not None:  # the same good frame as before: same signals (a copy)

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from drivers.can.codec import CanCodec, DecodedFrame
 from drivers.link import CanLink, Clock, LinkPolicy
@@ -13,14 +12,26 @@ from hal.transport import CanBus
 NAN = float("nan")
 
 
-@dataclass(frozen=True, slots=True)
 class Checked:
-    """A reply checked against the DBC ranges: ``signals`` with the flagged ones NaN."""
+    """A reply checked against the DBC ranges: ``signals`` with the flagged ones NaN.
 
-    t_s: float
-    signals: dict[str, float]
-    flags: tuple[str, ...]
-    fault: Fault
+    (A plain slotted class, not a frozen dataclass: one is built per exchange and the
+    frozen ``__init__`` costs about twice as much; treat it as read-only.)
+    """
+
+    __slots__ = ("fault", "flags", "signals", "t_s")
+
+    def __init__(
+        self, t_s: float, signals: dict[str, float], flags: tuple[str, ...], fault: Fault
+    ) -> None:
+        self.t_s = t_s
+        self.signals = signals
+        self.flags = flags
+        self.fault = fault
+
+    def __repr__(self) -> str:
+        return f"Checked(t_s={self.t_s!r}, signals={self.signals!r}, flags={self.flags!r}, " \
+               f"fault={self.fault!r})"  # fmt: skip
 
     @property
     def valid(self) -> bool:

@@ -10,6 +10,15 @@ from hal.health import CommandResult
 from hal.transport import CanBus
 
 _QUERY = 3
+_MODES = {int(m): m for m in WheelMode}
+
+
+def _mode(value: float) -> WheelMode:
+    """The wheel mode of a telemetry value (IDLE when flagged NaN)."""
+    if not finite(value):
+        return WheelMode.IDLE
+    m = int(value)
+    return _MODES[m] if m in _MODES else WheelMode(m)  # (an unknown value raises, as before)
 
 
 class ReactionWheelDriver(CanDriver):
@@ -57,7 +66,7 @@ class ReactionWheelDriver(CanDriver):
             speed_radps=s["Speed"],
             current_a=s["Current"],
             torque_cmd_nm=s["TorqueCmd"],
-            mode=WheelMode(int(mode)) if finite(mode) else WheelMode.IDLE,
+            mode=_mode(mode),
             speed_limited=bool(s["SpeedLimited"]),
             torque_limited=bool(s["TorqueLimited"]),
         )

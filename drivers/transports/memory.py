@@ -230,12 +230,19 @@ class MemoryCanHub:
         elif general:
             candidates = general + exact
         else:
+            # the usual case: only nodes whose exact-id filters name this identifier, so
+            # their filters accept it without looking (``_accepts``); typically one node
+            if len(exact) == 1:
+                node = exact[0]
+                if node is not sender and not node._closed:
+                    queue = node._queue
+                    if len(queue) == queue.maxlen:
+                        node.overruns += 1  # oldest frame lost, like a full controller FIFO
+                    queue.append(frame)
+                    if node._service is not None:
+                        node._run_service()
+                return
             candidates = exact
-        if len(candidates) == 1:  # the usual case: one device node, one driver node
-            node = candidates[0]
-            if node is not sender and node._deliver(frame):
-                node._run_service()
-            return
         receivers = [n for n in candidates if n is not sender and n._deliver(frame)]
         for node in receivers:
             node._run_service()

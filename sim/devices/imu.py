@@ -40,14 +40,15 @@ class ImuEmulator(Emulator):
         self.rng = np.random.default_rng(self.p.seed)
         self._gyro_bias = np.array(self.p.gyro_bias_radps, dtype=float)
         self._mag_bias = np.array(self.p.mag_bias_t, dtype=float)
+        self._sigma = np.repeat([self.p.gyro_noise_radps, self.p.mag_noise_t], 3)
 
     def sample(self) -> tuple[np.ndarray, np.ndarray]:
         """One (gyro rad/s, field T) sample."""
-        p = self.p
+        # one draw of 6 (gyro, then magnetometer): the same numbers as two draws of 3
+        noise = self.rng.normal(0.0, self._sigma)
         w = self.plant.w_B_radps() + self._gyro_bias
         b = self.plant.b_B_t() + self._mag_bias
-        return (w + self.rng.normal(0.0, p.gyro_noise_radps, 3),
-                b + self.rng.normal(0.0, p.mag_noise_t, 3))  # fmt: skip
+        return w + noise[:3], b + noise[3:]
 
     def handle(self, name: str, s: dict[str, float]) -> list[tuple[str, dict[str, Any]]]:
         """One sample."""
