@@ -46,6 +46,8 @@ class BatteryModel:
         if len(self.p.switch_load_w) != 8:
             raise ValueError(f"switch_load_w has {len(self.p.switch_load_w)} entries, expected 8")
         self.capacity_j = self.p.capacity_wh * 3600.0
+        n = np.asarray(self.p.panel_normal_B, dtype=float)
+        self._normal = (n, np.linalg.norm(n))  # (params are frozen: once, not per step)
         self.energy_j = self.p.soc0 * self.capacity_j
         self.switches = self.p.switches0
         self.solar_w = 0.0
@@ -76,8 +78,8 @@ class BatteryModel:
         """Solar input for Sun direction ``sun_B`` (None: eclipse), W."""
         if sun_B is None:
             return 0.0
-        n = np.asarray(self.p.panel_normal_B, dtype=float)
-        cos = float(np.dot(sun_B, n) / (np.linalg.norm(sun_B) * np.linalg.norm(n)))
+        n, n_norm = self._normal
+        cos = float(np.dot(sun_B, n) / (np.linalg.norm(sun_B) * n_norm))
         return self.p.solar_max_w * max(0.0, cos)
 
     def switched_load_w(self) -> float:
