@@ -1,0 +1,151 @@
+"""Flight modules for the SITL: one ``FlightCore`` per module with its own clock.
+
+``make_module`` uses the flight composition root ``fsw.flight.build_module(config,
+transports=…, clock=…)`` — the same apps and drivers as on the module — with the rig's
+host-side transport endpoints (``transports``: device name → hal transport). While that
+root does not exist yet, ``HarnessModule`` stands in: a bare ``FlightCore`` with one
+component that exercises every driver over its wire each frame (IMU and wheels at 50 Hz,
+the rest at 1 Hz) and publishes what it reads. The harness flies no mission: it changes
+no mode, fires nothing and inflates nothing (the SITL reports ``flight: "harness"``).
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from fsw.core.clock import SimulatedClock
+from fsw.core.component import Component
+from fsw.core.executive import FlightCore
+from fsw.core.telemetry import TelemetrySpec, TlmType
+from sim.devices.rig import InMemoryRig, ModuleDrivers
+
+
+def rig_transports(rig: InMemoryRig) -> dict[str, Any]:
+    """Host-side endpoints of every device wire of ``rig``, by ``DEVICE_NAMES`` name:
+    byte streams for vision and radio, a node of the in-memory CAN bus for each CAN
+    device (one node per driver, as one socket per driver on socketcan)."""
+    out: dict[str, Any] = {"vision": rig.vision_stream, "radio": rig.radio_stream}
+    for name in ("wheel0", "wheel1", "wheel2", "battery", "valve", "nozzle", "imu"):
+        out[name] = rig.hub.node(f"obc-{name}")
+    out["magnetorquer"] = rig.hub.node("obc-mtq")
+    return out
+
+
+class DriverProbe(Component):
+    """Harness component: reads every device through its driver, publishes the values."""
+
+    NAME = "sitl_probe"
+    ID = 0x7E
+    DESCRIPTION = "SITL harness: exercises every driver (no mission logic)"
+
+    RATE = TelemetrySpec(1, TlmType.F64, "rad/s", "gyro rate magnitude")
+    FIELD = TelemetrySpec(2, TlmType.F64, "T", "magnetometer field magnitude")
+    WHEEL_SPEED_SUM = TelemetrySpec(3, TlmType.F64, "rad/s", "sum of |wheel speed|")
+    SOC = TelemetrySpec(4, TlmType.F64, "%", "battery state of charge")
+    VALVE_PRESSURE = TelemetrySpec(5, TlmType.F64, "Pa", "drag device pressure")
+    POSE_LOCK = TelemetrySpec(6, TlmType.U64, "", "vision pose lock")
+    NOZZLE_TEMP = TelemetrySpec(7, TlmType.F64, "K", "nozzle chip temperature")
+
+    def __init__(self, core: FlightCore, drivers: ModuleDrivers) -> None:
+        super().__init__(core.services)
+        self.d = drivers
+        self.frame = 0
+        for w in drivers.wheels:
+            w.set_torque_nm(0.0)
+
+    def step(self) -> None:
+        """One frame: fast devices every frame, the others once a second."""
+        d = self.d
+        imu = d.imu.read()
+        if imu.valid:
+            self.set_tlm(self.RATE, float((imu.w_B_radps**2).sum() ** 0.5))
+            self.set_tlm(self.FIELD, float((imu.b_B_t**2).sum() ** 0.5))
+        speeds = [w.read_telemetry().speed_radps for w in d.wheels]
+        self.set_tlm(self.WHEEL_SPEED_SUM, float(sum(abs(s) for s in speeds)))
+        if self.frame % 50 == 0:
+            bat = d.battery.read_telemetry()
+            if bat.valid:
+                self.set_tlm(self.SOC, 100.0 * float(bat.state_of_charge))
+            valve = d.valve.read_telemetry()
+            if valve.valid:
+                self.set_tlm(self.VALVE_PRESSURE, float(valve.pressure_pa))
+            pose = d.vision.read_pose()
+            self.set_tlm(self.POSE_LOCK, int(pose.valid and pose.target_seen))
+            noz = d.nozzle.read_telemetry()
+            if noz.valid:
+                self.set_tlm(self.NOZZLE_TEMP, float(noz.temperature_k))
+            d.magnetorquer.read_telemetry()
+            d.radio.receive_packets()
+        self.frame += 1
+
+
+@dataclass
+class FlightHandle:
+    """One flight instance as the runner drives it."""
+
+    module_id: int
+    core: FlightCore
+    clock: SimulatedClock
+    kind: str  # "fsw.flight" or "harness"
+    obj: Any  # the FlightModule (or the harness probe)
+
+    def run_frame(self) -> None:
+        """Advance the clock to the next frame and run it (lock-step)."""
+        self.clock.advance_to(max(self.clock.now_ns(), self.core.scheduler.next_frame_ns))
+        if hasattr(self.obj, "run_frame"):
+            self.obj.run_frame()
+        else:
+            self.core.run_frame()
+
+    @property
+    def mode(self) -> str:
+        return str(self.core.modes.mode.value)
+
+
+def flight_root() -> Callable[..., Any] | None:
+    """``fsw.flight.build_module`` when the flight composition root exists, else None."""
+    try:
+        mod = importlib.import_module("fsw.flight")
+    except ModuleNotFoundError as error:
+        if error.name in ("fsw.flight",):
+            return None
+        raise
+    return getattr(mod, "build_module", None)
+
+
+def make_module(
+    module_id: int,
+    rig: InMemoryRig,
+    key: bytes,
+    payload: dict[str, Any] | None = None,
+    params: dict[str, Any] | None = None,
+    use_flight: bool = True,
+) -> FlightHandle:
+    """Module ``module_id`` on ``rig`` (see the module docstring). ``payload``: host-side
+    endpoints of the gripper and load pin (``sim.sitl.payload``); ``params``: flight
+    parameter values to set after boot (``component.NAME`` → value)."""
+    clock = SimulatedClock()
+    build = flight_root() if use_flight else None
+    if build is not None:
+        from fsw.flight.config import DevicesConfig, FlightConfig
+
+        base = FlightConfig.for_module(module_id)
+        devices = DevicesConfig(**{
+            **{name: getattr(base.devices, name) for name in type(base.devices).model_fields},
+            **{name: {"bus": "memory"} for name in (payload or {})},
+        })  # fmt: skip
+        config = base.model_copy(update={"devices": devices})
+        transports = {**rig_transports(rig), **(payload or {})}
+        fm = build(config, transports=transports, clock=clock, key=key)
+        for name, value in (params or {}).items():
+            fm.core.parameters.set(name, value)
+        return FlightHandle(module_id, fm.core, clock, "fsw.flight", fm)
+    core = FlightCore({"module_id": module_id}, clock=clock)
+    drivers = rig.drivers(clock=lambda: clock.now_ns() * 1e-9)
+    probe = core.add_component(DriverProbe(core, drivers))
+    core.scheduler.add_task("sitl_probe", probe.step, "fast")
+    core.start()
+    return FlightHandle(module_id, core, clock, "harness", probe)

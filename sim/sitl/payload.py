@@ -1,0 +1,101 @@
+"""Emulators of the two payload devices the flight apps added (``drivers/can/payload.dbc``):
+the micro-spine gripper and the tether load pin, on the module's in-memory CAN bus.
+
+They live here, not in ``sim.devices``, because only the SITL plant knows contact and
+tension; they reuse ``sim.devices.endpoints.CanEndpoint`` with the payload DBC codec, so
+the wire is the same definition the drivers use.
+
+Gripper *(assumed behaviour)*: ``Contact`` while any corner of the module touches the
+target (the plant's contact state) or once latched; ENGAGE arms the spines, and the module
+latches at the first instant it is engaged and in contact (then ``Latched``,
+``EngagedFraction`` 1); RELEASE retracts (a latched module stays latched in the plant:
+the rigid assembly cannot let go — logged by the plant if it ever happens).
+Load pin: the tension of the arm's last segment at the module's attachment, N
+(0 once latched: no load), clipped to the DBC range; deployed length = the arm length.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sim.devices.base import Emulator
+from sim.devices.endpoints import CanEndpoint
+from sim.devices.faults import FaultConfig
+from sim.devices.rig import InMemoryRig
+from sim.sitl.plant import ModuleView
+
+TENSION_MAX_N = 1000.0
+
+
+class GripperEmulator(Emulator):
+    """GRIPPER_CMD → GRIPPER_TLM for module ``view.k``."""
+
+    REQUESTS = ("GRIPPER_CMD",)
+
+    def __init__(self, view: ModuleView, node: int = 0) -> None:
+        super().__init__(view)  # type: ignore[arg-type]
+        self.view = view
+        self.node = node
+        self.engaged = False
+
+    def step(self, t_s: float, dt_s: float) -> None:
+        """Latch when engaged and touching (the plant records it)."""
+        if self.engaged:
+            self.view.plant.try_latch(self.view.k)
+
+    def handle(self, name: str, s: dict[str, float]) -> list[tuple[str, dict[str, Any]]]:
+        """Engage / release / query, then telemetry."""
+        action = int(s["Action"])
+        if action == 1:
+            self.engaged = True
+            self.view.plant.try_latch(self.view.k)
+        elif action == 2:
+            self.engaged = False
+        plant, k = self.view.plant, self.view.k
+        latched = plant.latched_at[k] is not None
+        return [("GRIPPER_TLM", {
+            "Contact": int(latched or plant.in_contact(k)), "Latched": int(latched),
+            "Fault": 0, "EngagedFraction": 1.0 if latched else (0.2 if self.engaged else 0.0),
+            "MotorCurrent": 0.05 if self.engaged and not latched else 0.0,
+        })]  # fmt: skip
+
+
+class TetherEmulator(Emulator):
+    """TETHER_REQ → TETHER_TLM for module ``view.k``."""
+
+    REQUESTS = ("TETHER_REQ",)
+
+    def __init__(self, view: ModuleView, node: int = 0) -> None:
+        super().__init__(view)  # type: ignore[arg-type]
+        self.view = view
+        self.node = node
+
+    def handle(self, name: str, s: dict[str, float]) -> list[tuple[str, dict[str, Any]]]:
+        """One tension sample."""
+        plant, k = self.view.plant, self.view.k
+        tension = min(float(plant.attachment_tension_n(k)), TENSION_MAX_N)
+        return [("TETHER_TLM", {
+            "Tension": tension, "DeployedLength": plant.arm_length_m, "Fault": 0,
+        })]  # fmt: skip
+
+
+def attach_payload(
+    rig: InMemoryRig,
+    view: ModuleView,
+    faults: dict[str, FaultConfig] | None = None,
+    tether: bool = True,
+) -> dict[str, Any]:
+    """Gripper (and, with ``tether``, the load pin) on ``rig``'s CAN bus; returns the
+    host-side endpoints (``{"gripper": node, "tether": node}``) for the flight transports."""
+    from drivers.payload_devices import payload_codec
+
+    faults = faults or {}
+    codec = payload_codec()
+    gripper, load_pin = GripperEmulator(view), TetherEmulator(view)
+    rig.gripper = gripper  # type: ignore[attr-defined]
+    devices = [("gripper", gripper), ("tether", load_pin)] if tether else [("gripper", gripper)]
+    for name, emu in devices:
+        ep = CanEndpoint(rig.hub.node(name), emu, faults.get(name), codec=codec).attach()  # type: ignore[arg-type]
+        rig.can_endpoints[name] = ep
+        rig.emulators.append(emu)
+    return {name: rig.hub.node(f"obc-{name}") for name, _ in devices}

@@ -1,0 +1,496 @@
+"""The SITL plant: ``sim.physics`` while the tether matters, a rigid assembly once latched,
+and the per-module adapter that the device emulators see (``PlantView``/``PlantInputs``).
+
+Phases of the plant (each switch is logged in ``SitlPlant.switches`` with its time and
+reason):
+
+- ``coast`` (first ``coast_s`` seconds, optional): the deployed star flies toward the
+  target in its taut, unspun shape before the reference scene's initial conditions are
+  reached. No tether load exists in it (no spin, the thrusters only nudge the whole
+  formation), so the tether is not stepped: the formation translates as one body
+  (thrust adds ΣF/m_total) and each module's attitude is a free rigid body with its wheels
+  (``sim.sitl.rigid``, RK4). The target moves back from its scene state: a cube's inertia
+  is isotropic, so its torque-free spin is a uniform rotation (exact); other shapes use
+  the same constant-rate approximation (logged). At ``t = coast_s`` the formation's
+  offset, velocity change, attitudes, momenta and wheels are handed to the compiled
+  scene state (whose own time then runs from 0);
+
+- ``tethered``: the compiled scene (``sim.physics``): tether nodes, modules, target,
+  contact, stepped at the scene's ``dt_s`` inside each 50 Hz frame. The actuator inputs of
+  the emulators enter the model's thrust / torque / wheel-torque arrays (a copy of the
+  compiled model with the thruster force model switched on: the scene's own compile
+  leaves thrusters out when the scene has no constant thrust).
+- a module **latches** when its gripper is engaged (``sim.sitl.payload``) while any of
+  its corners touches the target; the latch time is recorded;
+- ``latched``: once every module still flying has latched (a lost module is carried
+  along on its wrapped tether, logged), the tether carries no load (every node moves
+  with the target) and leaves the model: target + modules + the tether's nodes (as point
+  masses) become one rigid body with the modules' wheel momenta (``sim.sitl.rigid``),
+  stepped by RK4 at ``rigid_dt_s``. Linear and angular momentum are carried over exactly.
+
+Module conventions (scene ``ModuleSpec``): body ``B``, tether attachment and the nozzle
+chip on the −x face, thrust along +x *(nozzle layout assumed: four nozzles at
+(−s/2, ±c, ±c), c = ``nozzle_offset_m``)*; camera at the body origin looking along +z
+of ``B`` (``sim.devices.plant.target_in_camera`` default, the flight ADCS's mount);
+wheels along the body axes with inertia ``wheel_inertia_kgm2`` each *(assumed)*.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from sim.devices.plant import target_in_camera
+from sim.physics import run as physics
+from sim.physics.kernels import F_THRUST
+from sim.physics.model import Model, State
+from sim.sitl.environment import Environment
+from sim.sitl.rigid import Body, RigidAssembly, assembly_loads, cross3
+
+COAST, TETHERED, LATCHED = "coast", "tethered", "latched"
+
+
+@dataclass
+class PlantParams:
+    """SITL-side plant parameters *(assumed)*."""
+
+    wheel_inertia_kgm2: float = 2.9e-6
+    nozzle_offset_m: float = 0.03
+    rigid_dt_s: float = 0.01
+    link_range_m: float = 500.0e3
+    altitude_m: float = 500.0e3
+
+
+@dataclass
+class ModuleInputs:
+    """Zero-order-hold actuator outputs of one module (set by its emulators)."""
+
+    wheel_torque: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    nozzle_thrust: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    mass_flow_kg_s: float = 0.0
+    dipole_B: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    inflation_pa: float = 0.0
+    stuck_axes: set[int] = field(default_factory=set)  # seized wheels (fault)
+    stuck_open: bool = False  # nozzles stuck open (fault)
+
+
+class SitlPlant:
+    """The phase-switching plant of one scene (see the module docstring)."""
+
+    def __init__(
+        self,
+        model: Model,
+        state: State,
+        params: PlantParams | None = None,
+        coast_s: float = 0.0,
+    ) -> None:
+        self.p = params or PlantParams()
+        M = model.n_modules
+        flags = model.flags.copy()
+        flags[F_THRUST] = True
+        self.model = replace(
+            model,
+            thrust_B=np.zeros((M, 3)),
+            torque_B=np.zeros((M, 3)),
+            wheel_torque_B=np.zeros((M, 3)),
+            flags=flags,
+        )
+        self.state = state
+        self.env = Environment(self.p.altitude_m)
+        self.inputs = [ModuleInputs() for _ in range(M)]
+        self.n_modules = M
+        self.phase = TETHERED
+        self.rigid: RigidAssembly | None = None
+        self.latched_at: list[float | None] = [None] * M
+        self.delta_v_mps = np.zeros(M)
+        self.switches: list[dict[str, Any]] = [
+            {
+                "t_s": 0.0,
+                "model": TETHERED,
+                "what": f"compiled scene {model.name!r}: {model.n_nodes} tether nodes, "
+                f"{M} modules, target; {model.method_name} at dt = {model.dt_s:g} s",
+                "models_on": [*model.models_on, "thrusters (SITL actuator inputs)"],
+                "left_out": [e["model"] for e in model.left_out if e["model"] != "thrusters"],
+            }
+        ]
+        self.lost: set[int] = set()
+        self.t0_scene = float(coast_s)
+        self.arm_length_m = float(model.l0[1] * (model.nodes_per_arm + 1))
+        self.error: physics.PhysicsGuardError | None = None
+        self._stats = physics.new_stats(self.model)
+        s = model.box_B[:, 0].max() * 2.0
+        c = self.p.nozzle_offset_m
+        self.nozzle_r_B = np.array([[-s / 2, c, c], [-s / 2, -c, c], [-s / 2, -c, -c],
+                                    [-s / 2, c, -c]])  # fmt: skip
+        self.module_mass = float(model.mass[model.n_nodes]) - 0.0
+        self.t_s = 0.0
+        self._cache_t = -1.0
+        self._cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        self._tension_t = -1.0
+        self._tension = np.zeros(model.n_points)
+        physics.warm_up(self.model, self.state)
+        self.coast: list[RigidAssembly] | None = None
+        if coast_s > 0.0:
+            self._start_coast(coast_s)
+
+    # ------------------------------------------------------------------ geometry
+    def module_pose(self, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """(r_I (3,), R_IB (3, 3)) of module ``k``."""
+        if self._cache_t != self.t_s:
+            self._cache.clear()
+            self._cache_t = self.t_s
+        hit = self._cache.get(k)
+        if hit is not None:
+            return hit
+        if self.coast is not None:
+            out = (self._coast_x(self.model.n_nodes + k), self.coast[k].R_IT())
+        elif self.rigid is None:
+            st = self.state
+            out = (st.x[self.model.n_nodes + k].copy(), Rotation.from_quat(st.q[k]).as_matrix())
+        else:
+            rg = self.rigid
+            out = (rg.module_x_I(k), rg.R_IT() @ rg.R_TB[k])
+        self._cache[k] = out
+        return out
+
+    def module_w_B(self, k: int) -> np.ndarray:
+        """Body rate (3,) of module ``k``, rad/s, in its ``B``."""
+        if self.coast is not None:
+            return self.coast[k].w_T()
+        if self.rigid is None:
+            st, m = self.state, self.model
+            R = self.module_pose(k)[1]
+            return (R.T @ st.L[k] - st.hw[k]) / m.inertia_B[k]
+        return self.rigid.R_TB[k].T @ self.rigid.w_T()
+
+    def wheel_momentum(self, k: int) -> np.ndarray:
+        """Wheel momenta (3,) of module ``k``, N·m·s, in ``B``."""
+        if self.coast is not None:
+            return self.coast[k].hw[0].copy()
+        return (self.state.hw[k] if self.rigid is None else self.rigid.hw[k]).copy()
+
+    def target_pose_I(self) -> tuple[np.ndarray, np.ndarray]:
+        """Target centre (3,) and q_IT (4,)."""
+        if self.coast is not None:
+            dt = self.t_s - self.t0_scene  # < 0: before the scene's initial state
+            st = self.state
+            w_I = Rotation.from_quat(st.tq).apply(
+                Rotation.from_quat(st.tq).inv().apply(st.tL) / self.model.target_inertia
+            )
+            q = (Rotation.from_rotvec(w_I * dt) * Rotation.from_quat(st.tq)).as_quat()
+            return st.tr + st.tv * dt, q
+        if self.rigid is None:
+            return self.state.tr.copy(), self.state.tq.copy()
+        return self.rigid.target_r_I(), self.rigid.q.copy()
+
+    def points_I(self) -> np.ndarray:
+        """Tether node and module positions (P, 3) in ``I`` (tethered: the plant's; latched:
+        carried rigidly with the target)."""
+        if self.coast is not None:
+            return self.state.x + self._coast_offset()
+        if self.rigid is None:
+            return self.state.x.copy()
+        R = self.rigid.R_IT()
+        return self.rigid.X + (self._points_T - self.rigid.c_T) @ R.T
+
+    def tether_tension_n(self) -> np.ndarray:
+        """Largest segment tension (M,) of each arm, N (0 in coast and once latched)."""
+        if self.rigid is not None or self.coast is not None:
+            return np.zeros(self.n_modules)
+        t = self._tensions()
+        return np.array([t[self.model.arm_points(a)[1:]].max() for a in range(self.n_modules)])
+
+    def _tensions(self) -> np.ndarray:
+        if self._tension_t != self.t_s:
+            self._tension = physics.tensions(self.model, self.state)
+            self._tension_t = self.t_s
+        return self._tension
+
+    def attachment_tension_n(self, k: int) -> float:
+        """Tension of module ``k``'s last segment (its load pin), N.
+
+        Coast: quasi-static load of a taut, massless tether on an unspun formation — the
+        module's thrust component along its arm (outward), while the nozzles fire; 0
+        otherwise (between pulses a free module is not pulled by anything)."""
+        if self.rigid is not None:
+            return 0.0
+        if self.coast is not None:
+            m, N = self.model, self.model.n_nodes
+            arm = m.arm_points(k)
+            e = self.state.x[N + k] - self.state.x[arm[-2]]
+            e /= np.linalg.norm(e)
+            f_I = self.coast[k].R_IT() @ np.array([self.inputs[k].nozzle_thrust.sum(), 0, 0])
+            return max(0.0, float(e @ f_I))
+        return float(self._tensions()[self.model.n_nodes + k])
+
+    def in_contact(self, k: int) -> bool:
+        """Whether a corner of module ``k`` touches the target now."""
+        if self.rigid is not None:
+            return self.latched_at[k] is not None
+        if self.coast is not None:
+            return False
+        return bool(self.state.in_cm[k].any())
+
+    def try_latch(self, k: int) -> bool:
+        """Latch module ``k`` if it touches the target (its gripper is engaged)."""
+        if self.latched_at[k] is None and self.rigid is None and self.in_contact(k):
+            self.latched_at[k] = self.t_s
+            self.switches.append(
+                {
+                    "t_s": self.t_s,
+                    "model": "latch",
+                    "what": f"module {k + 1} latched (gripper engaged, in contact)",
+                }
+            )
+        return self.latched_at[k] is not None
+
+    # ------------------------------------------------------------------ coast
+    def _start_coast(self, coast_s: float) -> None:
+        m, st = self.model, self.state
+        N = m.n_nodes
+        self.coast = []
+        for k in range(self.n_modules):
+            body = Body(float(m.mass[N + k]), m.inertia_B[k].copy(), np.zeros(3), st.q[k].copy())
+            wheels = Body(0.0, np.zeros(3), np.zeros(3), np.array([0.0, 0.0, 0.0, 1.0]))
+            R = Rotation.from_quat(st.q[k])
+            a = RigidAssembly(Body(body.mass, body.inertia, np.zeros(3), np.array([0, 0, 0, 1.0])),
+                              [wheels], np.zeros((0, 4)), st.q[k], st.x[N + k], st.v[N + k],
+                              st.L[k], st.hw[k])  # fmt: skip
+            del R
+            self.coast.append(a)
+        self._coast_dx = np.zeros(3)  # formation displacement beyond v0 t
+        self._coast_dv = np.zeros(3)
+        self._mass_all = float(m.mass.sum())
+        self.phase = COAST
+        iso = bool(np.ptp(m.target_inertia) < 1e-9 * m.target_inertia.max())
+        self.switches.insert(0, {
+            "t_s": 0.0, "model": COAST,
+            "what": f"coast for {coast_s:g} s toward the scene's initial state: tether not "
+                    f"stepped (no load: taut, unspun), formation translates as one body, "
+                    f"{self.n_modules} module attitudes + wheels by RK4 at "
+                    f"{self.p.rigid_dt_s:g} s; target back-propagated at constant rate "
+                    f"({'exact: isotropic inertia' if iso else 'approximation: not isotropic'})",
+        })  # fmt: skip
+
+    def _coast_offset(self) -> np.ndarray:
+        v0 = self.state.v[0]
+        return v0 * (self.t_s - self.t0_scene) + self._coast_dx
+
+    def _coast_x(self, i: int) -> np.ndarray:
+        return self.state.x[i] + self._coast_offset()
+
+    def _step_coast(self, dt_s: float, F: np.ndarray, tau: np.ndarray, tw: np.ndarray) -> None:
+        assert self.coast is not None
+        n = max(1, math.ceil(dt_s / self.p.rigid_dt_s - 1e-9))
+        F_I = np.zeros(3)
+        zero = np.zeros(3)
+        for k, a in enumerate(self.coast):
+            F_I += a.R_IT() @ F[k]
+            a.step(n, dt_s / n, zero, tau[k], zero, tw[k : k + 1])
+        acc = F_I / self._mass_all
+        self._coast_dx += self._coast_dv * dt_s + 0.5 * acc * dt_s * dt_s
+        self._coast_dv += acc * dt_s
+        self.t_s += dt_s
+        if self.t_s >= self.t0_scene - 1e-9:
+            self._end_coast()
+
+    def _end_coast(self) -> None:
+        assert self.coast is not None
+        _m, st = self.model, self.state
+        st.x += self._coast_dx
+        st.v += self._coast_dv
+        for k, a in enumerate(self.coast):
+            st.q[k] = a.q
+            st.L[k] = a.H
+            st.hw[k] = a.hw[0]
+        self.coast = None
+        self.phase = TETHERED
+        self.switches.append({
+            "t_s": self.t_s, "model": TETHERED,
+            "what": "hand-over to the compiled scene (tether, contact, friction stepped); "
+                    f"formation offset {np.round(self._coast_dx, 4).tolist()} m, "
+                    f"velocity change {np.round(self._coast_dv, 5).tolist()} m/s from thrust",
+        })  # fmt: skip
+
+    # ------------------------------------------------------------------ stepping
+    def _actuation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(F_B (M, 3), τ_B (M, 3) thrusters (+ magnetorquers while tethered), wheel torque
+        (M, 3)); latched, the magnetic torque is added in ``I`` by ``_step_rigid``."""
+        M = self.n_modules
+        F = np.zeros((M, 3))
+        tau = np.zeros((M, 3))
+        tw = np.zeros((M, 3))
+        b_I = self.env.b_I_t(self.t_s)
+        ny, nz = self.nozzle_r_B[:, 1], self.nozzle_r_B[:, 2]
+        for k, u in enumerate(self.inputs):
+            f = u.nozzle_thrust
+            F[k, 0] = float(f.sum())
+            # Σ r_i × (f_i, 0, 0) = (0, Σ z_i f_i, −Σ y_i f_i)
+            tau[k, 1] = float(nz @ f)
+            tau[k, 2] = -float(ny @ f)
+            if self.rigid is None and u.dipole_B.any():
+                R = self.module_pose(k)[1]
+                tau[k] += cross3(u.dipole_B, R.T @ b_I)  # m × B, in B
+            tw[k] = u.wheel_torque
+        return F, tau, tw
+
+    def step_frame(self, dt_s: float) -> None:
+        """Advance by one frame ``dt_s`` with the held actuator inputs."""
+        if self.error is not None:
+            raise RuntimeError(f"the plant stopped: {self.error}")
+        F, tau, tw = self._actuation()
+        self.delta_v_mps += np.abs(F[:, 0]) / self.module_mass * dt_s
+        if self.coast is not None:
+            self._step_coast(dt_s, F, tau, tw)
+        elif self.rigid is None:
+            self._step_tethered(dt_s, F, tau, tw)
+        else:
+            self._step_rigid(dt_s, F, tau, tw)
+
+    def _step_tethered(self, dt_s: float, F: np.ndarray, tau: np.ndarray, tw: np.ndarray) -> None:
+        m = self.model
+        m.thrust_B[:] = F
+        m.torque_B[:] = tau
+        m.wheel_torque_B[:] = tw
+        n = max(1, round(dt_s / m.dt_s))
+        try:
+            physics.step(m, self.state, n, self._stats)
+        except physics.PhysicsGuardError as err:
+            self.error = err
+            self.t_s = self.t0_scene + float(self.state.t_s)
+            self.switches.append(
+                {"t_s": self.t_s, "model": "stopped", "what": f"physics guard: {err}"}
+            )
+            return
+        self.t_s = self.t0_scene + float(self.state.t_s)
+        flying = [k for k in range(self.n_modules) if k not in self.lost]
+        if flying and all(self.latched_at[k] is not None for k in flying):
+            self._switch_to_rigid()
+
+    def _switch_to_rigid(self) -> None:
+        m, st = self.model, self.state
+        N, M = m.n_nodes, m.n_modules
+        R_IT = Rotation.from_quat(st.tq)
+        to_T = R_IT.inv()
+        target = Body(m.target_mass, m.target_inertia.copy(), np.zeros(3), np.array([0, 0, 0, 1.0]))
+        mods = [
+            Body(float(m.mass[N + k]), m.inertia_B[k].copy(), to_T.apply(st.x[N + k] - st.tr),
+                 (to_T * Rotation.from_quat(st.q[k])).as_quat())
+            for k in range(M)
+        ]  # fmt: skip
+        pts_T = to_T.apply(st.x[:N] - st.tr)
+        points = np.column_stack([m.mass[:N], pts_T])
+        self._points_T = np.vstack([pts_T, np.array([b.p_T for b in mods])])
+        mass_all = np.concatenate([m.mass, [m.target_mass]])
+        x_all = np.vstack([st.x, st.tr[None, :]])
+        v_all = np.vstack([st.v, st.tv[None, :]])
+        X = (mass_all[:, None] * x_all).sum(axis=0) / mass_all.sum()
+        V = (mass_all[:, None] * v_all).sum(axis=0) / mass_all.sum()
+        H = np.cross(x_all - X, mass_all[:, None] * (v_all - V)).sum(axis=0)
+        H += st.L.sum(axis=0) + st.tL
+        self.rigid = RigidAssembly(target, mods, points, st.tq, st.tr, V, H, st.hw.copy())
+        self.rigid.X = X  # exact centre of mass of everything (points included)
+        self.phase = LATCHED
+        self.switches.append({
+            "t_s": self.t_s,
+            "model": LATCHED,
+            "what": f"modules {[k + 1 for k in range(M) if self.latched_at[k] is not None]} "
+                    f"latched (lost, carried on their wrapped tether: "
+                    f"{sorted(k + 1 for k in self.lost)}): the tether carries no load and "
+                    f"leaves the model "
+                    f"({N} nodes, {m.n_points - 1} segments, contact and friction off); target + "
+                    f"modules + nodes as one rigid body ({self.rigid.mass:.2f} kg) with "
+                    f"{3 * M} wheel momenta, RK4 at dt = {self.p.rigid_dt_s:g} s",
+            "momentum_carried_over": {"P_kgmps": (self.rigid.mass * V).tolist(),
+                                      "H_Nms": H.tolist()},
+        })  # fmt: skip
+
+    def _step_rigid(self, dt_s: float, F: np.ndarray, tau: np.ndarray, tw: np.ndarray) -> None:
+        rg = self.rigid
+        assert rg is not None
+        m_B = np.array([u.dipole_B for u in self.inputs])
+        F_T, tau_T, tau_I = assembly_loads(
+            rg.R_IT(), rg.R_TB, rg.p_T, rg.c_T, F, tau, m_B, self.env.b_I_t(self.t_s)
+        )
+        n = max(1, math.ceil(dt_s / self.p.rigid_dt_s - 1e-9))
+        rg.step(n, dt_s / n, F_T, tau_T, tau_I, tw)
+        self.t_s += dt_s
+
+    # ------------------------------------------------------------------ adapters
+    def view(self, k: int) -> ModuleView:
+        """The ``Plant`` (view + inputs) that module ``k``'s emulators use."""
+        return ModuleView(self, k)
+
+
+class ModuleView:
+    """``sim.devices.plant.Plant`` for module ``k`` of a ``SitlPlant``."""
+
+    def __init__(self, plant: SitlPlant, k: int) -> None:
+        self.plant = plant
+        self.k = k
+        self.u = plant.inputs[k]
+        self._vertices_T = plant.model.vertices
+
+    # --- PlantView
+    def t_s(self) -> float:
+        """Plant time, s."""
+        return self.plant.t_s
+
+    def w_B_radps(self) -> np.ndarray:
+        """Body rate, rad/s, ``B``."""
+        return self.plant.module_w_B(self.k)
+
+    def b_B_t(self) -> np.ndarray:
+        """Geomagnetic field, T, ``B``."""
+        R = self.plant.module_pose(self.k)[1]
+        return R.T @ self.plant.env.b_I_t(self.plant.t_s)
+
+    def sun_B(self) -> np.ndarray | None:
+        """Unit vector to the Sun in ``B`` (no eclipse, assumed)."""
+        R = self.plant.module_pose(self.k)[1]
+        return R.T @ self.plant.env.sun_I
+
+    def wheel_speed_radps(self, axis: int) -> float:
+        """Wheel speed relative to the body, rad/s."""
+        hw = self.plant.wheel_momentum(self.k)
+        return float(hw[axis] / self.plant.p.wheel_inertia_kgm2)
+
+    def _camera(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        r_B, R_IB = self.plant.module_pose(self.k)
+        tr, tq = self.plant.target_pose_I()
+        return target_in_camera(self._vertices_T, tr, tq, r_B, Rotation.from_matrix(R_IB).as_quat())
+
+    def target_vertices_C_m(self) -> np.ndarray:
+        """Target vertices in the camera frame, m."""
+        return self._camera()[0]
+
+    def target_pose_C(self) -> tuple[np.ndarray, np.ndarray]:
+        """Target centre and q_CT in the camera frame."""
+        _, r, q = self._camera()
+        return r, q
+
+    def link_range_m(self) -> float:
+        """Distance to the ground station, m (assumed constant)."""
+        return self.plant.p.link_range_m
+
+    # --- PlantInputs
+    def apply_wheel_torque_nm(self, axis: int, torque_nm: float) -> None:
+        """Net torque on wheel ``axis`` (the body feels the opposite), N·m."""
+        self.u.wheel_torque[axis] = 0.0 if axis in self.u.stuck_axes else torque_nm
+
+    def apply_thrust(self, nozzle_thrust_n: np.ndarray, mass_flow_kg_s: float) -> None:
+        """Thrust of each nozzle (4,), N (along +x of B), and mass flow, kg/s."""
+        self.u.nozzle_thrust[:] = nozzle_thrust_n
+        self.u.mass_flow_kg_s = float(mass_flow_kg_s)
+
+    def apply_dipole_am2(self, m_B_am2: np.ndarray) -> None:
+        """Magnetic dipole in ``B``, A·m²."""
+        self.u.dipole_B[:] = m_B_am2
+
+    def set_inflation_pressure_pa(self, pressure_pa: float) -> None:
+        """Pressure inside the drag device, Pa."""
+        self.u.inflation_pa = float(pressure_pa)

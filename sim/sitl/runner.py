@@ -1,0 +1,446 @@
+"""The SITL loop: three flight instances, the plant, the emulators and the ground, in
+lock-step at the flight base frame (50 Hz).
+
+One frame k (t = k / frame_hz):
+
+1. uplink packets that reached each module's antenna are handed to its radio emulator;
+2. each live module advances its own ``SimulatedClock`` to t and runs one frame (its apps
+   talk to the emulators through the real drivers over in-memory wires; what its radio
+   transmits goes onto its downlink at t);
+3. the emulators set the actuator outputs for [t, t + dt) (``rig.prepare``), the plant
+   steps dt (sub-stepping at its own step), the emulators catch up (``rig.advance``);
+4. the ground archives what has reached it by t + dt and advances its procedure.
+
+Everything is driven by simulated time and seeded generators, so a run is a function of
+(configuration, seed): same inputs → identical telemetry, bit for bit.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from sim.devices.base import Emulator
+from sim.devices.faults import FaultConfig, FaultInjector
+from sim.devices.rig import InMemoryRig
+from sim.physics.compile import compile_scene
+from sim.scenes.loader import load_scene
+from sim.sitl.config import SitlConfig
+from sim.sitl.flight import FlightHandle, make_module
+from sim.sitl.groundlink import GroundSegment, sitl_key
+from sim.sitl.payload import attach_payload
+from sim.sitl.plant import LATCHED, PlantParams, SitlPlant
+from sim.sitl.rigid import Body, RigidAssembly
+
+DISPOSAL, SAFE = "DISPOSAL", "SAFE"
+
+
+def start_latched(plant: SitlPlant) -> None:
+    """Put every module latched on a face of the target, camera (+z of B) facing it.
+
+    Module k goes on the face whose outward normal is nearest its arm's direction in the
+    scene (arms at 90°, 210°, 330° from +x toward +z), centred, its body ``size/2`` off the
+    face. The assembly starts with the target's motion (velocity, spin); wheels at rest.
+    No tether: a latched start has none in the model (its 6.6 g is left out; logged).
+    """
+    m, st = plant.model, plant.state
+    N, M = m.n_nodes, m.n_modules
+    s = float(m.box_B[:, 0].max() * 2.0)
+    R_IT = Rotation.from_quat(st.tq)
+    mods = []
+    for k in range(M):
+        th = math.radians(90.0 + 360.0 * k / M)
+        e = np.array([math.cos(th), 0.0, math.sin(th)])
+        f = int(np.argmax(m.normals @ R_IT.inv().apply(e)))
+        n, d = m.normals[f], float(m.offsets[f])
+        z = -n
+        x = np.cross([0.0, 1.0, 0.0], z) if abs(z[1]) < 0.9 else np.cross([1.0, 0.0, 0.0], z)
+        x /= np.linalg.norm(x)
+        R_TB = np.column_stack([x, np.cross(z, x), z])
+        mods.append(Body(float(m.mass[N + k]), m.inertia_B[k].copy(), n * (d + s / 2.0),
+                         Rotation.from_matrix(R_TB).as_quat()))  # fmt: skip
+    target = Body(m.target_mass, m.target_inertia.copy(), np.zeros(3), np.array([0, 0, 0, 1.0]))
+    w_T = R_IT.inv().apply(st.tL) / m.target_inertia
+    rg = RigidAssembly(target, mods, np.zeros((0, 4)), st.tq, st.tr, st.tv, np.zeros(3),
+                       np.zeros((M, 3)))  # fmt: skip
+    rg.H = R_IT.apply(rg.J_T @ w_T)
+    plant.rigid = rg
+    plant._points_T = np.array([b.p_T for b in mods])
+    plant.phase = LATCHED
+    plant.latched_at = [0.0] * M
+    plant.switches.append({
+        "t_s": 0.0, "model": LATCHED,
+        "what": f"latched start: {M} modules on target faces, no tether (6.6 g left out), "
+                f"rigid body {rg.mass:.2f} kg, RK4 at dt = {plant.p.rigid_dt_s:g} s",
+    })  # fmt: skip
+
+
+class SitlRun:
+    """One SITL run (``run()`` returns the summary; outputs go to ``out`` when given)."""
+
+    def __init__(self, config: SitlConfig, out: Path | None = None, progress: bool = True):
+        self.cfg = config
+        self.out = out
+        self.progress = progress
+        self.wall0 = time.perf_counter()
+        scene = load_scene(config.scene, {"seed": config.seed})
+        model, state = compile_scene(scene)
+        self.scene = scene
+        coast = config.coast_s if config.start == "deploy" else 0.0
+        self.plant = SitlPlant(
+            model, state, PlantParams(altitude_m=scene.atmosphere.altitude_m), coast_s=coast
+        )
+        if config.start == "latched":
+            start_latched(self.plant)
+        self.dt = 1.0 / config.frame_hz
+        M = model.n_modules
+        if M != 3:
+            raise ValueError(f"scene {config.scene!r}: tether.arms = {M}; the SITL flies 3")
+        self.ids = [1, 2, 3]
+        dev_faults: dict[int, dict[str, FaultConfig]] = {k: {} for k in self.ids}
+        for f in config.faults:
+            if f.kind == "nozzle-dead" and f.module is not None:
+                dev_faults[f.module]["nozzle"] = FaultConfig(dead=True)
+        self.rigs = [InMemoryRig(self.plant.view(k), dev_faults[k + 1]) for k in range(M)]
+        tether = config.start == "deploy"  # a latched start has no tether: no load pin
+        payload = [attach_payload(rig, self.plant.view(k), tether=tether)
+                   for k, rig in enumerate(self.rigs)]  # fmt: skip
+        self.flight_params = self._flight_params()
+        self.alive = [True] * M
+        # emulators whose outputs feed the plant every step advance every frame; the
+        # others (battery, valve, sensors, radio: exact or lazy over any interval, and
+        # brought up to date before every request by their endpoints) once a second
+        self.slow_every = max(1, round(config.frame_hz))
+        self._fast = {id(r): [*r.wheels, r.nozzle, r.magnetorquer, r.gripper] for r in self.rigs}
+        # only emulators that override ``prepare`` (the nozzle chip) have work in it
+        self._prepare = [e for r in self.rigs for e in r.emulators
+                         if type(e).prepare is not Emulator.prepare]  # fmt: skip
+        # the ground archives at 10 Hz (each frame keeps its own arrival time)
+        self.ground_every = max(1, round(config.frame_hz / 10.0))
+        self.modules: list[FlightHandle] = []
+        for k, rig in enumerate(self.rigs):
+            mid = k + 1
+            self.modules.append(make_module(
+                mid, rig, sitl_key(config.seed, mid), payload[k], self.flight_params,
+                use_flight=config.flight == "auto",
+            ))  # fmt: skip
+        outages = [(f.t_s, float(f.until_s)) for f in config.faults
+                   if f.kind == "radio-outage" and f.until_s is not None]  # fmt: skip
+        archive = ":memory:" if out is None else str(out / "telemetry.sqlite")
+        if out is not None:
+            out.mkdir(parents=True, exist_ok=True)
+            (out / "telemetry.sqlite").unlink(missing_ok=True)
+        self.ground = GroundSegment(self.modules[0].core.dictionary(), self.ids, archive,
+                                    config.seed, outages, config.procedure)  # fmt: skip
+        for k, rig in enumerate(self.rigs):
+            rig.radio.on_air_tx = self._make_tx(k + 1)
+        self.phases: dict[int, dict[str, float]] = {m: {} for m in self.ids}
+        self.mode_log: list[dict[str, Any]] = []
+        for h in self.modules:
+            self.phases[h.module_id][h.mode] = 0.0
+            h.core.modes.on_change(self._make_mode_listener(h.module_id))
+        self.pending_faults = sorted(config.faults, key=lambda f: f.t_s)
+        self.fault_log: list[dict[str, Any]] = []
+        keys = ("t", "soc", "pressure", "dv", "wheel", "rate", "tension", "mode", "coverage")
+        self.records: dict[str, list[Any]] = {k: [] for k in keys}
+        self.capture_frames: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
+        self.tlm_hash = hashlib.sha256()
+        self.t = 0.0
+        self.frame = 0
+        self.end_reason = ""
+        self.log: list[str] = []
+
+    def _flight_params(self) -> dict[str, Any]:
+        """Flight parameters the SITL sets on every module: the mapping time and the
+        drag device's verification pressure (``inflated_fraction`` of the sublimate's
+        vapour pressure, what the inflatable model can reach), then ``flight_params``."""
+        from sim.devices.models.inflatable import InflatableParams
+
+        ip = InflatableParams()
+        p_ok = self.cfg.inflated_fraction * ip.sublimate.vapour_pressure_pa(ip.temperature_k)
+        params: dict[str, Any] = {
+            "capture.MAPPING_MAX_S": self.cfg.mapping_s,
+            "disposal.MIN_PRESSURE_PA": p_ok,
+        }
+        if self.cfg.start == "latched":
+            # already latched on a spinning target: the body rate is the target's spin
+            # (not a tumble to damp), and there is no tether to tension
+            spin = float(np.linalg.norm(self.plant.module_w_B(0)))
+            params["adcs.DETUMBLED_RADPS"] = min(1.0, 2.0 * spin + 0.01)
+            params["capture.SEPARATION_MAX_S"] = 0.0
+        return {**params, **self.cfg.flight_params}
+
+    # ------------------------------------------------------------------ hooks
+    def _make_tx(self, mid: int):
+        """Over the air: the ground downlink and every other live module (crosslink)."""
+
+        def tx(packet: bytes, power_dbm: float) -> None:
+            if not self.alive[mid - 1]:
+                return
+            self.ground.on_air(mid, self.t, packet)
+            for k, rig in enumerate(self.rigs):
+                if k != mid - 1 and self.alive[k]:
+                    rig.radio.deliver(packet)
+
+        return tx
+
+    def _make_mode_listener(self, mid: int):
+        def changed(old: Any, new: Any) -> None:
+            name = str(getattr(new, "value", new))
+            self.phases[mid].setdefault(name, round(self.t, 6))
+            self.mode_log.append(
+                {
+                    "t_s": round(self.t, 6),
+                    "module": mid,
+                    "from": str(getattr(old, "value", old)),
+                    "to": name,
+                }
+            )
+            self._say(f"t = {self.t:9.2f} s  module {mid}: {getattr(old, 'value', old)} → {name}")
+
+        return changed
+
+    def _say(self, line: str) -> None:
+        self.log.append(line)
+        if self.progress:
+            print(line, file=sys.stderr, flush=True)
+
+    # ------------------------------------------------------------------ faults
+    def _apply_faults(self) -> None:
+        while self.pending_faults and self.pending_faults[0].t_s <= self.t + 1e-12:
+            f = self.pending_faults.pop(0)
+            k = (f.module or 1) - 1
+            rig = self.rigs[k]
+            if f.kind == "lose-module":
+                self.alive[k] = False
+                self.plant.lost.add(k)
+                u = self.plant.inputs[k]
+                u.nozzle_thrust[:] = 0.0
+                u.mass_flow_kg_s = 0.0
+                u.dipole_B[:] = 0.0
+                for w in rig.wheels:
+                    w.ctrl.mode = 0
+                for ep in (rig.vision_endpoint, rig.radio_endpoint, *rig.can_endpoints.values()):
+                    ep.faults = FaultInjector(FaultConfig(dead=True))
+            elif f.kind == "wheel-stuck":
+                self.plant.inputs[k].stuck_axes.add(f.axis)
+                self.plant.inputs[k].wheel_torque[f.axis] = 0.0
+                ep = rig.can_endpoints[f"wheel{f.axis}"]
+                ep.faults = FaultInjector(FaultConfig(stuck={"Speed": None}))
+            elif f.kind == "nozzle-stuck-open":
+                rig.nozzle.advance()
+                rig.nozzle.model.fire(self.t, 0b1111, 6.5)
+                self.plant.inputs[k].stuck_open = True
+            elif f.kind == "battery-cell":
+                bm = rig.battery.model
+                bm.p = bm.p.model_copy(update={"cells_series": max(1, bm.p.cells_series - 1)})
+                bm.capacity_j *= 0.5
+                bm.energy_j *= 0.5
+            self.fault_log.append({"t_s": round(self.t, 6), "fault": f.label()})
+            self._say(f"t = {self.t:9.2f} s  fault injected: {f.label()}")
+
+    # ------------------------------------------------------------------ loop
+    def _frame(self) -> None:
+        t = self.t
+        for k, h in enumerate(self.modules):
+            if not self.alive[k]:
+                continue
+            for pkt in self.ground.uplink_packets(h.module_id, t):
+                self.rigs[k].radio.deliver(pkt)
+            h.run_frame()
+        self._keep_stuck_open()
+        for e in self._prepare:
+            e.prepare(self.dt)
+        self.plant.step_frame(self.dt)
+        self.frame += 1
+        self.t = self.frame * self.dt
+        slow = self.frame % self.slow_every == 0
+        for rig in self.rigs:
+            for e in rig.emulators if slow else self._fast[id(rig)]:
+                e.advance()
+        if self.frame % self.ground_every == 0:
+            self.ground.step(self.t)
+
+    def _keep_stuck_open(self) -> None:
+        for k, u in enumerate(self.plant.inputs):
+            if getattr(u, "stuck_open", False):
+                model = self.rigs[k].nozzle.model
+                if model.propellant_kg > 0.0 and not model.open_mask(self.t):
+                    model.fire(self.t, 0b1111, 6.5)
+
+    def _inflated(self, k: int) -> bool:
+        src = self.rigs[k].valve.model.p.sublimate.vapour_pressure_pa(
+            self.rigs[k].valve.model.p.temperature_k
+        )
+        return self.plant.inputs[k].inflation_pa >= self.cfg.inflated_fraction * src
+
+    def _record(self) -> None:
+        r = self.records
+        r["t"].append(self.t)
+        r["soc"].append([rig.battery.model.soc for rig in self.rigs])
+        r["pressure"].append([u.inflation_pa for u in self.plant.inputs])
+        r["dv"].append(self.plant.delta_v_mps.tolist())
+        r["wheel"].append([self.plant.wheel_momentum(k).tolist() for k in range(3)])
+        r["rate"].append([float(np.linalg.norm(self.plant.module_w_B(k))) for k in range(3)])
+        r["tension"].append(self.plant.tether_tension_n().tolist())
+        r["mode"].append([h.mode for h in self.modules])
+        r["coverage"].append([_coverage(h) for h in self.modules])
+        for h in self.modules:
+            snap = h.core.telemetry.snapshot()
+            self.tlm_hash.update(json.dumps(snap, sort_keys=True, default=repr).encode())
+        for x in (self.plant.points_I(), *self.plant.target_pose_I()):
+            self.tlm_hash.update(np.ascontiguousarray(x).tobytes())
+
+    def _done(self) -> str:
+        live = [h for k, h in enumerate(self.modules) if self.alive[k]]
+        if self.plant.error is not None:
+            return f"plant stopped: {self.plant.error}"
+        if not live:
+            return "every module lost"
+        if (
+            self.plant.phase != LATCHED
+            and self.t >= self.plant.t0_scene + self.cfg.capture_timeout_s
+        ):
+            n = sum(t is not None for t in self.plant.latched_at)
+            return f"capture timeout: {n} of 3 modules latched by {self.cfg.capture_timeout_s} s"
+        if all(h.mode == SAFE for h in live):
+            return "every live module in SAFE"
+        entered = [self.phases[h.module_id].get(DISPOSAL) for h in live]
+        if (
+            all(e is not None for e in entered)
+            and all(self._inflated(h.module_id - 1) for h in live)
+            and self.t - max(e for e in entered if e is not None) >= self.cfg.disposal_s
+        ):
+            return "disposal complete: every live module inflated and beaconing"
+        if self.t >= self.cfg.max_s - 1e-9:
+            return f"max_s = {self.cfg.max_s:g} s reached"
+        return ""
+
+    def run(self) -> dict[str, Any]:
+        """Fly until done; write the outputs; return the summary."""
+        cfg = self.cfg
+        kind = self.modules[0].kind
+        self._say(f"sitl: scene {cfg.scene!r} seed {cfg.seed} start {cfg.start}, flight "
+                  f"software: {kind}, plant: {self.plant.phase}")  # fmt: skip
+        record_every = max(1, round(cfg.frame_hz / cfg.record_hz))
+        bar = _progress_bar(cfg.max_s, self.progress)
+        last_phase = self.plant.phase
+        n_switch = len(self.plant.switches)
+        self._record()
+        while True:
+            self._apply_faults()
+            self._frame()
+            if len(self.plant.switches) > n_switch:
+                for sw in self.plant.switches[n_switch:]:
+                    self._say(f"t = {sw['t_s']:9.2f} s  plant → {sw['model']}: {sw['what']}")
+                n_switch = len(self.plant.switches)
+            if self.plant.phase != LATCHED and self.plant.error is None:
+                self._capture_frame()
+            if self.frame % record_every == 0 or self.plant.phase != last_phase:
+                self._record()
+                last_phase = self.plant.phase
+            if bar is not None and self.frame % 50 == 0:
+                bar.update(self.t - bar.n)
+            reason = self._done()
+            if reason:
+                self.end_reason = reason
+                break
+        if bar is not None:
+            bar.close()
+        self._record()
+        self._say(f"t = {self.t:9.2f} s  end: {self.end_reason}")
+        summary = self.summary()
+        if self.out is not None:
+            from sim.sitl.outputs import write_outputs
+
+            write_outputs(self, summary)
+        self.ground.close()
+        return summary
+
+    def _capture_frame(self) -> None:
+        tr, tq = self.plant.target_pose_I()
+        x = self.plant.points_I()
+        q = self.plant.state.q.copy()
+        self.capture_frames.append((self.t, x, np.concatenate([tr, tq]), q))
+
+    # ------------------------------------------------------------------ summary
+    def summary(self) -> dict[str, Any]:
+        """The run's results (``summary.json``)."""
+        from sim.sitl.outputs import ballistic
+
+        live = [k for k in range(3) if self.alive[k]]
+        latched = [k + 1 for k, t in enumerate(self.plant.latched_at) if t is not None]
+        captured = self.plant.phase == LATCHED and self.plant.error is None
+        inflated = [k + 1 for k in range(3) if self._inflated(k)]
+        cov = [c for c in (_coverage(self.modules[k]) for k in live) if c is not None]
+        bc = ballistic(self, inflated if captured else [])
+        failures = []
+        if not captured:
+            failures.append("not captured: " + (self.end_reason or "no latch"))
+        if captured and not inflated:
+            failures.append("no drag device inflated")
+        if self.modules[0].kind != "fsw.flight":
+            failures.append("flight software: harness only (fsw.flight.build_module absent): "
+                            "no mission apps flew")  # fmt: skip
+        safe = {h.module_id: _safe_reason(h) for h in self.modules if h.mode == SAFE}
+        wall = time.perf_counter() - self.wall0
+        return {
+            "ok": not failures,
+            "failures": failures,
+            "scene": self.cfg.scene,
+            "seed": self.cfg.seed,
+            "start": self.cfg.start,
+            "flight_software": self.modules[0].kind,
+            "end_reason": self.end_reason,
+            "phases": {str(m): dict(p) for m, p in self.phases.items()},
+            "final_modes": {str(h.module_id): h.mode for h in self.modules},
+            "safe_reasons": {str(m): r for m, r in safe.items()},
+            "captured": captured,
+            "latched_modules": latched,
+            "latched_at_s": {str(k + 1): t for k, t in enumerate(self.plant.latched_at)},
+            "lost_modules": [k + 1 for k in range(3) if not self.alive[k]],
+            "map_coverage": max(cov) if cov else None,
+            "map_coverage_per_module": {str(k + 1): _coverage(self.modules[k]) for k in range(3)},
+            "inflated_modules": inflated,
+            **bc,
+            "delta_v_used_mps": {
+                str(k + 1): float(v) for k, v in enumerate(self.plant.delta_v_mps)
+            },
+            "plant_switches": self.plant.switches,
+            "faults": self.fault_log,
+            "ground": self.ground.report(),
+            "telemetry_sha256": self.tlm_hash.hexdigest(),
+            "frames": self.frame,
+            "sim_s": self.t,
+            "wall_s": wall,
+            "real_time_factor": self.t / wall if wall > 0 else None,
+        }
+
+
+def _coverage(h: FlightHandle) -> float | None:
+    """Map coverage (0..1) the module's mapping app reports, if it has such a channel."""
+    for name, value in h.core.telemetry.snapshot().items():
+        if "coverage" in name.lower() and isinstance(value, int | float):
+            return float(value)
+    return None
+
+
+def _safe_reason(h: FlightHandle) -> str:
+    recs = [r for r in h.core.events.records() if "SAFE" in r.name.upper() or "safe" in r.text]
+    return recs[-1].text if recs else "SAFE (no event text)"
+
+
+def _progress_bar(total: float, on: bool):
+    if not on or not sys.stderr.isatty():
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="sim s", file=sys.stderr, leave=False)
