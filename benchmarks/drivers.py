@@ -9,9 +9,9 @@ machine load affects both alike, and the report gives both medians and their rat
 
 What is measured: CPU time of this process (``time.process_time_ns``: on a shared, loaded
 machine the wall clock also counts the time other processes hold the cores), µs per call,
-median over ``rounds`` rounds of ``n`` calls each. Every call goes the whole way: driver encode → in-memory
-transport → device endpoint decode → emulator → endpoint encode → transport → driver
-decode, CRC and range checks → reading object.
+median over ``rounds`` rounds of ``n`` calls each. Every call goes the whole way: driver
+encode → in-memory transport → device endpoint decode → emulator → endpoint encode →
+transport → driver decode, CRC and range checks → reading object.
 
 ``imu_read``            ``ImuDriver.read`` (CAN FD IMU_REQ → IMU_TLM)
 ``wheel_telemetry``     ``ReactionWheelDriver.read_telemetry`` (wheel 0)

@@ -20,6 +20,7 @@ sends (requests), since telemetry carrying live values seldom repeats.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -124,16 +125,19 @@ class CanCodec:
         self.message_codecs: dict[str, MessageCodec] = {
             m.name: compile_message(m) for m in self.db.messages
         }
-        # per-frame tables: name → (encode(signals, strict), base id, is FD);
+        # per-frame tables: name → (encode strict(signals), lenient(signals), base id, FD);
         # base id → (decode(data), name, length)
-        self._enc: dict[str, tuple[Any, int, bool]] = {}
+        self._enc: dict[str, tuple[Any, Any, int, bool]] = {}
         self._dec: dict[int, tuple[Any, str, int]] = {}
         for m in self.db.messages:
             c = self.message_codecs[m.name]
-            fast = isinstance(c, CompiledMessageCodec)
-            enc = c.encoder if fast else c.encode  # type: ignore[union-attr]
-            dec = c.decoder if fast else c.decode  # type: ignore[union-attr]
-            self._enc[m.name] = (enc, int(m.frame_id), bool(m.is_fd))
+            if isinstance(c, CompiledMessageCodec):
+                strict_enc, lenient_enc, dec = c.encode_strict, c.encode_lenient, c.decoder
+            else:
+                strict_enc = functools.partial(c.encode, strict=True)
+                lenient_enc = functools.partial(c.encode, strict=False)
+                dec = c.decode
+            self._enc[m.name] = (strict_enc, lenient_enc, int(m.frame_id), bool(m.is_fd))
             self._dec[int(m.frame_id)] = (dec, m.name, int(m.length))
         self._range_checks: dict[str, Any] = {}
         # memos of pure functions (see encode/decode), cleared when MEMO_SIZE entries full
@@ -197,11 +201,11 @@ class CanCodec:
         entry = self._enc.get(name)
         if entry is None:
             self.message(name)  # raises the error naming it
-        enc, base, is_fd = entry  # type: ignore[misc]
+        strict_enc, lenient_enc, base, is_fd = entry  # type: ignore[misc]
         if not 0 <= node <= NODE_MASK:
             raise ValueError(f"CAN node {node} outside 0..{NODE_MASK}")
         try:
-            body = enc(signals, strict)
+            body = strict_enc(signals) if strict else lenient_enc(signals)
         except (ValueError, OverflowError, TypeError) as error:
             raise ValueError(f"cannot encode CAN message {name}: {error}") from error
         fid = base + node

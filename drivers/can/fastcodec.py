@@ -155,6 +155,8 @@ class CompiledMessageCodec:
         exec(compile(self.decode_source, f"<decode {message.name}>", "exec"), ns)
         #: the generated functions themselves (what ``encode``/``decode`` call)
         self.encoder = ns["encode"]
+        self.encode_strict = ns["encode_strict"]
+        self.encode_lenient = ns["encode_lenient"]
         self.decoder = ns["decode"]
 
     def encode(self, signals: Mapping[str, Any], strict: bool) -> bytes:
@@ -190,16 +192,18 @@ def _unknown(msg: str, known: frozenset[str], signals: Mapping[str, Any]) -> Val
 
 
 def _sources(message: Any) -> tuple[str, str]:
-    """Python source of ``encode(signals, strict)`` and ``decode(data)`` for ``message``."""
+    """Python source of ``encode(signals, strict)`` (with ``encode_strict(signals)`` and
+    ``encode_lenient(signals)``, which it dispatches to) and ``decode(data)``."""
     conv = cantools.database.conversion
     defaults = signal_defaults(message)
-    enc = [
-        "def encode(signals, strict):",
+    head = [
         "    if not _known.issuperset(signals):",
         "        raise _unknown(_msg, _known, signals)",
         "    get = signals.get",
         "    acc = 0",
     ]
+    strict = ["def encode_strict(signals):", *head]
+    lenient = ["def encode_lenient(signals):", *head]
     dec = ["def decode(data):", "    a = _from_bytes(data, 'little')"]
     out = []
     for i, s in enumerate(message.signals):
@@ -210,7 +214,9 @@ def _sources(message: Any) -> tuple[str, str]:
         raw_lo, raw_hi = (-(1 << (s.length - 1)), (1 << (s.length - 1)) - 1) if s.is_signed else (
             0, mask)  # fmt: skip
         lo_b, hi_b = raw_bounds(s)
-        to_raw = "round(v)" if identity else f"round((v - {offset!r}) / {scale!r})"
+        # cantools: round((v - offset) / scale); v - 0 is v exactly, so 0 is left out
+        shifted = f"(v - {offset!r})" if offset else "v"
+        to_raw = "round(v)" if identity else f"round({shifted} / {scale!r})"
         # decoding
         dec.append(f"    r{i} = (a >> {s.start}) & {mask}" if s.start else f"    r{i} = a & {mask}")
         if s.is_signed:
@@ -220,33 +226,36 @@ def _sources(message: Any) -> tuple[str, str]:
         out.append(f"{s.name!r}: {value}")
         if s.name == "Crc":
             continue
-        # encoding
-        enc.append(f"    v = get({s.name!r}, {defaults[s.name]!r})")
-        enc.append("    if strict:")
+        place = f" << {s.start}" if s.start else ""
+        get = f"    v = get({s.name!r}, {defaults[s.name]!r})"
+        # strict: cantools' range check (tolerance 1e-6 × scale), and the bits must hold it
+        strict.append(get)
+        tol = abs(scale) * 1e-6
+        error = f"raise _range_error(_msg, {s.name!r}, v, {s.minimum!r}, {s.maximum!r})"
         if s.minimum is not None:
-            tol = abs(scale) * 1e-6
-            enc.append(f"        if v < {s.minimum!r} - {tol!r}:")
-            enc.append(
-                f"            raise _range_error(_msg, {s.name!r}, v, {s.minimum!r}, {s.maximum!r})"
-            )
+            strict += [f"    if v < {s.minimum!r} - {tol!r}:", f"        {error}"]
         if s.maximum is not None:
-            tol = abs(scale) * 1e-6
-            enc.append(f"        if v > {s.maximum!r} + {tol!r}:")
-            enc.append(
-                f"            raise _range_error(_msg, {s.name!r}, v, {s.minimum!r}, {s.maximum!r})"
-            )
-        enc.append(f"        r = {to_raw}")
-        enc.append(f"        if not {raw_lo} <= r <= {raw_hi}:")
-        enc.append(f"            raise _raw_error(_msg, {s.name!r}, v)")
-        enc.append(f"    elif not {lo_b!r} <= v <= {hi_b!r}:")
-        enc.append(f"        v = _clip(v, {lo_b!r}, {hi_b!r})")
-        enc.append(f"        r = {to_raw}")
-        enc.append("    else:")
-        enc.append(f"        r = {to_raw}")
-        if s.start:
-            enc.append(f"    acc |= (r & {mask}) << {s.start}")
-        else:
-            enc.append(f"    acc |= r & {mask}")
-    enc.append(f"    return acc.to_bytes({message.length - 1}, 'little')")
+            strict += [f"    if v > {s.maximum!r} + {tol!r}:", f"        {error}"]
+        strict += [
+            f"    r = {to_raw}",
+            f"    if not {raw_lo} <= r <= {raw_hi}:",
+            f"        raise _raw_error(_msg, {s.name!r}, v)",
+            f"    acc |= (r & {mask}){place}",
+        ]
+        # lenient: clipped to what the bits hold (NaN and +inf to the top, -inf the bottom)
+        lenient += [
+            get,
+            f"    if not {lo_b!r} <= v <= {hi_b!r}:",
+            f"        v = _clip(v, {lo_b!r}, {hi_b!r})",
+            f"    acc |= ({to_raw} & {mask}){place}",
+        ]
+    tail = f"    return acc.to_bytes({message.length - 1}, 'little')"
+    strict.append(tail)
+    lenient.append(tail)
+    dispatch = [
+        "def encode(signals, strict):",
+        "    return encode_strict(signals) if strict else encode_lenient(signals)",
+    ]
     dec.append("    return {" + ", ".join(out) + "}")
-    return "\n".join(enc) + "\n", "\n".join(dec) + "\n"
+    source = "\n".join(strict + lenient + dispatch) + "\n"
+    return source, "\n".join(dec) + "\n"
