@@ -16,12 +16,18 @@ VARY = ("target.spin_deg_s=uniform(0,10)", "approach.speed_m_s=uniform(1,20)")
 
 
 def cases_per_minute(
-    runs: int = 8, horizon_s: float | None = None, scene: str = "capture-spin", seed: int = 1
+    runs: int = 8,
+    horizon_s: float | None = None,
+    scene: str = "capture-spin",
+    seed: int = 1,
+    overrides: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     from sim.campaign.engine import build_spec, run_campaign
     from sim.campaign.runners import reproducible
 
-    base = {} if horizon_s is None else {"horizon_s": horizon_s}
+    base = dict(overrides or {})
+    if horizon_s is not None:
+        base["horizon_s"] = horizon_s
     spec = build_spec(scene, list(VARY), runs=runs, seed=seed, base_overrides=base)
     rows, records = [], {}
     with tempfile.TemporaryDirectory() as tmp:
@@ -52,5 +58,6 @@ def cases_per_minute(
         "speedup_2_over_1": rows[1]["cases_per_minute"] / rows[0]["cases_per_minute"],
         "identical_case_for_case": same,
         "command": f"bolas bench campaign --runs {runs} --scene {scene}"
-        + ("" if horizon_s is None else f" --horizon {horizon_s}"),
+        + ("" if horizon_s is None else f" --horizon {horizon_s}")
+        + ("" if not overrides else f" --set '{json.dumps(overrides)}'"),
     }

@@ -97,7 +97,9 @@ def cmd_campaign(args: argparse.Namespace) -> dict[str, Any]:
 def cmd_bench(args: argparse.Namespace) -> dict[str, Any]:
     from sim.campaign.bench import cases_per_minute
 
-    return cases_per_minute(runs=args.runs, horizon_s=args.horizon, scene=args.scene)
+    return cases_per_minute(
+        runs=args.runs, horizon_s=args.horizon, scene=args.scene, overrides=_overrides(args.set)
+    )
 
 
 def register(top: Any, bench: Any) -> None:
@@ -145,4 +147,5 @@ def register(top: Any, bench: Any) -> None:
     b.add_argument("--runs", type=int, default=8, help="cases per measurement (default 8)")
     b.add_argument("--horizon", type=float, default=None, help="horizon_s (default: scene's)")
     b.add_argument("--scene", default="capture-spin", help="scene (default capture-spin)")
+    b.add_argument("--set", default=None, help="JSON scene overrides for every case")
     b.set_defaults(handler=cmd_bench)

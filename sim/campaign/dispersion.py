@@ -141,6 +141,7 @@ class Dispersion(BaseModel):
     def canonical(self) -> str:
         """Normalised text (``name=kind(args)``) used to compare campaign specs."""
         d = self.dist
+        args: list[Scalar]
         if isinstance(d, Uniform):
             args = [d.low, d.high]
         elif isinstance(d, Normal):

@@ -13,7 +13,7 @@ import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from sim.campaign import stats, store
 from sim.campaign.dispersion import grid_shape, parse_all
@@ -52,7 +52,9 @@ def build_spec(
         raise ValueError(f"--runs: expected a positive number of cases, got {runs}")
     if seed is None:
         stored = store.read_spec(folder) if folder is not None else None
-        seed = stored.seed if stored is not None else int(np.random.SeedSequence().entropy)
+        seed = (
+            stored.seed if stored is not None else int(cast(int, np.random.SeedSequence().entropy))
+        )
     if seed < 0:
         raise ValueError(f"--seed: expected a non-negative integer, got {seed}")
     table = scene_dict(scene)
@@ -98,8 +100,8 @@ def run_campaign(
     done = store.load_cases(folder)
     stray = sorted(i for i in done if i >= spec.runs)
     if stray:
-        log = folder / store.CASES_FILE
-        raise ValueError(f"{log}: cases {stray[:5]} beyond --runs {spec.runs}")
+        log_path = folder / store.CASES_FILE
+        raise ValueError(f"{log_path}: cases {stray[:5]} beyond --runs {spec.runs}")
     plan = Plan(spec)
     resumed = len(done)
     workers = workers or os.cpu_count() or 1

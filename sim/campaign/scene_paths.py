@@ -122,12 +122,12 @@ def resolve(name: str) -> Target:
             )
         annotation = fields[part].annotation
         last = depth == len(parts) - 1
-        is_model = isinstance(annotation, type) and issubclass(annotation, BaseModel)
+        sub = annotation if isinstance(annotation, type) else None
         if last:
-            if is_model:
+            if sub is not None and issubclass(sub, BaseModel):
                 raise ValueError(
                     f"--vary name {name!r}: {'.'.join(parts)} is a table; name one of its "
-                    f"fields ({', '.join(sorted(annotation.model_fields))})"
+                    f"fields ({', '.join(sorted(sub.model_fields))})"
                 )
             if index is not None:
                 if not _is_vector(annotation):
@@ -137,10 +137,10 @@ def resolve(name: str) -> Target:
                     )
                 if index > 2:
                     raise ValueError(f"--vary name {name!r}: index {index} of a 3-vector; 0..2")
-        elif not is_model:
+        elif sub is None or not issubclass(sub, BaseModel):
             raise ValueError(f"--vary name {name!r}: {'.'.join(parts[: depth + 1])} has no fields")
         else:
-            model = annotation
+            model = sub
     return Target(name, tuple(parts), index, None)
 
 

@@ -5,6 +5,9 @@ from __future__ import annotations
 import math
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from pydantic import BaseModel
 
 from sim.campaign.engine import build_spec
 from sim.campaign.plan import Plan, merge
@@ -98,3 +101,26 @@ def test_all_grid_campaign_defaults_to_one_case_per_point() -> None:
     assert spec.runs == 3
     plan = Plan(spec)
     assert [plan.case(i).params["target.mass_kg"] for i in range(3)] == [100.0, 200.0, 300.0]
+
+
+_segments = st.sampled_from(
+    ["target", "initial", "mass_kg", "omega_T_deg_s", "velocity_I_m_s", "spin_deg_s", "x", "_a"]
+)
+
+
+@settings(deadline=None, max_examples=200)
+@given(st.lists(_segments, min_size=1, max_size=4), st.one_of(st.none(), st.integers(0, 5)))
+def test_any_dotted_name_resolves_to_a_field_or_is_refused_by_name(parts, index) -> None:
+    """Random dotted names: either a real leaf field of the schema (then its overrides
+    validate) or a ValueError quoting the name — never another error."""
+    name = ".".join(parts) + ("" if index is None else f"[{index}]")
+    try:
+        t = resolve(name)
+    except ValueError as error:
+        assert repr(name) in str(error)
+        return
+    if t.alias is None:
+        node = Scene.model_fields[t.path[0]].annotation
+        for p in t.path[1:]:
+            node = node.model_fields[p].annotation
+        assert not (isinstance(node, type) and issubclass(node, BaseModel))
