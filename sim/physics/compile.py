@@ -170,12 +170,14 @@ def compile_scene(scene: Scene) -> tuple[Model, State]:
     contact_on = frc.contact and has_target
     modcontact_on = frc.module_contact and has_target
     friction_on = frc.friction and (contact_on or modcontact_on)
+    grip_on = frc.grippers and modcontact_on
     for name, on, why in (
         ("tether_elastic", frc.tether_elastic, "scene: off"),
         ("tether_damping", damping_on, "scene: off or damping ratio 0"),
         ("node_contact", contact_on, "no target" if not has_target else "scene: off"),
         ("module_contact", modcontact_on, "no target" if not has_target else "scene: off"),
         ("friction", friction_on, "no contact" if not (contact_on or modcontact_on) else "off"),
+        ("grippers", grip_on, "no module contact" if not modcontact_on else "scene: off"),
     ):
         if on:
             models_on.append(name)
@@ -212,7 +214,7 @@ def compile_scene(scene: Scene) -> tuple[Model, State]:
         verts, brad, t_inertia = np.zeros((1, 3)), 0.0, np.ones(3)
         edges = np.zeros((1, 2), dtype=np.int64)
 
-    cparams = np.zeros(11)
+    cparams = np.zeros(14)
     cparams[K.C_KN] = con.node_stiffness
     cparams[K.C_DN] = con.node_damping_n_s_m
     cparams[K.C_KM] = con.module_stiffness
@@ -224,7 +226,10 @@ def compile_scene(scene: Scene) -> tuple[Model, State]:
     cparams[K.C_P] = con.stribeck_exponent
     cparams[K.C_KT] = con.tanh_gain_s_m
     cparams[K.C_MAXPEN] = con.max_penetration_m
-    flags = np.zeros(7, dtype=np.bool_)
+    cparams[K.C_GK] = mod.gripper_stiffness_n_m
+    cparams[K.C_GD] = mod.gripper_damping_n_s_m
+    cparams[K.C_GV] = mod.gripper_max_speed_m_s
+    flags = np.zeros(8, dtype=np.bool_)
     flags[K.F_ELASTIC] = frc.tether_elastic
     flags[K.F_DAMPING] = damping_on
     flags[K.F_DRAG] = drag_on
@@ -232,6 +237,7 @@ def compile_scene(scene: Scene) -> tuple[Model, State]:
     flags[K.F_FRICTION] = friction_on
     flags[K.F_MODCONTACT] = modcontact_on
     flags[K.F_THRUST] = thrust_on
+    flags[K.F_GRIP] = grip_on
 
     # module corner effective mass along the worst direction: 1/m + r²/I
     lever = math.sqrt(3.0) * s / 2.0
@@ -398,5 +404,6 @@ def compile_scene(scene: Scene) -> tuple[Model, State]:
         in_c=np.zeros(N, dtype=np.int64),
         n_em=np.zeros((M, 8, 3)),
         in_cm=np.zeros((M, 8), dtype=np.int64),
+        latch=np.zeros((M, 7)),
     )
     return model, state

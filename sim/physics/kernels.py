@@ -32,15 +32,15 @@ from sim.physics.contact.queries import point_polytope_kernel
 _numba_cache.refresh()
 
 # flag indices (model.flags)
-F_ELASTIC, F_DAMPING, F_DRAG, F_CONTACT, F_FRICTION, F_MODCONTACT, F_THRUST = range(7)
+F_ELASTIC, F_DAMPING, F_DRAG, F_CONTACT, F_FRICTION, F_MODCONTACT, F_THRUST, F_GRIP = range(8)
 # contact parameter indices (model.cparams)
-C_KN, C_DN, C_KM, C_DM, C_EXP, C_MUS, C_MUD, C_VS, C_P, C_KT, C_MAXPEN = range(11)
+C_KN, C_DN, C_KM, C_DM, C_EXP, C_MUS, C_MUD, C_VS, C_P, C_KT, C_MAXPEN, C_GK, C_GD, C_GV = range(14)
 # methods
 SYMPLECTIC_EULER, IMPLICIT_EULER, RK4 = 0, 1, 2
 # fast-math flags that keep NaN/inf semantics (the guards must still see them)
 FAST = {"reassoc", "contract", "arcp"}
 # rows of the (WORK_ROWS, 3) scratch array the steppers pass down (no allocation per step)
-WORK_ROWS = 48
+WORK_ROWS = 52
 # target kinds
 TARGET_NONE, TARGET_KINEMATIC, TARGET_DYNAMIC = 0, 1, 2
 
@@ -159,7 +159,7 @@ def compute_forces(
     x, v, q, L, hw, tr, tv, tq, tL,
     mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
     drag_factor, air_v, node_radius, tkind, t_inertia, normals, offsets, verts, edges, tol,
-    bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, explicit_contact_damping, update,
+    bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, explicit_contact_damping, update,
     F, tau, FT, tauT, stats, W, WM,
 ):  # fmt: skip
     """Forces on the points F (P, 3), torques on modules tau (M, 3) about their centres,
@@ -267,7 +267,7 @@ def compute_forces(
         pT = W[10]
         st = contact_points(
             x, v, N, M, tr, tv, RT, wT_I, node_radius, normals, offsets, verts, edges, tol, bradius,
-            box_B, q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm,
+            box_B, q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, latch,
             explicit_contact_damping, update, F, tau, FT, tauT, stats, pT, W,
         )  # fmt: skip
         if st != 0:
@@ -308,7 +308,7 @@ def _contact_force(
 @njit(cache=True, fastmath=FAST)
 def contact_points(
     x, v, N, M, tr, tv, RT, wT_I, radius, normals, offsets, verts, edges, tol, bradius, box_B,
-    q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, damped, update,
+    q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, damped, update,
     F, tau, FT, tauT, stats, pT, W,
 ):  # fmt: skip
     """Node spheres and module box corners against the target; forces into F/tau/FT/tauT.
@@ -432,7 +432,66 @@ def contact_points(
                 tauT[0] -= dy * f[2] - dz * f[1]
                 tauT[1] -= dz * f[0] - dx * f[2]
                 tauT[2] -= dx * f[1] - dy * f[0]
+                # micro-spine grippers engage on a corner contact approached slower than
+                # the gripper's limit: bond that corner to the target point under it
+                approach = -(ux * mx + uy * my + uz * mz)
+                if update and flags[F_GRIP] and latch[b, 0] == 0.0 and approach <= cparams[C_GV]:
+                    latch[b, 0] = 1.0
+                    for a in range(3):
+                        latch[b, 1 + a] = box_B[j, a]
+                        latch[b, 4 + a] = pT[a]
+    if flags[F_GRIP]:
+        grip_bonds(x, v, N, M, tr, tv, RT, wT_I, q, L, hw, inertia_B, cparams, latch, F, tau, FT,
+                   tauT, W)  # fmt: skip
     return status
+
+
+@njit(cache=True)
+def grip_bonds(x, v, N, M, tr, tv, RT, wT_I, q, L, hw, inertia_B, cparams, latch, F, tau, FT,
+               tauT, W):  # fmt: skip
+    """Gripper bonds: a latched module corner c (body point ``latch[1:4]``) is held to its
+    anchor a on the target (T point ``latch[4:7]``) by F = −k (c − a) − d (ċ − ȧ), applied
+    to the module at c and, reversed, to the target at c (momentum conserved exactly)."""
+    R = W[46:49]
+    w_B = W[49]
+    w_I = W[50]
+    kg, dg = cparams[C_GK], cparams[C_GD]
+    for b in range(M):
+        if latch[b, 0] == 0.0:
+            continue
+        i = N + b
+        body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+        o0 = R[0, 0] * latch[b, 1] + R[0, 1] * latch[b, 2] + R[0, 2] * latch[b, 3]
+        o1 = R[1, 0] * latch[b, 1] + R[1, 1] * latch[b, 2] + R[1, 2] * latch[b, 3]
+        o2 = R[2, 0] * latch[b, 1] + R[2, 1] * latch[b, 2] + R[2, 2] * latch[b, 3]
+        a0 = tr[0] + RT[0, 0] * latch[b, 4] + RT[0, 1] * latch[b, 5] + RT[0, 2] * latch[b, 6]
+        a1 = tr[1] + RT[1, 0] * latch[b, 4] + RT[1, 1] * latch[b, 5] + RT[1, 2] * latch[b, 6]
+        a2 = tr[2] + RT[2, 0] * latch[b, 4] + RT[2, 1] * latch[b, 5] + RT[2, 2] * latch[b, 6]
+        c0, c1, c2 = x[i, 0] + o0, x[i, 1] + o1, x[i, 2] + o2
+        # velocities of the module corner and of the target's material point at a
+        vc0 = v[i, 0] + w_I[1] * o2 - w_I[2] * o1
+        vc1 = v[i, 1] + w_I[2] * o0 - w_I[0] * o2
+        vc2 = v[i, 2] + w_I[0] * o1 - w_I[1] * o0
+        e0, e1, e2 = a0 - tr[0], a1 - tr[1], a2 - tr[2]
+        va0 = tv[0] + wT_I[1] * e2 - wT_I[2] * e1
+        va1 = tv[1] + wT_I[2] * e0 - wT_I[0] * e2
+        va2 = tv[2] + wT_I[0] * e1 - wT_I[1] * e0
+        f0 = -kg * (c0 - a0) - dg * (vc0 - va0)
+        f1 = -kg * (c1 - a1) - dg * (vc1 - va1)
+        f2 = -kg * (c2 - a2) - dg * (vc2 - va2)
+        F[i, 0] += f0
+        F[i, 1] += f1
+        F[i, 2] += f2
+        FT[0] -= f0
+        FT[1] -= f1
+        FT[2] -= f2
+        tau[b, 0] += o1 * f2 - o2 * f1
+        tau[b, 1] += o2 * f0 - o0 * f2
+        tau[b, 2] += o0 * f1 - o1 * f0
+        d0, d1, d2 = c0 - tr[0], c1 - tr[1], c2 - tr[2]
+        tauT[0] -= d1 * f2 - d2 * f1
+        tauT[1] -= d2 * f0 - d0 * f2
+        tauT[2] -= d0 * f1 - d1 * f0
 
 
 @njit(cache=True)
@@ -450,7 +509,7 @@ def _inv_mass_along(m, R, inertia, ox, oy, oz, ux, uy, uz):
 def contact_implicit(
     h, x, v, q, L, hw, tr, tv, tq, tL, mass, inertia_B, N, M, tkind, t_mass, t_inertia,
     radius, normals, offsets, verts, edges, tol, bradius, box_B, cparams, flags, n_e, in_c,
-    n_em, in_cm, prm_n, prm_m, v_prev, W,
+    n_em, in_cm, latch, prm_n, prm_m, v_prev, W,
 ):  # fmt: skip
     """IMEX contact step: contact damping and friction implicit, point by point.
 

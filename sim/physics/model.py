@@ -99,6 +99,7 @@ class State:
     in_c: NDArray[np.int64]  # (N,) 1 while in contact
     n_em: FloatArray  # (M, 8, 3) same per module corner
     in_cm: NDArray[np.int64]  # (M, 8)
+    latch: FloatArray  # (M, 7) gripper bond: [latched 0/1, corner in B (3), anchor in T (3)]
     extra: dict[str, Any] = field(default_factory=dict)
 
     def copy(self) -> State:
@@ -120,6 +121,7 @@ class State:
                     "in_c",
                     "n_em",
                     "in_cm",
+                    "latch",
                 )
             },
         )

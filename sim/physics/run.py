@@ -58,7 +58,22 @@ def _args(model: Model) -> tuple[Any, ...]:
 
 
 def _state_args(s: State) -> tuple[Any, ...]:
-    return (s.x, s.v, s.q, s.L, s.hw, s.tr, s.tv, s.tq, s.tL, s.n_e, s.in_c, s.n_em, s.in_cm)
+    return (
+        s.x,
+        s.v,
+        s.q,
+        s.L,
+        s.hw,
+        s.tr,
+        s.tv,
+        s.tq,
+        s.tL,
+        s.n_e,
+        s.in_c,
+        s.n_em,
+        s.in_cm,
+        s.latch,
+    )
 
 
 def new_stats(model: Model) -> np.ndarray:
@@ -117,7 +132,8 @@ def energy(model: Model, state: State) -> np.ndarray:
         model.inertia_B, model.node_radius, model.target_kind, model.target_mass,
         model.target_inertia, model.normals, model.offsets, model.vertices, model.edges,
         model.contact_tol, model.box_B,
-        model.cparams, model.flags, state.n_e, state.in_c, state.n_em, state.in_cm, out,
+        model.cparams, model.flags, state.n_e, state.in_c, state.n_em, state.in_cm, state.latch,
+        out,
     )  # fmt: skip
     return out
 
@@ -304,7 +320,7 @@ def forces(
         model.air_velocity_I, model.node_radius, model.target_kind, model.target_inertia,
         model.normals, model.offsets, model.vertices, model.edges, model.contact_tol,
         model.bounding_radius, model.box_B, model.cparams, model.flags, s.n_e, s.in_c, s.n_em,
-        s.in_cm, explicit_contact_damping, True, F, tau, FT, tauT, new_stats(model),
+        s.in_cm, s.latch, explicit_contact_damping, True, F, tau, FT, tauT, new_stats(model),
         np.zeros((WORK_ROWS, 3)), np.zeros((3, M, 3)),
     )  # fmt: skip
     return F, tau, FT, tauT

@@ -61,6 +61,12 @@ class ModuleSpec(_Strict):
     torque_B_nm: Vec3 = (0.0, 0.0, 0.0)  # constant thruster torque input, body frame
     wheel_momentum_B_nms: Vec3 = (0.0, 0.0, 0.0)  # initial reaction-wheel momentum
     wheel_torque_B_nm: Vec3 = (0.0, 0.0, 0.0)  # motor torque on the wheels (body gets -)
+    # micro-spine grippers (SPEC §1: each module latches on): a corner touching the target
+    # slower than gripper_max_speed_m_s (normal approach) is bonded to the target point it
+    # touches by a spring-damper (all three values assumed)
+    gripper_stiffness_n_m: float = Field(2.0e4, gt=0.0)
+    gripper_damping_n_s_m: float = Field(300.0, ge=0.0)
+    gripper_max_speed_m_s: float = Field(20.0, ge=0.0)
 
 
 class TargetSpec(_Strict):
@@ -147,6 +153,7 @@ class ForcesSpec(_Strict):
     module_contact: bool = True
     self_contact: bool = False
     thrusters: bool = True
+    grippers: bool = True
 
 
 class AtmosphereSpec(_Strict):

@@ -99,3 +99,28 @@ def test_kinematic_target_ignores_contact() -> None:
     assert state.in_c.sum() > 0
     np.testing.assert_array_equal(state.tL, L0)
     np.testing.assert_array_equal(state.tv, v0)
+
+
+def test_gripper_latches_and_holds_conserving_momentum() -> None:
+    """Reference: the gripper model's definition (a corner touching slower than the
+    limit bonds to the target) and conservation of momentum (the bond force acts on the
+    module and, reversed, on the target at the same point). Module 2 flies at 2 m/s into
+    the −y face of a still target, latches, and is still on the face 0.2 s later."""
+    model, state = compile_scene(
+        load_scene(
+            "capture-still",
+            {
+                "horizon_s": 0.3,
+                "initial": {"hub_position_I_m": [1.775, -0.9, 1.025], "velocity_I_m_s": [0, 2, 0]},
+            },
+        )
+    )
+    p0, h0 = run.momentum(model, state)
+    run.step(model, state, round(0.3 / model.dt_s))
+    assert state.latch[1, 0] == 1.0 and state.latch[0, 0] == 0.0
+    p1, h1 = run.momentum(model, state)
+    scale = model.mass.sum() * 2.0
+    np.testing.assert_allclose(p1, p0, rtol=0, atol=1e-11 * scale)
+    np.testing.assert_allclose(h1, h0, rtol=0, atol=1e-10 * max(np.abs(h0).max(), scale))
+    face_gap = -0.575 - (state.x[model.n_nodes + 1, 1] - state.tr[1])  # module centre in front
+    assert 0.0 < face_gap < 0.1
