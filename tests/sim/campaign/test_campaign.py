@@ -189,3 +189,13 @@ def test_cli_campaign_rerun_and_bad_input(tmp_path, capsys: pytest.CaptureFixtur
     err = capsys.readouterr().err
     assert "target.spin_deg_s=uniform(10,0)" in err and "low < high" in err
     assert not (tmp_path / "bad").exists()
+
+
+def test_bench_runs_one_and_two_workers_identically(serial: tuple[Path, dict]) -> None:
+    """``bolas bench campaign`` on the tiny scene: both rows measured, records equal."""
+    from sim.campaign.bench import cases_per_minute
+
+    out = cases_per_minute(runs=4, scene=SCENE, overrides=TINY)
+    assert out["ok"] and out["identical_case_for_case"]
+    assert [r["workers"] for r in out["results"]] == [1, 2]
+    assert all(r["cases"] == 4 and r["cases_per_minute"] > 0 for r in out["results"])

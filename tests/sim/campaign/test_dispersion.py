@@ -37,7 +37,8 @@ def test_normal_mean_and_spread(mu: float, sigma: float, seed: int) -> None:
     """normal(mu, sigma): 2000 draws have mean within 5 standard errors of mu."""
     d = parse(f"x.y=normal({mu!r}, {sigma!r})")
     assert isinstance(d.dist, Normal)
-    xs = np.array([d.dist.draw(np.random.default_rng([seed, i])) for i in range(2000)])
+    rng = np.random.default_rng(seed)
+    xs = np.array([d.dist.draw(rng) for _ in range(2000)])
     assert abs(xs.mean() - mu) < 5 * sigma / math.sqrt(2000)
 
 
