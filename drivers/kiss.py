@@ -146,7 +146,10 @@ class KissDecoder:
     def feed(self, data: bytes) -> list[KissFrame]:
         """Frames completed by ``data``."""
         out: list[KissFrame] = []
-        for chunk_start, b in _split_fend(data):
+        parts = bytes(data).split(_FEND)
+        last = len(parts) - 1
+        for i, chunk_start in enumerate(parts):
+            b = i < last  # this piece ends at a FEND
             if not self._in_frame:
                 self.stats.garbage_bytes += len(chunk_start)
                 if b:
@@ -171,9 +174,3 @@ class KissDecoder:
                     self.stats.errors += 1
                     self.stats.garbage_bytes += len(body) + 1
         return out
-
-
-def _split_fend(data: bytes) -> list[tuple[bytes, bool]]:
-    """``data`` cut at each FEND: [(bytes before it, True), …, (tail, False)]."""
-    parts = bytes(data).split(bytes([FEND]))
-    return [(p, True) for p in parts[:-1]] + [(parts[-1], False)]

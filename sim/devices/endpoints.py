@@ -121,7 +121,8 @@ class CobsEndpoint(_Endpoint):
 
     def service(self, timeout_s: float = 0.0) -> None:
         """Answer every complete request waiting on the stream."""
-        self._release(self._write)
+        if self._delayed:
+            self._release(self._write)
         data = self.stream.read(65536, timeout_s)
         if not data or self.faults.dead:
             return
@@ -181,7 +182,8 @@ class KissEndpoint(_Endpoint):
 
     def service(self, timeout_s: float = 0.0) -> None:
         """Handle host frames, then push what the device sends on its own."""
-        self._release(self._write)
+        if self._delayed:
+            self._release(self._write)
         data = self.stream.read(65536, timeout_s)
         if self.faults.dead:
             return

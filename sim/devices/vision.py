@@ -3,6 +3,8 @@ target polyhedron (``models.raycast``) with noise, point clouds, chunked transfe
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -37,6 +39,7 @@ class VisionEmulator(Emulator):
         self.transfer_id = 0
         self._last: dict[int, list[bytes]] = {}
         self._fx_px = self.p.camera.fx_px  # (a computed property: once, not per pose)
+        self._sigma = np.repeat([self.p.position_noise_m, self.p.attitude_noise_rad], 3)
 
     def pose(self) -> vp.PoseMsg:
         """Noisy pose, or no lock when the target centre is behind or out of view."""
@@ -48,11 +51,18 @@ class VisionEmulator(Emulator):
             and (abs(r[1] / r[2]) * fx <= cam.height_px / 2)
         )
         f = self.telemetry_filter({"r_C_m": r, "q_CT": q})
-        r = np.asarray(f["r_C_m"], dtype=float) + self.rng.normal(0.0, self.p.position_noise_m, 3)
-        q = np.asarray(f["q_CT"], dtype=float)
-        if self.p.attitude_noise_rad > 0.0:
-            q = _quat_mul(_small_rotation(self.rng.normal(0.0, self.p.attitude_noise_rad, 3)), q)
-        return vp.PoseMsg(bool(seen), tuple(r), tuple(q), 0.95 if seen else 0.0)
+        p = self.p
+        if p.attitude_noise_rad > 0.0:
+            # one draw of 6 (position, then attitude): the numbers two draws of 3 give
+            noise = self.rng.normal(0.0, self._sigma).tolist()
+        else:
+            noise = self.rng.normal(0.0, p.position_noise_m, 3).tolist()
+        rx, ry, rz = np.asarray(f["r_C_m"], dtype=float).tolist()
+        r_out = (rx + noise[0], ry + noise[1], rz + noise[2])
+        q_out = tuple(np.asarray(f["q_CT"], dtype=float).tolist())
+        if p.attitude_noise_rad > 0.0:
+            q_out = _quat_mul_f(_small_rotation_f(noise[3], noise[4], noise[5]), q_out)
+        return vp.PoseMsg(bool(seen), r_out, q_out, 0.95 if seen else 0.0)  # type: ignore[arg-type]
 
     def _frame(self, kind: int) -> list[tuple[int, bytes]]:
         cam = self.p.camera
@@ -111,3 +121,26 @@ def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
         aw * bz + ax * by - ay * bx + az * bw,
         aw * bw - ax * bx - ay * by - az * bz,
     ])  # fmt: skip
+
+
+def _small_rotation_f(x: float, y: float, z: float) -> tuple[float, float, float, float]:
+    """``_small_rotation`` on plain floats (per pose: no small numpy arrays)."""
+    angle = math.sqrt(x * x + y * y + z * z)
+    if angle < 1e-12:
+        return (0.0, 0.0, 0.0, 1.0)
+    k = math.sin(angle / 2.0) / angle
+    return (x * k, y * k, z * k, math.cos(angle / 2.0))
+
+
+def _quat_mul_f(
+    a: tuple[float, float, float, float], b: tuple[float, ...]
+) -> tuple[float, float, float, float]:
+    """``_quat_mul`` on plain floats: Hamilton product a ⊗ b, scalar last."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+        aw * bw - ax * bx - ay * by - az * bz,
+    )

@@ -110,11 +110,12 @@ def test_standalone_plant_rejects_negative_steps() -> None:
 
 
 def test_pose_noise_quaternion_product_matches_scipy() -> None:
-    """The emulator's own quaternion product and rotation-vector conversion agree with
-    scipy's Rotation (independent reference), up to the sign of q."""
+    """The emulator's own quaternion product and rotation-vector conversion (numpy and
+    plain-float versions) agree with scipy's Rotation (independent reference), up to the
+    sign of q."""
     from scipy.spatial.transform import Rotation
 
-    from sim.devices.vision import _quat_mul, _small_rotation
+    from sim.devices.vision import _quat_mul, _quat_mul_f, _small_rotation, _small_rotation_f
 
     rng = np.random.default_rng(7)
     for _ in range(20):
@@ -122,6 +123,10 @@ def test_pose_noise_quaternion_product_matches_scipy() -> None:
         ours = _quat_mul(_small_rotation(v), q)
         ref = (Rotation.from_rotvec(v) * Rotation.from_quat(q)).as_quat()
         assert np.allclose(ours, ref) or np.allclose(ours, -ref)
+        # the plain-float versions the pose path uses give the same quaternion
+        fast = _quat_mul_f(_small_rotation_f(*v.tolist()), tuple(q.tolist()))
+        assert np.allclose(fast, ours, rtol=0.0, atol=1e-15)
+    assert _small_rotation_f(0.0, 0.0, 0.0) == (0.0, 0.0, 0.0, 1.0)
 
 
 def test_target_in_camera_frame() -> None:
