@@ -44,8 +44,9 @@ class ImuEmulator(Emulator):
 
     def sample(self) -> tuple[np.ndarray, np.ndarray]:
         """One (gyro rad/s, field T) sample."""
-        # one draw of 6 (gyro, then magnetometer): the same numbers as two draws of 3
-        noise = self.rng.normal(0.0, self._sigma)
+        # one draw of 6 (gyro, then magnetometer): the numbers two normal(0, σ, 3) give
+        # (σ·z per element; an array σ in normal() would cost a validation pass)
+        noise = self.rng.standard_normal(6) * self._sigma
         w = self.plant.w_B_radps() + self._gyro_bias
         b = self.plant.b_B_t() + self._mag_bias
         return w + noise[:3], b + noise[3:]

@@ -38,11 +38,14 @@ class MagnetorquerEmulator(Emulator):
     def handle(self, name: str, s: dict[str, float]) -> list[tuple[str, dict[str, Any]]]:
         """Set (Action 1) or query."""
         if int(s["Action"]) == 1:
-            cmd = np.array([s[k] for k in _AXES])
+            cmd = (float(s["CurrentX"]), float(s["CurrentY"]), float(s["CurrentZ"]))
             lim = self.p.max_current_a
-            self.current_a = np.clip(cmd, -lim, lim)
+            clipped = [min(max(c, -lim), lim) for c in cmd]  # = np.clip(cmd, -lim, lim)
+            self.current_a = np.array(clipped)
             self.saturated = sum(1 << i for i in range(3) if abs(cmd[i]) > lim)
             self.plant.apply_dipole_am2(self.current_a * self.p.am2_per_a)
-        out: dict[str, Any] = {k: float(v) for k, v in zip(_AXES, self.current_a, strict=True)}
-        out.update(Saturated=self.saturated, Fault=0)
-        return [("MTQ_TLM", out)]
+        cx, cy, cz = self.current_a.tolist()
+        return [("MTQ_TLM", {
+            "CurrentX": cx, "CurrentY": cy, "CurrentZ": cz, "Saturated": self.saturated,
+            "Fault": 0,
+        })]  # fmt: skip

@@ -54,7 +54,7 @@ class VisionEmulator(Emulator):
         p = self.p
         if p.attitude_noise_rad > 0.0:
             # one draw of 6 (position, then attitude): the numbers two draws of 3 give
-            noise = self.rng.normal(0.0, self._sigma).tolist()
+            noise = (self.rng.standard_normal(6) * self._sigma).tolist()
         else:
             noise = self.rng.normal(0.0, p.position_noise_m, 3).tolist()
         rx, ry, rz = np.asarray(f["r_C_m"], dtype=float).tolist()
