@@ -77,8 +77,8 @@ def _drain_local(pool: Any, running: set[Any], sink: Sink) -> None:
     started = {f for f in running if not f.cancel()}
     if started:
         print(
-            f"campaign: interrupted; finishing {len(started)} running case(s) "
-            "(Ctrl-C again to abandon them)",
+            f"campaign: interrupted; finishing the {len(started)} case(s) already handed to "
+            "workers (Ctrl-C again to abandon them)",
             file=sys.stderr,
         )
     try:

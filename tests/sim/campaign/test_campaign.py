@@ -199,3 +199,40 @@ def test_bench_runs_one_and_two_workers_identically(serial: tuple[Path, dict]) -
     assert out["ok"] and out["identical_case_for_case"]
     assert [r["workers"] for r in out["results"]] == [1, 2]
     assert all(r["cases"] == 4 and r["cases_per_minute"] > 0 for r in out["results"])
+
+
+def test_ctrl_c_on_the_command_then_resume(tmp_path) -> None:
+    """A real SIGINT to ``bolas campaign --workers 2`` (a subprocess): it exits 1 with the
+    finished cases on disk; the same command resumes; every index 0..N-1 is recorded
+    exactly once."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "sigint"
+    runs = 60
+    args = [sys.executable, "-m", "bolas.cli", "campaign", SCENE, "--vary", VARY[1],
+            "--runs", str(runs), "--seed", "4", "--workers", "2", "--set", json.dumps(TINY),
+            "--out", str(out), "--no-progress", "--json"]  # fmt: skip
+    proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = out / store.CASES_FILE
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and proc.poll() is None:
+        if log.exists() and log.read_bytes().count(b"\n") >= 10:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGINT)
+    stdout, _ = proc.communicate(timeout=120)
+    first = store.load_cases(out)
+    assert proc.returncode == 1, stdout
+    assert json.loads(stdout)["interrupted"] is True
+    assert 10 <= len(first) < runs
+    done = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    summary = json.loads(done.stdout)
+    assert summary["resumed_from_disk"] == len(first)
+    assert summary["ran_now"] == runs - len(first)
+    indices = [json.loads(line)["index"] for line in log.read_text().splitlines()]
+    assert sorted(indices) == list(range(runs))
