@@ -94,6 +94,15 @@ host_mirror() {
 MIRROR=${BOLAS_ARM_MIRROR:-$(host_mirror)}
 MIRROR=${MIRROR:-http://deb.debian.org/debian}
 
+mkdir -p "$CACHE"
+exec 9>"$CACHE/.lock"
+flock -n 9 || die "another arm-check is using $CACHE"
+
+# Mounts left by a run that was killed (the EXIT trap below did not run): unmount them
+# before anything under the rootfs is removed or re-mounted.
+leftover_mounts() { awk -v r="$ROOTFS/" 'index($2, r) == 1 { print $2 }' /proc/mounts | sort -r; }
+for m in $(leftover_mounts); do umount -l "$m" || die "cannot unmount leftover $m"; done
+
 mounted=()
 cleanup() {
     local i
@@ -120,7 +129,8 @@ if [ ! -e "$ROOTFS/.bolas-rootfs-ok" ]; then
         "$SUITE" "$ROOTFS" "$MIRROR"
     install -D -m 0755 "$QEMU" "$ROOTFS/usr/bin/qemu-aarch64-static"
     log "rootfs: second stage under qemu (unpacks and configures every package)"
-    chroot "$ROOTFS" /debootstrap/debootstrap --second-stage
+    chroot "$ROOTFS" /debootstrap/debootstrap --second-stage ||
+        die "debootstrap second stage failed (log: $ROOTFS/debootstrap/debootstrap.log)"
     touch "$ROOTFS/.bolas-rootfs-ok"
 else
     log "rootfs: cached ($ROOTFS)"
