@@ -79,13 +79,13 @@ def register(top: argparse._SubParsersAction, bench: argparse._SubParsersAction)
         default="deploy",
         help="deploy: fly the whole mission; latched: modules start latched",
     )
-    p.add_argument("--coast", type=float, default=45.0, help="s of flight before the scene's "
+    p.add_argument("--coast", type=float, default=20.0, help="s of flight before the scene's "
                    "initial state (STOWED … APPROACH)")  # fmt: skip
     p.add_argument("--mapping", type=float, default=600.0, help="flight MAPPING_MAX_S, s")
     p.add_argument("--disposal", type=float, default=600.0,
                    help="s to watch disposal once every live module inflated")  # fmt: skip
     p.add_argument("--max-s", type=float, default=3600.0, help="cap on the run, s")
-    p.add_argument("--capture-timeout", type=float, default=30.0,
+    p.add_argument("--capture-timeout", type=float, default=10.0,
                    help="s after the hand-over to latch every module")  # fmt: skip
     p.add_argument("--no-plots", action="store_true")
     p.add_argument("--harness", action="store_true",

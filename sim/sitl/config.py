@@ -117,11 +117,11 @@ class SitlConfig(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     scene: str = "capture-spin"
-    coast_s: float = Field(default=45.0, ge=0.0, le=3600.0)
+    coast_s: float = Field(default=20.0, ge=0.0, le=3600.0)
     seed: int = Field(default=0, ge=0, le=2**32 - 1)
     start: Literal["deploy", "latched"] = "deploy"
     frame_hz: float = Field(default=50.0, gt=0.0, le=1000.0)
-    capture_timeout_s: float = Field(default=5.0, gt=0.0)
+    capture_timeout_s: float = Field(default=10.0, gt=0.0)
     mapping_s: float = Field(default=600.0, gt=0.0)
     disposal_s: float = Field(default=600.0, gt=0.0)
     max_s: float = Field(default=3600.0, gt=0.0)

@@ -110,6 +110,10 @@ class SitlRun:
             if f.kind == "nozzle-dead" and f.module is not None:
                 dev_faults[f.module]["nozzle"] = FaultConfig(dead=True)
         self.rigs = [InMemoryRig(self.plant.view(k), dev_faults[k + 1]) for k in range(M)]
+        for k, rig in enumerate(self.rigs):  # sensor noise streams from the run's seed
+            imu_ss, vis_ss = np.random.SeedSequence([config.seed, k + 1]).spawn(2)
+            rig.imu.rng = np.random.default_rng(imu_ss)
+            rig.vision.rng = np.random.default_rng(vis_ss)
         tether = config.start == "deploy"  # a latched start has no tether: no load pin
         payload = [attach_payload(rig, self.plant.view(k), tether=tether)
                    for k, rig in enumerate(self.rigs)]  # fmt: skip
@@ -170,6 +174,13 @@ class SitlRun:
             "capture.MAPPING_MAX_S": self.cfg.mapping_s,
             "disposal.MIN_PRESSURE_PA": p_ok,
         }
+        if self.cfg.start == "deploy":
+            # the scene deploys the star taut (initial.extension = 1, SPEC §1: tensioned by
+            # the thrusters) and unspun: no sustained tension exists to hold for
+            # TAUT_HOLD_S (a 2 ms tension pulse loads the tether for milliseconds), so the
+            # SITL takes the scene's taut deployment as the separation's end
+            params["capture.TAUT_TENSION_N"] = 0.0
+            params["capture.TAUT_HOLD_S"] = 0.0
         if self.cfg.start == "latched":
             # already latched on a spinning target: the body rate is the target's spin
             # (not a tumble to damp), and there is no tether to tension
@@ -362,7 +373,9 @@ class SitlRun:
             from sim.sitl.outputs import write_outputs
 
             write_outputs(self, summary)
-        self.ground.close()
+            self.ground.close()  # the archive file is complete
+        else:
+            self.ground.archive.commit()  # in memory: kept open for the caller
         return summary
 
     def _capture_frame(self) -> None:
@@ -399,6 +412,7 @@ class SitlRun:
             "seed": self.cfg.seed,
             "start": self.cfg.start,
             "flight_software": self.modules[0].kind,
+            "flight_params_set_by_sitl": self.flight_params,
             "end_reason": self.end_reason,
             "phases": {str(m): dict(p) for m, p in self.phases.items()},
             "final_modes": {str(h.module_id): h.mode for h in self.modules},
