@@ -60,7 +60,9 @@ def test_wheel_stuck_holds_its_momentum() -> None:
     """wheel-stuck=1:0: no torque reaches that wheel: its momentum stays what it was at
     the fault (the plant's own record); the run goes on."""
     run, s = _run(faults=(parse_fault("wheel-stuck=1:0@3"),))
-    h = np.array([w[0][0] for t, w in zip(run.records["t"], run.records["wheel"]) if t >= 3.1])
+    h = np.array(
+        [w[0][0] for t, w in zip(run.records["t"], run.records["wheel"], strict=True) if t >= 3.1]
+    )
     assert np.ptp(h) == 0.0
     assert s["faults"][0]["fault"] == "wheel-stuck=1:0@3"
 
