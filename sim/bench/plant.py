@@ -21,9 +21,28 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from sim.devices.plant import StandalonePlant
+
+
+def rotation_IB(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) ``R_IB`` of the unit quaternion ``q`` = (x, y, z, w): v_I =
+    R_IB v_B (the same as ``scipy.spatial.transform.Rotation.from_quat(q).as_matrix()``)."""
+    x, y, z, w = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b for 3-vectors (``np.cross`` costs ~10× more on size-3 arrays)."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _quat_rate(q: np.ndarray, w: np.ndarray) -> np.ndarray:
@@ -55,9 +74,9 @@ class BenchPlant(StandalonePlant):
         self._sync_frames()
 
     def _sync_frames(self) -> None:
-        rot_BI = Rotation.from_quat(self.q_IB).inv()
-        self.b_B = rot_BI.apply(self.b_I_t)
-        self.sun = None if self.sun_I is None else rot_BI.apply(self.sun_I)
+        r_BI = rotation_IB(self.q_IB).T
+        self.b_B = r_BI @ self.b_I_t
+        self.sun = None if self.sun_I is None else r_BI @ self.sun_I
 
     def wheel_momentum_B(self) -> np.ndarray:
         """Wheel angular momentum (3,) in ``B``, N·m·s."""
@@ -66,12 +85,14 @@ class BenchPlant(StandalonePlant):
     def angular_momentum_I(self) -> np.ndarray:
         """Total angular momentum (3,) in ``I``, N·m·s."""
         h_B = self.inertia_kgm2 * self.w_B + self.wheel_momentum_B()
-        return Rotation.from_quat(self.q_IB).apply(h_B)
+        return rotation_IB(self.q_IB) @ h_B
 
     def _deriv(self, w: np.ndarray, q: np.ndarray, h_w: np.ndarray) -> tuple[np.ndarray, ...]:
         J = self.inertia_kgm2
-        b_B = Rotation.from_quat(q).inv().apply(self.b_I_t)
-        torque = -self.wheel_torque - np.cross(w, J * w + h_w) + np.cross(self.dipole_am2, b_B)
+        torque = -self.wheel_torque - _cross(w, J * w + h_w)
+        if self.dipole_am2.any():
+            b_B = rotation_IB(q / np.linalg.norm(q)).T @ self.b_I_t
+            torque = torque + _cross(self.dipole_am2, b_B)
         return torque / J, _quat_rate(q, w), self.wheel_torque.copy()
 
     def advance(self, dt_s: float) -> None:

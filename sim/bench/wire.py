@@ -51,6 +51,10 @@ class _Timeline:
         """The bytes whose last bit has passed by ``now``."""
         out = bytearray()
         q, bt = self.queue, self.byte_s
+        if bt <= 0.0:  # unpaced
+            while q:
+                out += q.popleft()[1]
+            return bytes(out)
         while q:
             start, data = q[0]
             done = int((now - start) / bt) if now > start else 0

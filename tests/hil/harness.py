@@ -28,7 +28,7 @@ KEY_HEX = "5a" * 32
 _counter = itertools.count()
 
 
-class NetnsUnavailable(RuntimeError):
+class NetnsUnavailableError(RuntimeError):
     """A namespace command failed (message: the command and its error)."""
 
 
@@ -37,9 +37,9 @@ def _ip(*args: str) -> None:
     try:
         r = subprocess.run(cmd, capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.TimeoutExpired) as error:
-        raise NetnsUnavailable(f"`{' '.join(cmd)}` failed: {error}") from error
+        raise NetnsUnavailableError(f"`{' '.join(cmd)}` failed: {error}") from error
     if r.returncode != 0:
-        raise NetnsUnavailable(f"`{' '.join(cmd)}` failed: {r.stderr.strip()}")
+        raise NetnsUnavailableError(f"`{' '.join(cmd)}` failed: {r.stderr.strip()}")
 
 
 @contextlib.contextmanager
@@ -62,7 +62,7 @@ def wait_for_file(path: Path, proc: subprocess.Popen[Any], timeout_s: float = 20
         if path.exists():
             return json.loads(path.read_text())
         if proc.poll() is not None:
-            out, err = proc.communicate()
+            _, err = proc.communicate()
             raise AssertionError(f"bench exited early ({proc.returncode}): {err[-3000:]}")
         time.sleep(0.05)
     raise AssertionError(f"bench did not write {path} within {timeout_s} s")

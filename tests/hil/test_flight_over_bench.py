@@ -17,13 +17,14 @@ rad/s, Soc 0.5 %, Voltage 1 mV), the emulator's own pulse count, and
 
 from __future__ import annotations
 
+import contextlib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from tests.hil.harness import CONFIGS, NetnsUnavailable, bench_process, flight_process, netns
+from tests.hil.harness import CONFIGS, NetnsUnavailableError, bench_process, flight_process, netns
 
 FLIGHT_S = 10.0
 PARAMS = {"capture.SEPARATION_MAX_S": 3.0}
@@ -33,16 +34,13 @@ CAN = ("wheel0", "wheel1", "wheel2", "battery", "valve", "nozzle", "imu", "magne
 
 
 def _fly(tmp: Path, bench: str, flight: str) -> tuple[dict[str, Any], dict[str, Any]]:
-    try:
-        ns = netns()
-        prefix = ns.__enter__()
-    except NetnsUnavailable as error:
-        pytest.skip(f"cross-process CAN needs a network namespace: {error}")
-    try:
+    with contextlib.ExitStack() as stack:
+        try:
+            prefix = stack.enter_context(netns())
+        except NetnsUnavailableError as error:
+            pytest.skip(f"cross-process CAN needs a network namespace: {error}")
         with bench_process(CONFIGS / bench, tmp, prefix, CONFIGS / flight) as b:
             f = flight_process(b["flight_toml"], tmp, prefix, FLIGHT_S, PARAMS)
-    finally:
-        ns.__exit__(None, None, None)
     assert "truth" in b, f"bench wrote no truth: {b.get('stderr', '')[-3000:]}"
     return b["truth"], f
 
