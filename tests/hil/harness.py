@@ -116,3 +116,19 @@ def flight_process(
     data: dict[str, Any] = json.loads(out.read_text())
     data["wall_s"] = wall
     return data
+
+
+#: parameters of the flight run: SEPARATION → APPROACH after 3 s (no tension sensor)
+SCENE_PARAMS = {"capture.SEPARATION_MAX_S": 3.0}
+
+
+def fly(
+    tmp: Path, bench: str, flight: str, seconds: float
+) -> tuple[dict[str, Any], dict[str, Any]]:
+    """One HIL run in a fresh namespace: the bench of ``configs/<bench>``, the flight
+    software on ``configs/<flight>`` for ``seconds``; returns (truth, flight telemetry).
+    Raises ``NetnsUnavailableError`` when the namespace cannot be made."""
+    with netns() as prefix, bench_process(CONFIGS / bench, tmp, prefix, CONFIGS / flight) as b:
+        f = flight_process(b["flight_toml"], tmp, prefix, seconds, SCENE_PARAMS)
+    assert "truth" in b, f"bench wrote no truth: {b.get('stderr', '')[-3000:]}"
+    return b["truth"], f

@@ -17,32 +17,25 @@ rad/s, Soc 0.5 %, Voltage 1 mV), the emulator's own pulse count, and
 
 from __future__ import annotations
 
-import contextlib
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pytest
 
-from tests.hil.harness import CONFIGS, NetnsUnavailableError, bench_process, flight_process, netns
+from tests.hil.harness import NetnsUnavailableError, fly
 
 FLIGHT_S = 10.0
-PARAMS = {"capture.SEPARATION_MAX_S": 3.0}
 ERRORS = ("timeouts", "retries", "corrupt_frames", "garbage_bytes", "stale_replies",
           "out_of_range", "device_errors")  # fmt: skip
 CAN = ("wheel0", "wheel1", "wheel2", "battery", "valve", "nozzle", "imu", "magnetorquer")
 
 
 def _fly(tmp: Path, bench: str, flight: str) -> tuple[dict[str, Any], dict[str, Any]]:
-    with contextlib.ExitStack() as stack:
-        try:
-            prefix = stack.enter_context(netns())
-        except NetnsUnavailableError as error:
-            pytest.skip(f"cross-process CAN needs a network namespace: {error}")
-        with bench_process(CONFIGS / bench, tmp, prefix, CONFIGS / flight) as b:
-            f = flight_process(b["flight_toml"], tmp, prefix, FLIGHT_S, PARAMS)
-    assert "truth" in b, f"bench wrote no truth: {b.get('stderr', '')[-3000:]}"
-    return b["truth"], f
+    try:
+        return fly(tmp, bench, flight, FLIGHT_S)
+    except NetnsUnavailableError as error:
+        pytest.skip(f"cross-process CAN needs a network namespace: {error}")
 
 
 def _series(truth: dict[str, Any], key: str) -> tuple[np.ndarray, np.ndarray]:
