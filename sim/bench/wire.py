@@ -205,9 +205,7 @@ class CanHub:
         self.frames_from_devices = 0
         self.frames_unrouted = 0
         self.window_s = window_s
-        self._win_start = self.t0
-        self._win_busy = 0.0
-        self.peak_load = 0.0
+        self._windows: dict[int, float] = {}  # window index → bus time inside it
         self.max_backlog_s = 0.0
 
     def node(self, name: str) -> HubNode:
@@ -229,15 +227,26 @@ class CanHub:
 
     def _occupy(self, now: float, frame: CanFrame) -> float:
         dur = self.frame_time_s(frame)
-        end = max(now, self.free_at) + dur
+        start = max(now, self.free_at)
+        end = start + dur
         self.free_at = end
         self.busy_s += dur
         self.max_backlog_s = max(self.max_backlog_s, end - now)
-        if now - self._win_start >= self.window_s:
-            self.peak_load = max(self.peak_load, self._win_busy / (now - self._win_start))
-            self._win_start, self._win_busy = now, 0.0
-        self._win_busy += dur
+        w = self.window_s
+        k = int((start - self.t0) // w)
+        while True:  # the frame's bus time, split over the windows it spans
+            w_end = self.t0 + (k + 1) * w
+            part = min(end, w_end) - max(start, self.t0 + k * w)
+            self._windows[k] = self._windows.get(k, 0.0) + max(part, 0.0)
+            if end <= w_end:
+                break
+            k += 1
         return end
+
+    @property
+    def peak_load(self) -> float:
+        """Highest bus load over one window."""
+        return max(self._windows.values(), default=0.0) / self.window_s
 
     def transmit(self, frame: CanFrame) -> None:
         """A node's reply: on the wire once the bus has carried it."""
@@ -282,7 +291,7 @@ class CanHub:
             "frames_unrouted": self.frames_unrouted,
             "frames_per_s": frames / elapsed,
             "bus_load": self.busy_s / elapsed,
-            "bus_load_peak": max(self.peak_load, 0.0),
+            "bus_load_peak": self.peak_load,
             "bus_load_window_s": self.window_s,
             "max_backlog_s": self.max_backlog_s,
         }

@@ -91,7 +91,8 @@ def markdown(runs: list[dict[str, Any]]) -> str:
          lambda r: " / ".join(str(r["flight_error_counters"][k]) for k in ERRORS)),
         ("thruster pulses: flight count / chip count",
          lambda r: f"{r['firings_flight']} / {r['pulses_fired_bench']}"),
-        ("max abs(wheel speed − truth) [rad/s]", lambda r: f"{r['max_wheel_speed_error_radps']:.4f}"),
+        ("max abs(wheel speed − truth) [rad/s]",
+         lambda r: f"{r['max_wheel_speed_error_radps']:.4f}"),
         ("abs(SoC − truth)", lambda r: f"{r['soc_error']:.5f}"),
         ("bench loop passes per s", lambda r: f"{r['bench_passes_per_s']:.0f}"),
     ]  # fmt: skip

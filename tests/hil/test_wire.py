@@ -152,3 +152,18 @@ def test_can_frames_serialised_on_the_bus(sizes: list[int]) -> None:
     assert len(bus.sent) == len(sizes)
     busy = 2 * sum(can_frame_time_s(n, 500_000) for n in sizes)
     assert hub.stats(10.0)["bus_load"] == pytest.approx(busy / 10.0)
+    assert hub.stats(10.0)["bus_load_peak"] <= 1.0 + 1e-9
+
+
+def test_can_overload_peak_is_full_bus() -> None:
+    """1000 frames arriving at once (8 bytes, 500 kbit/s: 0.27 s of bus time): the bus
+    is 100 % busy in every window it is carrying them, never more."""
+    clock, bus = Clock(), FakeBus()
+    bus.clock = clock
+    hub = CanHub(bus, 500_000, clock, window_s=0.05)
+    hub.node("dev").set_filters(None)
+    bus.rx = [CanFrame(0x100, bytes(8)) for _ in range(1000)]
+    hub.pump(0.0)
+    stats = hub.stats(1.0)
+    assert stats["bus_load_peak"] == pytest.approx(1.0)
+    assert stats["max_backlog_s"] == pytest.approx(1000 * can_frame_time_s(8, 500_000))
