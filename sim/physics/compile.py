@@ -405,5 +405,6 @@ def compile_scene(scene: Scene) -> tuple[Model, State]:
         n_em=np.zeros((M, 8, 3)),
         in_cm=np.zeros((M, 8), dtype=np.int64),
         latch=np.zeros((M, 7)),
+        ccache=np.zeros((N + 8 * M, 4)),
     )
     return model, state

@@ -159,7 +159,8 @@ def compute_forces(
     x, v, q, L, hw, tr, tv, tq, tL,
     mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
     drag_factor, air_v, node_radius, tkind, t_inertia, normals, offsets, verts, edges, tol,
-    bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, explicit_contact_damping, update,
+    bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache,
+    explicit_contact_damping, update,
     F, tau, FT, tauT, stats, W, WM,
 ):  # fmt: skip
     """Forces on the points F (P, 3), torques on modules tau (M, 3) about their centres,
@@ -267,7 +268,7 @@ def compute_forces(
         pT = W[10]
         st = contact_points(
             x, v, N, M, tr, tv, RT, wT_I, node_radius, normals, offsets, verts, edges, tol, bradius,
-            box_B, q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, latch,
+            box_B, q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache,
             explicit_contact_damping, update, F, tau, FT, tauT, stats, pT, W,
         )  # fmt: skip
         if st != 0:
@@ -308,7 +309,7 @@ def _contact_force(
 @njit(cache=True, fastmath=FAST)
 def contact_points(
     x, v, N, M, tr, tv, RT, wT_I, radius, normals, offsets, verts, edges, tol, bradius, box_B,
-    q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, damped, update,
+    q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache, damped, update,
     F, tau, FT, tauT, stats, pT, W,
 ):  # fmt: skip
     """Node spheres and module box corners against the target; forces into F/tau/FT/tauT.
@@ -319,6 +320,7 @@ def contact_points(
     angular momentum of the whole system are conserved exactly by the force pair.
     """
     status = 0
+    ccache[:, 0] = 0.0
     f = W[12]
     lo = W[13]
     hi = W[14]
@@ -356,6 +358,7 @@ def contact_points(
         mx = RT[0, 0] * nx + RT[0, 1] * ny + RT[0, 2] * nz
         my = RT[1, 0] * nx + RT[1, 1] * ny + RT[1, 2] * nz
         mz = RT[2, 0] * nx + RT[2, 1] * ny + RT[2, 2] * nz
+        ccache[i, 0], ccache[i, 1], ccache[i, 2], ccache[i, 3] = delta, mx, my, mz
         ux = v[i, 0] - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
         uy = v[i, 1] - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
         uz = v[i, 2] - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
@@ -415,6 +418,8 @@ def contact_points(
                 mx = RT[0, 0] * nx + RT[0, 1] * ny + RT[0, 2] * nz
                 my = RT[1, 0] * nx + RT[1, 1] * ny + RT[1, 2] * nz
                 mz = RT[2, 0] * nx + RT[2, 1] * ny + RT[2, 2] * nz
+                row = N + 8 * b + j
+                ccache[row, 0], ccache[row, 1], ccache[row, 2], ccache[row, 3] = delta, mx, my, mz
                 # corner velocity relative to the target's material point there
                 ux = v[i, 0] + w_I[1] * oz - w_I[2] * oy - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
                 uy = v[i, 1] + w_I[2] * ox - w_I[0] * oz - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
@@ -509,7 +514,7 @@ def _inv_mass_along(m, R, inertia, ox, oy, oz, ux, uy, uz):
 def contact_implicit(
     h, x, v, q, L, hw, tr, tv, tq, tL, mass, inertia_B, N, M, tkind, t_mass, t_inertia,
     radius, normals, offsets, verts, edges, tol, bradius, box_B, cparams, flags, n_e, in_c,
-    n_em, in_cm, latch, prm_n, prm_m, v_prev, W,
+    n_em, in_cm, latch, ccache, prm_n, prm_m, v_prev, W,
 ):  # fmt: skip
     """IMEX contact step: contact damping and friction implicit, point by point.
 
@@ -529,7 +534,6 @@ def contact_implicit(
     wT_I = W[24]
     W[29, :] = 0.0
     body_rates(tq, tL, W[29], t_inertia, RT, wT_B, wT_I)
-    pT = W[25]
     J = W[26]
     JT = W[27]
     tauJ = W[28]
@@ -543,17 +547,11 @@ def contact_implicit(
         for i in range(N):
             if in_c[i] == 0:
                 continue
-            dx, dy, dz = x[i, 0] - tr[0], x[i, 1] - tr[1], x[i, 2] - tr[2]
-            for a in range(3):
-                pT[a] = RT[0, a] * dx + RT[1, a] * dy + RT[2, a] * dz
-            delta, nx, ny, nz = contact_depth(
-                pT, radius, normals, offsets, verts, edges, tol, n_e[i], in_c[i : i + 1], False
-            )
+            # depth and normal of this step's force pass (same positions and target pose)
+            delta, mx, my, mz = ccache[i, 0], ccache[i, 1], ccache[i, 2], ccache[i, 3]
             if delta <= 0.0:
                 continue
-            mx = RT[0, 0] * nx + RT[0, 1] * ny + RT[0, 2] * nz
-            my = RT[1, 0] * nx + RT[1, 1] * ny + RT[1, 2] * nz
-            mz = RT[2, 0] * nx + RT[2, 1] * ny + RT[2, 2] * nz
+            dx, dy, dz = x[i, 0] - tr[0], x[i, 1] - tr[1], x[i, 2] - tr[2]
             ux = v[i, 0] - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
             uy = v[i, 1] - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
             uz = v[i, 2] - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
@@ -585,25 +583,10 @@ def contact_implicit(
                 oy = R[1, 0] * box_B[j, 0] + R[1, 1] * box_B[j, 1] + R[1, 2] * box_B[j, 2]
                 oz = R[2, 0] * box_B[j, 0] + R[2, 1] * box_B[j, 1] + R[2, 2] * box_B[j, 2]
                 dx, dy, dz = x[i, 0] - tr[0] + ox, x[i, 1] - tr[1] + oy, x[i, 2] - tr[2] + oz
-                for a in range(3):
-                    pT[a] = RT[0, a] * dx + RT[1, a] * dy + RT[2, a] * dz
-                delta, nx, ny, nz = contact_depth(
-                    pT,
-                    0.0,
-                    normals,
-                    offsets,
-                    verts,
-                    edges,
-                    tol,
-                    n_em[b, j],
-                    in_cm[b, j : j + 1],
-                    False,
-                )
+                row = N + 8 * b + j
+                delta, mx, my, mz = ccache[row, 0], ccache[row, 1], ccache[row, 2], ccache[row, 3]
                 if delta <= 0.0:
                     continue
-                mx = RT[0, 0] * nx + RT[0, 1] * ny + RT[0, 2] * nz
-                my = RT[1, 0] * nx + RT[1, 1] * ny + RT[1, 2] * nz
-                mz = RT[2, 0] * nx + RT[2, 1] * ny + RT[2, 2] * nz
                 ux = v[i, 0] + w_I[1] * oz - w_I[2] * oy - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
                 uy = v[i, 1] + w_I[2] * ox - w_I[0] * oz - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
                 uz = v[i, 2] + w_I[0] * oy - w_I[1] * ox - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)

@@ -73,6 +73,7 @@ def _state_args(s: State) -> tuple[Any, ...]:
         s.n_em,
         s.in_cm,
         s.latch,
+        s.ccache,
     )
 
 
@@ -133,7 +134,7 @@ def energy(model: Model, state: State) -> np.ndarray:
         model.target_inertia, model.normals, model.offsets, model.vertices, model.edges,
         model.contact_tol, model.box_B,
         model.cparams, model.flags, state.n_e, state.in_c, state.n_em, state.in_cm, state.latch,
-        out,
+        state.ccache, out,
     )  # fmt: skip
     return out
 
@@ -320,7 +321,8 @@ def forces(
         model.air_velocity_I, model.node_radius, model.target_kind, model.target_inertia,
         model.normals, model.offsets, model.vertices, model.edges, model.contact_tol,
         model.bounding_radius, model.box_B, model.cparams, model.flags, s.n_e, s.in_c, s.n_em,
-        s.in_cm, s.latch, explicit_contact_damping, True, F, tau, FT, tauT, new_stats(model),
+        s.in_cm, s.latch, s.ccache, explicit_contact_damping, True, F, tau, FT, tauT,
+        new_stats(model),
         np.zeros((WORK_ROWS, 3)), np.zeros((3, M, 3)),
     )  # fmt: skip
     return F, tau, FT, tauT

@@ -94,7 +94,7 @@ def run_steps(
     mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B, wheel_tq_B,
     drag_factor, air_v, node_radius, tkind, t_mass, t_inertia, normals, offsets, verts, edges, tol,
     bradius, box_B, cparams, flags, prm_n, prm_m, order,
-    x, v, q, L, hw, tr, tv, tq, tL, n_e, in_c, n_em, in_cm, latch, stats,
+    x, v, q, L, hw, tr, tv, tq, tL, n_e, in_c, n_em, in_cm, latch, ccache, stats,
 ):  # fmt: skip
     """Advance the state arrays in place by ``nsteps`` steps of size ``h`` (s).
 
@@ -121,7 +121,7 @@ def run_steps(
             nsteps, h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B,
             torque_B, wheel_tq_B, drag_factor, air_v, node_radius, tkind, t_mass, t_inertia,
             normals, offsets, verts, edges, tol, bradius, box_B, cparams, flags,
-            x, v, q, L, hw, tr, tv, tq, tL, n_e, in_c, n_em, in_cm, latch, stats,
+            x, v, q, L, hw, tr, tv, tq, tL, n_e, in_c, n_em, in_cm, latch, ccache, stats,
         )  # fmt: skip
     for step in range(nsteps):
         if use_contact:
@@ -130,7 +130,7 @@ def run_steps(
             x, v, q, L, hw, tr, tv, tq, tL,
             mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
             drag_factor, air_v, node_radius, tkind, t_inertia, normals, offsets, verts, edges, tol,
-            bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, False, True,
+            bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache, False, True,
             F, tau, FT, tauT, stats, W, WM,
         )  # fmt: skip
         if st != 0:
@@ -162,7 +162,7 @@ def run_steps(
             contact_implicit(
                 h, x, v, q, L, hw, tr, tv, tq, tL, mass, inertia_B, P - M, M, tkind, t_mass,
                 t_inertia, node_radius, normals, offsets, verts, edges, tol, bradius, box_B,
-                cparams, flags, n_e, in_c, n_em, in_cm, latch, prm_n, prm_m, v_prev, W,
+                cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache, prm_n, prm_m, v_prev, W,
             )  # fmt: skip
         _advance_positions(h, x, v, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W)
         if _finite_check(x, v, stats):
@@ -175,14 +175,14 @@ def _deriv(
     x, v, q, L, hw, tr, tv, tq, tL,
     mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
     drag_factor, air_v, node_radius, tkind, t_mass, t_inertia, normals, offsets, verts, edges, tol,
-    bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, update,
+    bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache, update,
     F, tau, FT, tauT, stats, dq, dtq, W, WM,
 ):  # fmt: skip
     st = compute_forces(
         x, v, q, L, hw, tr, tv, tq, tL,
         mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
         drag_factor, air_v, node_radius, tkind, t_inertia, normals, offsets, verts, edges, tol,
-        bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, True, update,
+        bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache, True, update,
         F, tau, FT, tauT, stats, W, WM,
     )  # fmt: skip
     for i in range(x.shape[0]):
@@ -211,7 +211,7 @@ def _run_rk4(
     nsteps, h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B,
     torque_B, wheel_tq_B, drag_factor, air_v, node_radius, tkind, t_mass, t_inertia,
     normals, offsets, verts, edges, tol, bradius, box_B, cparams, flags,
-    x, v, q, L, hw, tr, tv, tq, tL, n_e, in_c, n_em, in_cm, latch, stats,
+    x, v, q, L, hw, tr, tv, tq, tL, n_e, in_c, n_em, in_cm, latch, ccache, stats,
 ):  # fmt: skip
     P = x.shape[0]
     M = q.shape[0]
@@ -263,7 +263,7 @@ def _run_rk4(
                 mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
                 drag_factor, air_v, node_radius, tkind, t_mass, t_inertia, normals, offsets,
                 verts, edges, tol, bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, latch,
-                s == 0,
+                ccache, s == 0,
                 ks_v[s], ks_L[s], ks_tv[s], ks_tL[s], stats, ks_q[s], ks_tq[s], W, WM,
             )  # fmt: skip
             if st != 0:
@@ -301,7 +301,7 @@ def energy_terms(
     x, v, q, L, hw, tr, tv, tq, tL,
     mass, parent, l0, kk, point_body, attach_B, inertia_B, node_radius, tkind, t_mass,
     t_inertia, normals, offsets, verts, edges, tol, box_B, cparams, flags, n_e, in_c, n_em,
-    in_cm, latch, out,
+    in_cm, latch, ccache, out,
 ):  # fmt: skip
     """out = [kinetic (points), rotational (modules + target), tether elastic, contact
     elastic (Hertz potential K δ^{n+1}/(n+1)), target translational] in J.
