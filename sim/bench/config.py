@@ -120,7 +120,9 @@ class BenchConfig(_Strict):
     @model_validator(mode="after")
     def _placement(self) -> BenchConfig:
         seen: dict[str, str] = {}
-        places = [(f"serial.{n}", (p.device,)) for n, p in self.serial.items()]
+        places: list[tuple[str, tuple[str, ...]]] = [
+            (f"serial.{n}", (p.device,)) for n, p in self.serial.items()
+        ]
         places += [(f"can.{n}", p.devices) for n, p in self.can.items()]
         for where, devices in places:
             for d in devices:

@@ -196,10 +196,13 @@ class BenchServer:
             h.pump(now)
         self.passes += 1
 
+    def _wires(self) -> list[PacedStream | CanHub]:
+        return [*self.streams.values(), *self.hubs.values()]
+
     def _wait(self) -> None:
         now = self.clock()
         due = self.t_start + self.plant.t + self.config.bench.plant_dt_s
-        for w in (*self.streams.values(), *self.hubs.values()):
+        for w in self._wires():
             t = w.next_due()
             if t is not None:
                 due = min(due, t)
@@ -215,7 +218,7 @@ class BenchServer:
         """Serve until ``stop`` is set or ``seconds`` of wall time have passed."""
         self.t_start = self.clock()
         self.samples.append(self._sample())
-        for w in (*self.streams.values(), *self.hubs.values()):
+        for w in self._wires():
             w.t0 = self.t_start
         end = None if seconds is None else self.t_start + seconds
         try:

@@ -37,14 +37,14 @@ class _Timeline:
     free_at: float = 0.0
     queue: deque[tuple[float, bytes]] = field(default_factory=deque)  # (start time, bytes)
     busy_s: float = 0.0
-    bytes: int = 0
+    n_bytes: int = 0
 
     def push(self, now: float, data: bytes) -> None:
         start = max(now, self.free_at)
         dur = len(data) * self.byte_s
         self.free_at = start + dur
         self.busy_s += dur
-        self.bytes += len(data)
+        self.n_bytes += len(data)
         self.queue.append((start, data))
 
     def take(self, now: float) -> bytes:
@@ -113,8 +113,8 @@ class PacedStream:
         return {
             "baudrate": self.baudrate,
             "paced": self.pace,
-            "bytes_to_device": self.rx.bytes,
-            "bytes_from_device": self.tx.bytes,
+            "bytes_to_device": self.rx.n_bytes,
+            "bytes_from_device": self.tx.n_bytes,
             "utilisation_to_device": self.rx.busy_s / elapsed,
             "utilisation_from_device": self.tx.busy_s / elapsed,
         }

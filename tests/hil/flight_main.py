@@ -62,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         built.append(m)
         return m
 
-    module_mod.build_module = build  # type: ignore[assignment]
+    module_mod.build_module = build
     summary = run(
         argparse.Namespace(config=args.config, seconds=args.seconds, check=False, realtime=False)
     )

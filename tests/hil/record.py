@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from tests.hil.harness import fly
+from tests.hil.harness import bench_process, fly
 
 ERRORS = ("timeouts", "retries", "corrupt_frames", "garbage_bytes", "stale_replies")
 
@@ -62,6 +62,29 @@ def measure(bench: str, flight: str, seconds: float) -> dict[str, Any]:
         "soc_error": float(soc_err),
         "bench_passes_per_s": truth["passes"] / truth["wall_s"],
     }
+
+
+def depth_frame_timing(baud: int, pace: bool) -> dict[str, Any]:
+    """Wall time of one depth frame from the vision emulator on a pty at ``baud``."""
+    from drivers.devices import VisionDriver
+    from drivers.link import LinkPolicy
+    from drivers.transports.serial_port import SerialByteStream
+
+    cfg = f'[serial.vision]\ndevice = "vision"\nbaudrate = {baud}\npace = {str(pace).lower()}\n'
+    policy = LinkPolicy(timeout_s=0.5, retries=2, not_responding_after=3, max_reads=4096)
+    with tempfile.TemporaryDirectory() as d:
+        (Path(d) / "b.toml").write_text(cfg)
+        with bench_process(Path(d) / "b.toml", Path(d), []) as b:
+            stream = SerialByteStream.open(b["ports"]["serial"]["vision"]["path"], baud)
+            vision = VisionDriver(stream, time.monotonic, policy)
+            vision.read_depth_frame()  # warm-up (first ray cast)
+            t0 = time.monotonic()
+            frame = vision.read_depth_frame()
+            elapsed = time.monotonic() - t0
+            stream.close()
+    n = b["truth"]["serial"]["vision"]["bytes_from_device"] / 2
+    return {"baud": baud, "paced": pace, "valid": frame.valid, "wall_s": elapsed,
+            "line_s": n * 10 / baud, "bytes": n}  # fmt: skip
 
 
 def markdown(runs: list[dict[str, Any]]) -> str:
@@ -108,10 +131,21 @@ def main() -> int:
         measure("bench.toml", "flight.toml", 10.0),
         measure("bench_faults.toml", "flight_faults.toml", 10.0),
     ]
+    frames = [depth_frame_timing(b, p) for b, p in ((115200, True), (921600, True),
+                                                     (921600, False))]  # fmt: skip
     if "--json" in sys.argv:
-        print(json.dumps(runs, indent=1, default=str))
-    else:
-        print(markdown(runs))
+        print(json.dumps({"runs": runs, "depth_frames": frames}, indent=1, default=str))
+        return 0
+    print(markdown(runs))
+    print()
+    print("| vision pty | bytes per frame | 8N1 line time [ms] | measured [ms] |")
+    print("|---|---|---|---|")
+    for f in frames:
+        pace = "paced" if f["paced"] else "unpaced"
+        print(
+            f"| {f['baud']} baud, {pace} | {f['bytes']:.0f} | {1e3 * f['line_s']:.1f} | "
+            f"{1e3 * f['wall_s']:.1f} |"
+        )
     return 0
 
 

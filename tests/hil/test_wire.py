@@ -40,6 +40,12 @@ class RawStream:
     def write(self, data: bytes) -> None:
         self.written += data
 
+    def flush(self) -> None:
+        pass
+
+    def discard_input(self) -> None:
+        pass
+
     def close(self) -> None:
         pass
 
@@ -114,6 +120,12 @@ class FakeBus:
     def send(self, frame: CanFrame) -> None:
         assert self.clock is not None
         self.sent.append((self.clock.t, frame))
+
+    def set_filters(self, filters: object) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
 
 
 @settings(max_examples=30, deadline=None)
