@@ -41,6 +41,9 @@ class NozzleEmulator(Emulator):
 
     def _push(self, t_s: float) -> None:
         m = self.model
+        if t_s >= m.fire_until_s or m.propellant_kg <= 0.0:  # idle: zero thrust and flow
+            self.plant.apply_thrust(np.zeros(4), 0.0)
+            return
         thrust = m.nozzle_thrust_n(t_s)
         self.plant.apply_thrust(thrust, float(thrust.sum()) / (9.80665 * m.p.isp_s))
 

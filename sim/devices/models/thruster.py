@@ -55,6 +55,8 @@ class ThrusterModel:
         self.pulses_fired = 0
         self.p_nominal_pa = self.p.propellant.vapour_pressure_pa(self.p.t_nominal_k)
         self.impulse_ns = 0.0
+        self._thermal_dt = math.nan  # dt of the cached thermal factors below
+        self._heat_k = self._decay = math.nan
 
     def chamber_pressure_pa(self) -> float:
         """Plenum pressure, Pa."""
@@ -83,8 +85,10 @@ class ThrusterModel:
         """Mean nozzle thrusts (4,) N and mass flow kg/s over [t, t + dt], and the seconds
         of firing in it — a pulse ending or the propellant running out inside the step is
         prorated. Changes nothing."""
+        if dt_s <= 0.0 or t_s >= self.fire_until_s or self.propellant_kg <= 0.0:
+            return np.zeros(4), 0.0, 0.0  # idle: what the general path gives, sooner
         thrust = self.nozzle_thrust_n(t_s)
-        if not thrust.any() or dt_s <= 0.0:
+        if not thrust.any():
             return np.zeros(4), 0.0, 0.0
         on_s = min(dt_s, self.fire_until_s - t_s)
         mdot = float(thrust.sum()) / (G0 * self.p.isp_s)
@@ -96,12 +100,16 @@ class ThrusterModel:
         """Advance from ``t_s`` by ``dt_s``; returns the mean nozzle thrusts (4,) N and
         mass flow kg/s over the step (as ``preview``)."""
         thrust, mdot, _ = self.preview(t_s, dt_s)
-        self.propellant_kg = max(self.propellant_kg - mdot * dt_s, 0.0)
-        self.impulse_ns += float(thrust.sum()) * dt_s
+        if mdot:  # (idle: both would add zero)
+            self.propellant_kg = max(self.propellant_kg - mdot * dt_s, 0.0)
+            self.impulse_ns += float(thrust.sum()) * dt_s
         # thermal: exact first-order lag plus heater input
         self.heater_on = self.heater_enabled and self.temperature_k < self.heater_setpoint_k
-        heat_k = self.p.heater_power_w * dt_s / self.p.heat_capacity_j_per_k
-        decay = math.exp(-dt_s / self.p.tau_thermal_s)
+        if dt_s != self._thermal_dt:  # the step rarely changes: its factors once per dt
+            self._thermal_dt = dt_s
+            self._heat_k = self.p.heater_power_w * dt_s / self.p.heat_capacity_j_per_k
+            self._decay = math.exp(-dt_s / self.p.tau_thermal_s)
+        heat_k, decay = self._heat_k, self._decay
         env = self.p.t_environment_k
         self.temperature_k = env + (self.temperature_k - env) * decay
         if self.heater_on:
