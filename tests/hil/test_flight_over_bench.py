@@ -53,12 +53,14 @@ def _check_against_truth(truth: dict[str, Any], f: dict[str, Any]) -> None:
     assert summary["mode"] == "APPROACH"
     # wheel speeds: flight's last reading vs plant truth at the reading's time; allowance:
     # DBC LSB + what the wheel can change within one plant step and the reply latency
+    # (the wheel's own rate of change measured in the truth within ±0.1 s of the reading)
     t, w = _series(truth, "wheel_speed_radps")
-    dwdt = np.max(np.abs(np.diff(w, axis=0)) / np.diff(t)[:, None], axis=0)
+    rates = np.abs(np.diff(w, axis=0)) / np.diff(t)[:, None]
     for i in range(3):
         d = f["devices"][f"wheel{i}"]
         expected = np.interp(d["last_t_s"], t, w[:, i])
-        tol = 0.002 + dwdt[i] * 0.03
+        near = np.abs(t[1:] - d["last_t_s"]) <= 0.1
+        tol = 0.002 + float(np.max(rates[near, i], initial=0.0)) * 0.03
         assert abs(d["last_speed_radps"] - expected) <= tol, (i, d, expected, tol)
     assert np.max(np.abs(w[-1])) > 0.1  # the wheels did work (pointing)
     # pointing damps the separation tumble (closed loop through IMU, wheels and plant)

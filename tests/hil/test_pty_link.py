@@ -10,7 +10,9 @@ the radio emulator puts on the air exactly what the driver sent.
 
 from __future__ import annotations
 
+import os
 import time
+import tty
 from pathlib import Path
 
 import numpy as np
@@ -18,6 +20,7 @@ import pytest
 
 from drivers.devices import RadioDriver, VisionDriver
 from drivers.link import LinkPolicy
+from drivers.transports.fd_stream import FdByteStream
 from drivers.transports.serial_port import SerialByteStream
 from sim.devices.plant import StandalonePlant
 from sim.devices.rig import InMemoryRig
@@ -74,3 +77,29 @@ def test_depth_frame_over_a_paced_pty(tmp_path: Path) -> None:
         assert truth["endpoints"][name]["bad_requests"] == 0
         h = (vision if name == "vision" else radio).health
         assert h.corrupt_frames == 0 and h.garbage_bytes == 0 and h.timeouts == 0, h
+
+
+@pytest.mark.hil
+@pytest.mark.timeout(60)
+def test_given_serial_path(tmp_path: Path) -> None:
+    """``path = <device>`` (a USB-serial adapter on a real bench): the bench opens that
+    port with pyserial; here a pty made by the test stands in for the adapter, the driver
+    on its other side gets the same pose the in-process emulator gives."""
+    master, slave = os.openpty()
+    tty.setraw(slave)
+    path = os.ttyname(slave)
+    os.close(slave)  # the bench opens it by path
+    cfg = tmp_path / "bench.toml"
+    cfg.write_text(f'[serial.v]\ndevice = "vision"\npath = "{path}"\nbaudrate = 921600\n')
+    stream = FdByteStream(master)
+    try:
+        with bench_process(cfg, tmp_path, []) as b:
+            assert b["ports"]["serial"]["v"]["path"] == path
+            assert b["ports"]["serial"]["v"]["paced"] is False  # a real UART paces itself
+            pose = VisionDriver(stream, time.monotonic).read_pose()
+    finally:
+        stream.close()
+    ref = InMemoryRig(StandalonePlant()).drivers().vision.read_pose()
+    assert pose.valid and ref.valid
+    np.testing.assert_allclose(pose.r_C_m, ref.r_C_m, atol=1e-6)
+    assert b["truth"]["endpoints"]["vision"]["requests"] >= 1
