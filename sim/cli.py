@@ -80,7 +80,7 @@ def cmd_bench(args: argparse.Namespace) -> dict[str, Any]:
 def cmd_stress(args: argparse.Namespace) -> dict[str, Any]:
     from sim.physics.stress import stress
 
-    return stress(horizon_s=args.horizon)
+    return stress(horizon_s=args.horizon, capture_horizon_s=args.capture_horizon)
 
 
 def cmd_peers(args: argparse.Namespace) -> dict[str, Any]:
@@ -112,6 +112,12 @@ def register(top: Any, bench: Any) -> None:
 
     st = sub.add_parser("stress", help="stiffness, impact, node-count and penetration sweeps")
     st.add_argument("--horizon", type=float, default=60.0, help="seconds per run (default 60)")
+    st.add_argument(
+        "--capture-horizon",
+        type=float,
+        default=None,
+        help="seconds per capture run (default: --horizon)",
+    )
     st.set_defaults(handler=cmd_stress)
 
     peers = bench.add_parser("peers", help="the same tether in MuJoCo: µs per step, agreement")

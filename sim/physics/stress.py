@@ -42,8 +42,10 @@ def _case(name: str, scene: str, overrides: dict[str, Any], samples: int = 40) -
     return row
 
 
-def stress(horizon_s: float = 60.0) -> dict[str, Any]:
-    """Run every case for ``horizon_s`` seconds (60 by default); rows + an overall verdict."""
+def stress(horizon_s: float = 60.0, capture_horizon_s: float | None = None) -> dict[str, Any]:
+    """Run every case for ``horizon_s`` seconds (60 by default; capture cases for
+    ``capture_horizon_s``, default the same); rows + an overall verdict."""
+    cap_h = horizon_s if capture_horizon_s is None else capture_horizon_s
     be = {"method": "implicit_euler", "dt_s": 2e-5, "substep": True}
     rows = []
     for e_gpa in (1.0, 25.0, 200.0):
@@ -71,14 +73,14 @@ def stress(horizon_s: float = 60.0) -> dict[str, Any]:
             _case(
                 f"impact {speed:g} m/s",
                 "capture-spin",
-                {"horizon_s": horizon_s, "initial": {"velocity_I_m_s": [0.0, speed, 0.0]}},
+                {"horizon_s": cap_h, "initial": {"velocity_I_m_s": [0.0, speed, 0.0]}},
             )
         )
     rows.append(
         _case(
             "deep penetration: tether nodes with K = 500",
             "capture-spin",
-            {"horizon_s": horizon_s, "contact": {"node_stiffness": 500.0}},
+            {"horizon_s": cap_h, "contact": {"node_stiffness": 500.0}},
         )
     )
     rows.append(
@@ -86,7 +88,7 @@ def stress(horizon_s: float = 60.0) -> dict[str, Any]:
             "deep penetration: modules with K = 500 (SPEC: ~0.9 m at 15 m/s)",
             "capture-still",
             {
-                "horizon_s": horizon_s,
+                "horizon_s": cap_h,
                 "contact": {"module_stiffness": 500.0, "max_penetration_m": 0.3},
                 "initial": {"hub_position_I_m": [1.775, -3.0, 1.025]},  # module 2 aimed at the face
             },
@@ -95,6 +97,7 @@ def stress(horizon_s: float = 60.0) -> dict[str, Any]:
     ok = all(r["status"] == "ok" or r["status"].startswith("stopped:") for r in rows)
     return {
         "horizon_s": horizon_s,
+        "capture_horizon_s": cap_h,
         "rows": rows,
         "all_stable_or_named": ok,
         "ok": ok,
