@@ -71,7 +71,7 @@ class CanDriver:
         if isinstance(result, Fault):
             return Checked(self._now(), {}, (), result)
         link = self.link
-        t = link.health.last_reply_t_s
+        t = link.tracker.health.last_reply_t_s
         signals = result.signals
         flags = link.codec.out_of_range(result.name, signals)
         fault = Fault.NONE
@@ -81,9 +81,12 @@ class CanDriver:
             for f in flags:
                 signals[f] = NAN
             self.link.tracker.flag(fault)
-        elif any(signals.get(s, 0) for s in fault_signals):
-            fault = Fault.DEVICE_ERROR
-            self.link.tracker.flag(fault)
+        else:
+            for s in fault_signals:
+                if signals.get(s, 0):
+                    fault = Fault.DEVICE_ERROR
+                    self.link.tracker.flag(fault)
+                    break
         return Checked(t, signals, flags, fault)
 
     def _rejected(self, detail: str) -> CommandResult:

@@ -226,6 +226,10 @@ class CanEndpoint(_Endpoint):
 
     def _send(self, frame: CanFrame) -> None:
         data = frame.data
+        cfg = self.faults.config
+        if not (cfg.drop_probability or cfg.corrupt_probability or cfg.garbage_probability):
+            self.bus.send(frame)  # no reply fault configured: outgoing() would return data
+            return
         out = self.faults.outgoing(data)
         if out is data:  # untouched (the usual case): send the frame as it is
             self.bus.send(frame)
@@ -253,10 +257,12 @@ class CanEndpoint(_Endpoint):
             self.requests += 1
             device.advance()
             counter = int(decoded.signals["Counter"])
+            cfg = faults.config
             for name, signals in device.handle(decoded.name, decoded.signals):
-                signals = faults.telemetry(signals)
+                if cfg.stuck or cfg.noise:
+                    signals = faults.telemetry(signals)
                 reply = codec.encode(name, node, {**signals, "Counter": counter}, strict=False)
-                if faults.config.delay_s > 0.0:
+                if cfg.delay_s > 0.0:
                     self._emit(reply, self._send)
                 else:
                     self._send(reply)
