@@ -3,13 +3,19 @@
 The lead wires it from ``fsw/cli.py``'s ``register`` with ``register_run(sub)``, ``sub``
 being the ``bolas fsw`` subparsers. ``--check`` validates the configuration and exits
 without opening a port; ``--seconds`` stops after that long (default: run until
-SIGINT/SIGTERM); ``--realtime`` asks for SCHED_FIFO (``fsw.core.realtime``).
+SIGINT/SIGTERM); ``--realtime`` asks for SCHED_FIFO (``fsw.core.realtime``);
+``--param NAME=VALUE`` (repeatable; VALUE as JSON, else a string) sets a parameter
+before the first frame, checked against its declared type and range; ``--telemetry-out
+FILE`` writes, at exit, the summary, the telemetry snapshot, each driver's link health
+and the event log as JSON (``FlightModule.report``).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import signal
+from pathlib import Path
 from typing import Any
 
 
@@ -21,6 +27,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     config = FlightConfig.from_toml(args.config)
     if args.seconds is not None and not args.seconds > 0:
         raise ValueError(f"--seconds = {args.seconds!r}: expected > 0")
+    overrides = parse_params(getattr(args, "param", None) or [])
     summary: dict[str, Any] = {"config": str(args.config), "module": config.core.module_id}
     if args.check:
         return {**summary, "ok": True, "checked": True}
@@ -32,6 +39,12 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         summary["realtime"] = str(enter_realtime())
     clock = MonotonicClock()
     module = build_module(config, clock=clock)
+    for name, value in overrides:
+        try:
+            module.core.parameters.set(name, value)
+        except ValueError as error:
+            module.close()
+            raise ValueError(f"--param {name}={value!r}: {error}") from error
     stop = {"flag": False}
 
     def _stop(signum: int, frame: Any) -> None:
@@ -52,7 +65,7 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
             signal.signal(s, handler)
         module.close()
     sched = module.core.scheduler
-    return {
+    result = {
         **summary,
         "ok": True,
         "frames": frames,
@@ -62,6 +75,25 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
         "faults": sched.faults,
         "link": module.link.counters() if module.link else {},
     }
+    if getattr(args, "telemetry_out", None):
+        report = {"summary": result, **module.report()}
+        Path(args.telemetry_out).write_text(json.dumps(report, indent=1, default=str) + "\n")
+    return result
+
+
+def parse_params(items: list[str]) -> list[tuple[str, Any]]:
+    """``NAME=VALUE`` strings → (name, value); VALUE is JSON where it parses, else text."""
+    out: list[tuple[str, Any]] = []
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise ValueError(f"--param {item!r}: expected NAME=VALUE")
+        try:
+            value: Any = json.loads(text)
+        except json.JSONDecodeError:
+            value = text
+        out.append((name, value))
+    return out
 
 
 def register_run(fsw_subparsers: argparse._SubParsersAction) -> None:
@@ -71,4 +103,8 @@ def register_run(fsw_subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--seconds", type=float, default=None, help="stop after this long [s]")
     p.add_argument("--check", action="store_true", help="validate the configuration only")
     p.add_argument("--realtime", action="store_true", help="SCHED_FIFO (needs CAP_SYS_NICE)")
+    p.add_argument(
+        "--param", action="append", default=[], metavar="NAME=VALUE", help="set a parameter"
+    )
+    p.add_argument("--telemetry-out", default=None, help="write the run's report (JSON) here")
     p.set_defaults(handler=run)

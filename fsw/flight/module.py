@@ -10,6 +10,8 @@ passes the in-memory pipes of ``sim.devices.rig.InMemoryRig``. Device names:
 from __future__ import annotations
 
 import contextlib
+import dataclasses
+import enum
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -128,11 +130,45 @@ class FlightModule:
         """``{channel name: latest value}`` of every channel."""
         return self.core.telemetry.snapshot()
 
+    def report(self) -> dict[str, Any]:
+        """Plain-data state of the module for operators and bench checks: ``telemetry``
+        (latest value of every channel), ``devices`` (each driver's link health counters;
+        wheels also their last speed [rad/s] and its time [s, flight clock]) and
+        ``events`` (the event log: time [s], component, name, text)."""
+        devices: dict[str, Any] = {}
+        for name, driver in self.devices.items():
+            if driver is None:
+                continue
+            if isinstance(driver, tuple):  # the three wheels
+                for i, wheel in enumerate(driver):
+                    last = wheel.last_telemetry
+                    devices[f"wheel{i}"] = {
+                        "health": _health_dict(wheel.health),
+                        "last_speed_radps": None if last is None else last.speed_radps,
+                        "last_t_s": None if last is None else last.t_s,
+                    }
+            else:
+                devices[name] = {"health": _health_dict(driver.health)}
+        return {
+            "telemetry": self.telemetry(),
+            "devices": devices,
+            "events": [
+                {"t_s": e.t_ns * 1e-9, "component": e.component, "name": e.name, "text": e.text}
+                for e in self.core.events.records()
+            ],
+        }
+
     def close(self) -> None:
         """Close the transports this module opened itself."""
         for t in self.transports.values():
             with contextlib.suppress(OSError):
                 t.close()
+
+
+def _health_dict(health: Any) -> dict[str, Any]:
+    """A driver's ``hal.health.DeviceHealth`` as plain data (enums by value)."""
+    out = dataclasses.asdict(health)
+    return {k: v.value if isinstance(v, enum.Enum) else v for k, v in out.items()}
 
 
 def _open_transports(config: FlightConfig, given: Mapping[str, Any]) -> dict[str, Any]:

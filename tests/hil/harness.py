@@ -23,7 +23,6 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "sim" / "bench" / "configs"
 BOLAS = str(Path(sys.executable).parent / "bolas")
-FLIGHT_MAIN = str(Path(__file__).with_name("flight_main.py"))
 KEY_HEX = "5a" * 32
 _counter = itertools.count()
 
@@ -101,10 +100,10 @@ def bench_process(
 def flight_process(
     flight_toml: Path, tmp: Path, prefix: list[str], seconds: float, params: dict[str, Any]
 ) -> dict[str, Any]:
-    """Run the flight software (``tests/hil/flight_main.py``: ``bolas fsw run``) to the end;
-    its telemetry file, with ``wall_s`` and ``returncode`` added."""
+    """Run the flight software (``bolas fsw run``, its own process) to the end; its
+    telemetry report (``--telemetry-out``), with ``wall_s`` added."""
     out = tmp / "telemetry.json"
-    cmd = [*prefix, sys.executable, FLIGHT_MAIN, "--config", str(flight_toml),
+    cmd = [*prefix, sys.executable, "-m", "bolas", "fsw", "run", "--config", str(flight_toml),
            "--seconds", str(seconds), "--telemetry-out", str(out)]  # fmt: skip
     for k, v in params.items():
         cmd += ["--param", f"{k}={json.dumps(v)}"]

@@ -4,7 +4,7 @@ Bench: ``bolas hil serve`` (``sim/bench/configs/bench*.toml``): the emulators an
 ``BenchPlant`` in wall-clock real time; vision and radio on pty pairs paced at their baud
 rates, the eight CAN devices on python-can ``udp_multicast`` (paced at 1 Mbit/s, FD data
 phase 5 Mbit/s) inside a loopback-only network namespace. Flight: ``bolas fsw run``
-(through ``tests/hil/flight_main.py``) on the rendered flight TOML: it starts in
+(``bolas fsw run --telemetry-out``) on the rendered flight TOML: it starts in
 SEPARATION, points with its wheels (damping the separation tumble) and keeps the tether
 taut with open-loop pulses, and moves to APPROACH once ``capture.SEPARATION_MAX_S`` is
 over (no tension sensor) and the (one-module) swarm agrees.
