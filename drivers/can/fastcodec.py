@@ -1,12 +1,13 @@
 """Per-message signal codecs compiled, at load time, from cantools' signal definitions.
 
 Why: cantools stays the single source of truth for the layouts (the DBC file is parsed by
-cantools and nothing here restates a layout), but its per-frame ``encode``/``decode`` are
-general-purpose pure Python (bitstruct, signal-value validation, multiplexer handling) and
-cost 15–40 µs per frame; a driver exchange takes four codec calls (request encode and
-decode, reply encode and decode). Measured with ``benchmarks/drivers.py`` on the loaded
-2-core development machine, before/after in ``benchmarks/drivers.md``: one IMU read
-through the in-memory rig went from ~120 µs to ~20 µs, most of it this codec.
+cantools and nothing here restates a layout), but its per-frame ``encode`` is general-purpose
+pure Python (signal-value validation, bitstruct packing, multiplexer handling) and a driver
+exchange makes two encodes and two decodes. Measured (process CPU time, loaded 2-core
+development machine): strict encode of WHEEL_TLM 10.4 µs with cantools, 1.6 µs compiled;
+IMU_TLM 12.0 → 2.1 µs; decode 2.3 → 0.9 µs and 2.7 → 1.2 µs. With the other changes
+listed in ``benchmarks/drivers.md`` one IMU read through the in-memory rig went from
+~60 µs to ~23 µs.
 
 How: for each message whose signals are all little-endian (Intel), integer-valued (no
 ``SIG_VALTYPE_`` float), without multiplexing or value tables, a Python function is
