@@ -46,7 +46,9 @@ def _side_by_side(model: Any, state: Any, m: Any, d: Any, steps: int) -> tuple[f
     return min(ours), min(theirs)
 
 
-def compare(steps: int = 20000, dt: float = 5e-6) -> dict[str, Any]:
+def compare(
+    steps: int = 20000, dt: float = 5e-6, agreement_horizon_s: float = 0.2
+) -> dict[str, Any]:
     """µs per step of both engines on capture-spin (contact on) and tether-snap (no
     contact), same step; agreement of the module positions on an undamped tether-only
     snap (both semi-implicit Euler, same step)."""
@@ -73,7 +75,7 @@ def compare(steps: int = 20000, dt: float = 5e-6) -> dict[str, Any]:
             "mujoco_version": mujoco.__version__,
         }
     # agreement: undamped, unperturbed snap (modules do not rotate: same physics in both)
-    horizon = 0.2
+    horizon = agreement_horizon_s
     model, state = compile_scene(
         load_scene(
             "tether-snap",

@@ -3,10 +3,10 @@
 For ``tether-snap`` and ``capture-spin``, each integrator at several steps. Error = the
 largest module-position error at the horizon against a converged reference: the IMEX
 symplectic Euler at a much smaller step. The reference's own noise floor is estimated
-as the distance between it and the same method at twice its step (a first-order method's
-error at h is about its difference from h/2... i.e. the 2h run minus the h run). Energy
-error = |E(T) − E_ref(T)| / E(0). Wall time excludes compilation (kernels warmed first)
-and is measured on one core.
+as the module-position distance between it and the same method at twice its step (for a
+first-order method about the reference's own error; in a chaotic run it is the
+sensitivity itself). Energy error = |E(T) − E_ref(T)| / E(0). Wall time excludes
+compilation (kernels warmed first) and is measured on one core.
 """
 
 from __future__ import annotations
@@ -78,7 +78,7 @@ def work_precision(out: Path | None = None, quick: bool = False) -> dict[str, An
     refs: dict[str, Any] = {}
     for scene, plan in PLAN.items():
         horizon = plan["quick_horizon_s"] if quick else plan["horizon_s"]
-        ref_dt = plan["ref_dt"] * (4 if quick else 1)
+        ref_dt = plan["ref_dt"] * (2 if quick else 1)
         ref = _run(scene, "symplectic_euler", ref_dt, horizon)
         ref2 = _run(scene, "symplectic_euler", 2 * ref_dt, horizon)
         floor = float(np.abs(ref2["modules"] - ref["modules"]).max())

@@ -1,0 +1,39 @@
+"""Benchmarks run end to end (short): work–precision rows, the MuJoCo peer agrees."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+
+def test_work_precision_quick(tmp_path: Path) -> None:
+    """Reference: the benchmark's contract — every integrator at every step gets a row
+    with wall time and error, or a refusal naming the computed limit (RK4 on the contact
+    scene: explicit friction), and the work–precision PNG is written."""
+    from sim.physics.bench import PLAN, work_precision
+
+    res = work_precision(out=tmp_path, quick=True)
+    n_rows = sum(len(d) for plan in PLAN.values() for d in plan["steps"].values())
+    assert len(res["rows"]) == n_rows
+    for row in res["rows"]:
+        assert ("refused" in row and "stability limit" in row["refused"]) or row["wall_s"] > 0
+    snap = [r for r in res["rows"] if r["scene"] == "tether-snap" and "error_m" in r]
+    assert all(r["error_m"] < 1e-3 for r in snap if r["integrator"] != "implicit_euler")
+    assert Path(res["plot"]).stat().st_size > 0
+    assert res["reference"]["tether-snap"]["noise_floor_m"] < 1e-4
+
+
+def test_mujoco_peer_agrees_on_tether_only_scene() -> None:
+    """Reference: MuJoCo 3+/4 (independent engine) — spatial tendons with dead-band
+    spring length 0..l0 are the same pull-only springs; on an undamped tether-only snap
+    the module positions agree to 1e-3 of their travel, with no MuJoCo warnings."""
+    pytest.importorskip("mujoco")
+    from sim.peers.compare import compare
+
+    res = compare(steps=200, agreement_horizon_s=0.04)
+    agree = res["agreement"]
+    assert agree["relative"] < 1e-3
+    assert not agree["mujoco_warnings"]
+    for t in res["timing"].values():
+        assert t["ours_us_per_step"] > 0 and t["mujoco_us_per_step"] > 0
