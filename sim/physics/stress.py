@@ -90,6 +90,7 @@ def stress(horizon_s: float = 60.0, capture_horizon_s: float | None = None) -> d
             {
                 "horizon_s": cap_h,
                 "contact": {"module_stiffness": 500.0, "max_penetration_m": 0.3},
+                "forces": {"grippers": False},  # a latch would hold the corner at first touch
                 "initial": {"hub_position_I_m": [1.775, -3.0, 1.025]},  # module 2 aimed at the face
             },
         )
