@@ -7,8 +7,14 @@ Policy (``LinkPolicy``), the documented behaviour of every driver:
   ``timeout_s`` (an in-memory transport answers at once or not at all: no sleeping);
 - a reply to an earlier request is dropped (``stale_replies``); a frame that fails its
   CRC or does not decode is dropped (``corrupt_frames``, ``garbage_bytes``) and the wait
-  goes on; at most ``max_reads`` reads per attempt, so a babbling line cannot hang it;
-- no matching reply: retry, up to ``retries`` more attempts (``retries``, ``timeouts``);
+  goes on; at most ``max_reads`` reads in a row without a reply of ours, so a babbling line
+  cannot hang it while a slow line that keeps delivering (a long transfer at 115200 baud,
+  a few bytes per read) is not cut off;
+- no matching reply: retry, up to ``retries`` more attempts (``retries``, ``timeouts``).
+  A retry is a retransmission: the same bytes with the same sequence number / ``Counter``,
+  so a device that got the request but whose reply was lost answers again without acting
+  twice (at-most-once: the device side resends its last replies for a byte-identical
+  repeat of its last request, ``sim.devices.endpoints``) — a retried FIRE fires once;
   then the exchange fails with ``Fault.TIMEOUT`` (``Fault.CORRUPT`` when only corrupt
   frames came back) — a value, never an exception;
 - after ``not_responding_after`` consecutive failed exchanges the link is
@@ -148,12 +154,14 @@ class SerialLink:
         self._sync_counters()
         return True
 
-    def send(self, kind: int, body: bytes = b"") -> int:
-        """Send one request; returns its sequence number."""
-        self._seq = (self._seq + 1) & 0xFF
-        self.stream.write(encode_frame(bytes([kind, self._seq]) + body))
+    def send(self, kind: int, body: bytes = b"", seq: int | None = None) -> int:
+        """Send one request; returns its sequence number (``seq`` given: a retransmission
+        of that request, same number)."""
+        if seq is None:
+            seq = self._seq = (self._seq + 1) & 0xFF
+        self.stream.write(encode_frame(bytes([kind, seq]) + body))
         self.health.requests += 1
-        return self._seq
+        return seq
 
     def collect(
         self,
@@ -162,20 +170,23 @@ class SerialLink:
         max_reads: int | None = None,
     ) -> list[SerialReply]:
         """Replies with ``seq`` until ``done(replies)``, a read times out, or ``max_reads``
-        reads (default: the policy's)."""
+        reads in a row (default: the policy's) bring no reply with ``seq``."""
         got: list[SerialReply] = []
-        for _ in range(max_reads or self.tracker.policy.max_reads):
+        limit = max_reads or self.tracker.policy.max_reads
+        reads_left = limit
+        while True:
             while self._pending:
                 r = self._pending.popleft()
                 if r.seq == seq:
                     got.append(r)
+                    reads_left = limit  # progress: the budget guards idle reads only
                     if done(got):
                         return got
                 else:
                     self.health.stale_replies += 1
-            if not self._fill():
-                break
-        return got
+            if reads_left == 0 or not self._fill():
+                return got
+            reads_left -= 1
 
     def exchange(
         self,
@@ -189,11 +200,12 @@ class SerialLink:
         as a failure).
         """
         corrupt_before = self.health.corrupt_frames
+        seq: int | None = None
         for attempt in range(self.tracker.attempts):
             if attempt:
                 self.health.retries += 1
             try:
-                seq = self.send(kind, body)
+                seq = self.send(kind, body, seq)
                 replies = self.collect(seq, lambda rs: accept(rs[-1]))
             except TransportError:
                 self.tracker.failed(Fault.TRANSPORT)
@@ -254,11 +266,11 @@ class CanLink:
         corrupt_before = health.corrupt_frames
         policy = tracker.policy
         timeout_s, max_reads = policy.timeout_s, policy.max_reads
+        counter = self._counter = (self._counter + 1) & 0xF
+        frame = codec.encode(request, node, {**signals, "Counter": counter})
         for attempt in range(tracker.attempts):
             if attempt:
-                health.retries += 1
-            counter = self._counter = (self._counter + 1) & 0xF
-            frame = codec.encode(request, node, {**signals, "Counter": counter})
+                health.retries += 1  # a retransmission: same frame, same Counter
             try:
                 bus.send(frame)
                 health.requests += 1

@@ -67,6 +67,20 @@ class _Endpoint:
         self.requests = 0
         self.bad_requests = 0
         self.replies_sent = 0
+        #: byte-identical repeats of the last request (host retransmissions): answered
+        #: again with the cached replies, not acted on twice (at-most-once, drivers.link)
+        self.repeated_requests = 0
+        self._last_request: Any = None
+        self._last_replies: list[Any] = []
+
+    def _repeat(self, request: Any, send: Callable[[Any], None]) -> bool:
+        """True (and the last replies sent again) if ``request`` repeats the last one."""
+        if request != self._last_request:
+            return False
+        self.repeated_requests += 1
+        for reply in self._last_replies:
+            self._emit(reply, send)
+        return True
 
     def _emit(self, item: Any, send: Callable[[Any], None]) -> None:
         delay = self.faults.config.delay_s
@@ -131,10 +145,17 @@ class CobsEndpoint(_Endpoint):
                 self.bad_requests += 1
                 continue
             self.requests += 1
+            if self._repeat(payload, self._write):
+                continue
             kind, seq, body = payload[0], payload[1], payload[2:]
             self.device.advance()
-            for rkind, rbody in self.device.handle(kind, body):
-                self._emit(encode_frame(bytes([rkind, seq]) + rbody), self._write)
+            replies = [
+                encode_frame(bytes([rkind, seq]) + rbody)
+                for rkind, rbody in self.device.handle(kind, body)
+            ]
+            self._last_request, self._last_replies = payload, replies
+            for reply in replies:
+                self._emit(reply, self._write)
 
 
 class KissDevice(Protocol):
@@ -255,13 +276,21 @@ class CanEndpoint(_Endpoint):
             if decoded.node != node or decoded.name not in requests:
                 continue
             self.requests += 1
+            key = (frame.arbitration_id, bytes(frame.data))
+            if self._repeat(key, self._send):
+                continue
             device.advance()
             counter = int(decoded.signals["Counter"])
             cfg = faults.config
+            replies = []
             for name, signals in device.handle(decoded.name, decoded.signals):
                 if cfg.stuck or cfg.noise:
                     signals = faults.telemetry(signals)
-                reply = codec.encode(name, node, {**signals, "Counter": counter}, strict=False)
+                replies.append(
+                    codec.encode(name, node, {**signals, "Counter": counter}, strict=False)
+                )
+            self._last_request, self._last_replies = key, replies
+            for reply in replies:
                 if cfg.delay_s > 0.0:
                     self._emit(reply, self._send)
                 else:

@@ -71,7 +71,7 @@ def depth_frame_timing(baud: int, pace: bool) -> dict[str, Any]:
     from drivers.transports.serial_port import SerialByteStream
 
     cfg = f'[serial.vision]\ndevice = "vision"\nbaudrate = {baud}\npace = {str(pace).lower()}\n'
-    policy = LinkPolicy(timeout_s=0.5, retries=2, not_responding_after=3, max_reads=4096)
+    policy = LinkPolicy(timeout_s=0.5, retries=2, not_responding_after=3)
     with tempfile.TemporaryDirectory() as d:
         (Path(d) / "b.toml").write_text(cfg)
         with bench_process(Path(d) / "b.toml", Path(d), []) as b:

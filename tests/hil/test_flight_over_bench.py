@@ -72,11 +72,14 @@ def _check_against_truth(truth: dict[str, Any], f: dict[str, Any]) -> None:
     assert abs(tlm["power.SOC"] - np.interp(tb, t, soc)) <= 0.005 + 1e-9
     t, v = _series(truth, "battery_voltage_v")
     assert abs(tlm["power.VOLTAGE"] - np.interp(tb, t, v)) <= 0.001 + 1e-6
-    # thruster: every pulse the flight counts was fired by the chip (a lost reply can make
-    # the chip fire once more than the flight knows), at least the open-loop cadence
+    # thruster: every pulse the flight counts was fired by the chip, once (retries are
+    # retransmissions the chip answers from its cache); the chip may have fired a pulse the
+    # flight never heard back about — at most one per nozzle exchange that failed outright
     fired = truth["emulators"]["nozzle"]["pulses_fired"]
+    nz = f["devices"]["nozzle"]["health"]
+    failed_exchanges = nz["requests"] - nz["retries"] - nz["replies"]
     assert tlm["propulsion.FIRINGS"] >= FLIGHT_S / 2.0 - 1
-    assert fired >= tlm["propulsion.FIRINGS"]
+    assert tlm["propulsion.FIRINGS"] <= fired <= tlm["propulsion.FIRINGS"] + failed_exchanges
     # CAN: what the bench counted equals what its endpoints answered; paced below 1 Mbit/s
     can = truth["can"]["can0"]
     ep = truth["endpoints"]

@@ -44,10 +44,9 @@ def test_depth_frame_over_a_paced_pty(tmp_path: Path) -> None:
     its pixels equal the in-process emulator's; a radio packet reaches the air."""
     cfg = tmp_path / "bench.toml"
     cfg.write_text(BENCH)
-    # max_reads: at 115200 baud each read returns ~10-20 bytes (what the line carried since
-    # the last read), so the default budget of reads (64 + 4 per chunk) ends the transfer
-    # before a kilobyte frame is in (Fault.INCOMPLETE): the reads are bounded, not the time
-    policy = LinkPolicy(timeout_s=0.5, retries=2, not_responding_after=3, max_reads=4096)
+    # at 115200 baud each read returns ~10-20 bytes: the default max_reads bounds reads
+    # without progress, so the transfer is not cut off (drivers/link.py)
+    policy = LinkPolicy(timeout_s=0.5, retries=2, not_responding_after=3)
     with bench_process(cfg, tmp_path, []) as b:
         ports = b["ports"]["serial"]
         vs = SerialByteStream.open(ports["vision"]["path"], 115200)
