@@ -48,9 +48,11 @@ class GripperEmulator(Emulator):
         action = int(s["Action"])
         if action == 1:
             self.engaged = True
+            self.view.plant.engaged.add(self.view.k)
             self.view.plant.try_latch(self.view.k)
         elif action == 2:
             self.engaged = False
+            self.view.plant.engaged.discard(self.view.k)
         plant, k = self.view.plant, self.view.k
         latched = plant.latched_at[k] is not None
         return [("GRIPPER_TLM", {

@@ -21,7 +21,10 @@ reason):
   compiled model with the thruster force model switched on: the scene's own compile
   leaves thrusters out when the scene has no constant thrust).
 - a module **latches** when its gripper is engaged (``sim.sitl.payload``) while any of
-  its corners touches the target; the latch time is recorded;
+  its corners touches the target (checked ``contact_checks`` times per frame); the latch
+  time is recorded. ``sim.physics`` has no joint, so until every module has latched a
+  latched module still moves freely in the tether model (an approximation, for the
+  fraction of a second between the first and the last latch);
 - ``latched``: once every module still flying has latched (a lost module is carried
   along on its wrapped tether, logged), the tether carries no load (every node moves
   with the target) and leaves the model: target + modules + the tether's nodes (as point
@@ -118,6 +121,13 @@ class SitlPlant:
             }
         ]
         self.lost: set[int] = set()
+        #: modules whose gripper spines are engaged (set by the gripper emulator)
+        self.engaged: set[int] = set()
+        #: contact checks per frame in the tethered phase (a bounce lasts milliseconds)
+        self.contact_checks = 10
+        #: first check with a module corner touching the target, and how many checks
+        self.first_contact: list[float | None] = [None] * M
+        self.contact_frames = [0] * M
         self.t0_scene = float(coast_s)
         self.arm_length_m = float(model.l0[1] * (model.nodes_per_arm + 1))
         self.error: physics.PhysicsGuardError | None = None
@@ -357,16 +367,28 @@ class SitlPlant:
         m.torque_B[:] = tau
         m.wheel_torque_B[:] = tw
         n = max(1, round(dt_s / m.dt_s))
-        try:
-            physics.step(m, self.state, n, self._stats)
-        except physics.PhysicsGuardError as err:
-            self.error = err
+        chunks = min(self.contact_checks, n)
+        done = 0
+        for c in range(chunks):  # contact (and a latch) is checked after each chunk
+            steps = (n * (c + 1)) // chunks - done
+            try:
+                physics.step(m, self.state, steps, self._stats)
+            except physics.PhysicsGuardError as err:
+                self.error = err
+                self.t_s = self.t0_scene + float(self.state.t_s)
+                self.switches.append(
+                    {"t_s": self.t_s, "model": "stopped", "what": f"physics guard: {err}"}
+                )
+                return
+            done += steps
             self.t_s = self.t0_scene + float(self.state.t_s)
-            self.switches.append(
-                {"t_s": self.t_s, "model": "stopped", "what": f"physics guard: {err}"}
-            )
-            return
-        self.t_s = self.t0_scene + float(self.state.t_s)
+            for k in range(self.n_modules):
+                if self.state.in_cm[k].any():
+                    self.contact_frames[k] += 1
+                    if self.first_contact[k] is None:
+                        self.first_contact[k] = self.t_s
+                    if k in self.engaged:
+                        self.try_latch(k)
         flying = [k for k in range(self.n_modules) if k not in self.lost]
         if flying and all(self.latched_at[k] is not None for k in flying):
             self._switch_to_rigid()
@@ -393,15 +415,18 @@ class SitlPlant:
         H = np.cross(x_all - X, mass_all[:, None] * (v_all - V)).sum(axis=0)
         H += st.L.sum(axis=0) + st.tL
         self.rigid = RigidAssembly(target, mods, points, st.tq, st.tr, V, H, st.hw.copy())
+        lost = (
+            f" (lost, carried on their wrapped tether: {sorted(k + 1 for k in self.lost)})"
+            if self.lost
+            else ""
+        )
         self.rigid.X = X  # exact centre of mass of everything (points included)
         self.phase = LATCHED
         self.switches.append({
             "t_s": self.t_s,
             "model": LATCHED,
             "what": f"modules {[k + 1 for k in range(M) if self.latched_at[k] is not None]} "
-                    f"latched (lost, carried on their wrapped tether: "
-                    f"{sorted(k + 1 for k in self.lost)}): the tether carries no load and "
-                    f"leaves the model "
+            f"latched{lost}: the tether carries no load and leaves the model "
                     f"({N} nodes, {m.n_points - 1} segments, contact and friction off); target + "
                     f"modules + nodes as one rigid body ({self.rigid.mass:.2f} kg) with "
                     f"{3 * M} wheel momenta, RK4 at dt = {self.p.rigid_dt_s:g} s",

@@ -37,7 +37,7 @@ from sim.sitl.config import SitlConfig
 from sim.sitl.flight import FlightHandle, make_module
 from sim.sitl.groundlink import GroundSegment, sitl_key
 from sim.sitl.payload import attach_payload
-from sim.sitl.plant import LATCHED, PlantParams, SitlPlant
+from sim.sitl.plant import LATCHED, TETHERED, PlantParams, SitlPlant
 from sim.sitl.rigid import Body, RigidAssembly
 
 DISPOSAL, SAFE = "DISPOSAL", "SAFE"
@@ -181,6 +181,11 @@ class SitlRun:
             # SITL takes the scene's taut deployment as the separation's end
             params["capture.TAUT_TENSION_N"] = 0.0
             params["capture.TAUT_HOLD_S"] = 0.0
+            # once wrapped the module rests against the target and its last segment is
+            # slack: the load pin reads the contact spike (hundreds of N) and then ~0, so
+            # a tension held >= WRAP_TENSION_N never happens; the SITL takes WRAP_HOLD_S
+            # in CAPTURE (entered on that spike) as the wrap
+            params["capture.WRAP_TENSION_N"] = 0.0
         if self.cfg.start == "latched":
             # already latched on a spinning target: the body rate is the target's spin
             # (not a tumble to damp), and there is no tether to tension
@@ -345,6 +350,7 @@ class SitlRun:
         bar = _progress_bar(cfg.max_s, self.progress)
         last_phase = self.plant.phase
         n_switch = len(self.plant.switches)
+        closed = False
         self._record()
         while True:
             self._apply_faults()
@@ -353,8 +359,11 @@ class SitlRun:
                 for sw in self.plant.switches[n_switch:]:
                     self._say(f"t = {sw['t_s']:9.2f} s  plant → {sw['model']}: {sw['what']}")
                 n_switch = len(self.plant.switches)
-            if self.plant.phase != LATCHED and self.plant.error is None:
+            if self.plant.phase == TETHERED and self.plant.error is None:
                 self._capture_frame()
+            elif self.plant.phase == LATCHED and self.capture_frames and not closed:
+                self._capture_frame()  # the first latched frame closes the capture
+                closed = True
             if self.frame % record_every == 0 or self.plant.phase != last_phase:
                 self._record()
                 last_phase = self.plant.phase
@@ -420,6 +429,8 @@ class SitlRun:
             "captured": captured,
             "latched_modules": latched,
             "latched_at_s": {str(k + 1): t for k, t in enumerate(self.plant.latched_at)},
+            "first_contact_s": {str(k + 1): t for k, t in enumerate(self.plant.first_contact)},
+            "contact_frames": {str(k + 1): n for k, n in enumerate(self.plant.contact_frames)},
             "lost_modules": [k + 1 for k in range(3) if not self.alive[k]],
             "map_coverage": max(cov) if cov else None,
             "map_coverage_per_module": {str(k + 1): _coverage(self.modules[k]) for k in range(3)},

@@ -1,0 +1,117 @@
+"""End to end: the mission of SPEC.md §1 in the SITL — three flight instances on their
+drivers and emulators, the phase-switching plant, the ground over the radio link.
+
+Shortened for CPU (the default ``make sitl`` flies the full mission): 8 s of coast before
+the scene's initial state, 10 s of mapping, 2 s of watched disposal.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+
+from sim.sitl.config import SitlConfig, parse_fault
+from sim.sitl.runner import SitlRun
+
+pytestmark = pytest.mark.timeout(900)
+
+SHORT = {"coast_s": 8.0, "mapping_s": 10.0, "disposal_s": 2.0, "capture_timeout_s": 15.0,
+         "max_s": 200.0, "plots": False}  # fmt: skip
+
+
+def _fly(scene: str, **kw: Any) -> tuple[SitlRun, dict[str, Any]]:
+    run = SitlRun(SitlConfig(scene=scene, **{**SHORT, **kw}), None, progress=False)
+    return run, run.run()
+
+
+def _visible_faces(run: SitlRun) -> set[int]:
+    """Target faces (0..5: +x −x +y −y +z −z in T) that some latched module's camera
+    sees: ray-cast of the camera's depth image against the target, independent of the
+    flight map (``sim.devices.models.raycast``)."""
+    import numpy as np
+    from scipy.spatial.transform import Rotation
+
+    from sim.devices.models.raycast import depth_image, depth_to_points
+
+    cam = run.rigs[0].vision.p.camera
+    faces: set[int] = set()
+    tr, tq = run.plant.target_pose_I()
+    for k in range(3):
+        view = run.plant.view(k)
+        depth = depth_image(cam, view.target_vertices_C_m(), 0.0, np.random.default_rng(0))
+        pts_C = depth_to_points(cam, depth)
+        if len(pts_C) == 0:
+            continue
+        r_I, R_IB = run.plant.module_pose(k)
+        p_I = pts_C @ R_IB.T + r_I  # camera frame = body frame (boresight +z of B)
+        p_T = Rotation.from_quat(tq).inv().apply(p_I - tr)
+        for axis in range(3):
+            faces |= {2 * axis} if np.any(p_T[:, axis] > 0.57) else set()
+            faces |= {2 * axis + 1} if np.any(p_T[:, axis] < -0.57) else set()
+    return faces
+
+
+@pytest.fixture(scope="module", params=["capture-still", "capture-spin"])
+def flown(request: pytest.FixtureRequest) -> tuple[SitlRun, dict[str, Any]]:
+    """One shortened mission per reference scene (shared by the tests below)."""
+    return _fly(request.param)
+
+
+def test_reference_scenes_latch_and_inflate(flown: tuple[SitlRun, dict[str, Any]]) -> None:
+    """SPEC.md §3.6: the star captures the target in both reference scenes; then (§1)
+    every module latches (gripper engaged in contact), goes through MAPPING to DISPOSAL
+    and inflates its drag device (pressure at the verification threshold), and the
+    ballistic coefficient falls (three ≈ 1 m drag devices), so the predicted lifetime
+    (sim.deorbit) shortens."""
+    _, s = flown
+    assert s["captured"], s["end_reason"]
+    assert s["latched_modules"] == [1, 2, 3]
+    assert s["inflated_modules"] == [1, 2, 3]
+    for m in ("1", "2", "3"):
+        assert "MAPPING" in s["phases"][m] and "DISPOSAL" in s["phases"][m]
+    assert s["ballistic_coefficient_after"] < 0.5 * s["ballistic_coefficient_before"]
+    assert s["predicted_lifetime_years"] < s["predicted_lifetime_years_before"]
+    assert s["ok"], s["failures"]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="fsw.apps.mapping fuses a depth frame only with a fresh vision pose, and the "
+    "board has a pose only while the target's centre is in view: from where the modules "
+    "latch (camera along +z of B, attitude as they hit) it is not, so the flight map stays "
+    "empty although the cameras see target faces (reported to the apps engineer)",
+)
+def test_map_covers_the_faces_the_modules_see(flown: tuple[SitlRun, dict[str, Any]]) -> None:
+    """The flight map (``mapping.FACE_COVERAGE`` of the three modules together) covers
+    every target face that some latched module's camera sees (independent ray-cast)."""
+    run, _ = flown
+    faces = _visible_faces(run)
+    assert faces, "no camera sees the target"
+    mapped: set[int] = set()
+    for h in run.modules:
+        cov = h.core.telemetry.snapshot().get("mapping.FACE_COVERAGE") or []
+        mapped |= {i for i, c in enumerate(cov) if c and c > 0.0}
+    assert faces <= mapped, (faces, mapped)
+
+
+def test_losing_a_module_during_approach() -> None:
+    """SPEC.md §1: the loss of one module must not end the mission — module 2 lost in
+    APPROACH, modules 1 and 3 still capture (latch) and de-orbit (inflate)."""
+    _, s = _fly("capture-spin", faults=(parse_fault("lose-module=2@6"),))
+    assert s["lost_modules"] == [2]
+    assert set(s["latched_modules"]) >= {1, 3}
+    assert set(s["inflated_modules"]) >= {1, 3}
+    assert s["captured"]
+
+
+def test_determinism_through_the_capture() -> None:
+    """DESIGN.md Time: same scene + seed → identical summary and telemetry, through the
+    coast, the hand-over and the first 0.8 s of the tethered capture (contacts, wrap,
+    latches: the costly part)."""
+    a = _fly("capture-spin", max_s=8.8)[1]
+    b = _fly("capture-spin", max_s=8.8)[1]
+    drop = ("wall_s", "real_time_factor")
+    assert {k: v for k, v in a.items() if k not in drop} == {
+        k: v for k, v in b.items() if k not in drop
+    }
