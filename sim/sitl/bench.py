@@ -46,7 +46,7 @@ def basilisk(sim_s: float) -> dict[str, Any]:
     from Basilisk.architecture import messaging
     from Basilisk.fswAlgorithms import attTrackingError, inertial3D, mrpFeedback, rwMotorTorque
     from Basilisk.simulation import reactionWheelStateEffector, simpleNav, spacecraft
-    from Basilisk.utilities import SimulationBaseClass, macros, simIncludeRW, unitTestSupport
+    from Basilisk.utilities import SimulationBaseClass, macros, simHelpers, simIncludeRW
 
     sim = SimulationBaseClass.SimBaseClass()
     proc = sim.CreateNewProcess("proc")
@@ -58,7 +58,7 @@ def basilisk(sim_s: float) -> dict[str, Any]:
         sc = spacecraft.Spacecraft()
         sc.ModelTag = f"module{i + 1}"
         sc.hub.mHub = 1.3
-        sc.hub.IHubPntBc_B = unitTestSupport.np2EigenMatrix3d(inertia)
+        sc.hub.IHubPntBc_B = simHelpers.np2EigenMatrix3d(inertia)
         sc.hub.sigma_BNInit = [[0.1 * (i + 1)], [0.2], [-0.3]]
         sc.hub.omega_BN_BInit = [[0.01], [-0.02], [0.015]]
         factory = simIncludeRW.rwFactory()
