@@ -69,12 +69,22 @@ def _advance_positions(h, x, v, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_in
 
 @njit(cache=True)
 def _finite_check(x, v, stats):
+    """1 (and the first bad point in stats[4]) if any position or velocity is NaN/inf.
+
+    One sum first (NaN and inf propagate through it, inf − inf gives NaN), the scan for
+    the point only when the sum is not finite."""
+    acc = 0.0
+    for i in range(x.shape[0]):
+        acc += x[i, 0] + x[i, 1] + x[i, 2] + v[i, 0] + v[i, 1] + v[i, 2]
+    if math.isfinite(acc):
+        return 0
     for i in range(x.shape[0]):
         for a in range(3):
             if not (math.isfinite(x[i, a]) and math.isfinite(v[i, a])):
                 stats[4] = i
                 return 1
-    return 0
+    stats[4] = -1
+    return 1  # the sum overflowed although every entry is finite: still a blow-up
 
 
 @njit(cache=True)
