@@ -90,15 +90,18 @@ def parse_fault(text: str) -> Fault:
             f"--fault {text!r}: expected {forms[kind]} (module ID 1, 2 or 3; times in s)"
         )
     g = m.groups()
+    fields: dict[str, object]
     if kind == "radio-outage":
-        return Fault(kind=kind, t_s=float(g[0]), until_s=float(g[1]))
-    if kind == "lose-module":
-        return Fault(kind=kind, module=int(g[0]), t_s=float(g[1]))
-    if kind == "wheel-stuck":
-        return Fault(kind=kind, module=int(g[0]), axis=int(g[1] or 0), t_s=float(g[2] or 0.0))
-    if kind == "nozzle-dead":
-        return Fault(kind=kind, module=int(g[0]))
-    return Fault(kind=kind, module=int(g[0]), t_s=float(g[1] or 0.0))  # type: ignore[arg-type]
+        fields = {"t_s": float(g[0]), "until_s": float(g[1])}
+    elif kind == "lose-module":
+        fields = {"module": int(g[0]), "t_s": float(g[1])}
+    elif kind == "wheel-stuck":
+        fields = {"module": int(g[0]), "axis": int(g[1] or 0), "t_s": float(g[2] or 0.0)}
+    elif kind == "nozzle-dead":
+        fields = {"module": int(g[0])}
+    else:
+        fields = {"module": int(g[0]), "t_s": float(g[1] or 0.0)}
+    return Fault.model_validate({"kind": kind, **fields})
 
 
 class SitlConfig(BaseModel):

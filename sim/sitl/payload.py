@@ -33,7 +33,7 @@ class GripperEmulator(Emulator):
     REQUESTS = ("GRIPPER_CMD",)
 
     def __init__(self, view: ModuleView, node: int = 0) -> None:
-        super().__init__(view)  # type: ignore[arg-type]
+        super().__init__(view)
         self.view = view
         self.node = node
         self.engaged = False
@@ -68,7 +68,7 @@ class TetherEmulator(Emulator):
     REQUESTS = ("TETHER_REQ",)
 
     def __init__(self, view: ModuleView, node: int = 0) -> None:
-        super().__init__(view)  # type: ignore[arg-type]
+        super().__init__(view)
         self.view = view
         self.node = node
 

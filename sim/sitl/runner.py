@@ -123,7 +123,10 @@ class SitlRun:
         # others (battery, valve, sensors, radio: exact or lazy over any interval, and
         # brought up to date before every request by their endpoints) once a second
         self.slow_every = max(1, round(config.frame_hz))
-        self._fast = {id(r): [*r.wheels, r.nozzle, r.magnetorquer, r.gripper] for r in self.rigs}
+        self._fast = {
+            id(r): [*r.wheels, r.nozzle, r.magnetorquer, r.gripper]  # type: ignore[attr-defined]
+            for r in self.rigs
+        }
         # only emulators that override ``prepare`` (the nozzle chip) have work in it
         self._prepare = [e for r in self.rigs for e in r.emulators
                          if type(e).prepare is not Emulator.prepare]  # fmt: skip
