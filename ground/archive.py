@@ -31,6 +31,15 @@ no row is ever invented for a missing count. A jump forward of ``d`` counts
 (``1 <= d < 8192``, mod 16384) records a gap of ``d - 1``; ``d = 0`` or ``d >= 8192`` is
 a late/duplicate packet. With ``first_seq`` given (SITL: the flight side starts at 0),
 a first packet above it records the gap before it.
+
+Durability: writes are committed in batches, not per packet — after ``commit_every``
+frames, or once ``commit_interval_s`` of wall time has passed since the last commit
+(checked when a frame is recorded), and always on :meth:`Archive.flush` and
+:meth:`Archive.close` (which the SITL and the ``bolas ground`` CLI call). A process crash
+can therefore lose at most the uncommitted tail (fewer than ``commit_every`` frames, or the
+last ``commit_interval_s``); everything committed survives. A file archive runs in WAL mode
+with ``synchronous = NORMAL``: a committed batch survives a crash of the process; only a
+power loss can roll back the last committed batches, never corrupt the file.
 """
 
 from __future__ import annotations
@@ -39,6 +48,7 @@ import csv
 import json
 import math
 import sqlite3
+import time
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -80,7 +90,49 @@ CREATE INDEX IF NOT EXISTS frames_module_t ON frames (module, rx_t_s);
 """
 
 
+def _default(v: Any) -> Any:
+    if isinstance(v, bytes | bytearray):
+        return v.hex()
+    if hasattr(v, "tolist"):
+        return v.tolist()
+    return str(v)
+
+
+_dumps = json.JSONEncoder(allow_nan=False, default=_default).encode
+
+
 def _json(value: Any) -> str:
+    """``value`` as JSON: non-finite floats as strings ("nan", "inf"), bytes as hex, numpy
+    values as lists/numbers, other non-JSON objects by ``str``.
+
+    Scalars are written directly and containers through one C-encoder call; when that meets
+    a non-finite float or a key JSON cannot take, the reference :func:`_json_reference`
+    (which walks the value) does it. The text is the reference's for every value with
+    ``str``, ``int`` or ``float`` dict keys — all the station produces (channel and field
+    names; records come from ``json.loads``). Only ``bool``/``None`` keys differ: JSON's
+    ``true``/``null`` here, ``str()``'s ``True``/``None`` in the reference."""
+    t = type(value)
+    if t is str:
+        return _dumps(value)
+    if t is bool:
+        return "true" if value else "false"
+    if t is int:
+        return int.__repr__(value)
+    if t is float:
+        return float.__repr__(value) if math.isfinite(value) else _dumps(str(value))
+    if value is None:
+        return "null"
+    if t is dict or t is list or t is tuple:
+        try:
+            return _dumps(value)
+        except (ValueError, TypeError):
+            pass
+    return _json_reference(value)
+
+
+def _json_reference(value: Any) -> str:
+    """The original (slow) encoding that :func:`_json` reproduces."""
+
     def default(v: Any) -> Any:
         if isinstance(v, bytes | bytearray):
             return v.hex()
@@ -107,20 +159,47 @@ def _number(value: Any) -> float | None:
 
 
 class Archive:
-    """SQLite archive (``":memory:"`` for tests). Use as a context manager or ``close()``."""
+    """SQLite archive (``":memory:"`` for tests). Use as a context manager or ``close()``.
 
-    def __init__(self, path: str | Path = ":memory:", *, first_seq: int | None = None) -> None:
+    ``commit_every`` (frames, >= 1) and ``commit_interval_s`` (wall seconds, >= 0) set the
+    commit batching (module docstring); ``commit_every=1`` commits every frame.
+    """
+
+    def __init__(
+        self,
+        path: str | Path = ":memory:",
+        *,
+        first_seq: int | None = None,
+        commit_every: int = 256,
+        commit_interval_s: float = 1.0,
+    ) -> None:
         if first_seq is not None and not 0 <= first_seq < SEQ_COUNT_MODULO:
             raise ValueError(f"first_seq={first_seq} is not a 14-bit sequence count")
+        if isinstance(commit_every, bool) or not isinstance(commit_every, int) or commit_every < 1:
+            raise ValueError(f"commit_every={commit_every!r}: expected an integer >= 1 (frames)")
+        if not commit_interval_s >= 0:
+            raise ValueError(f"commit_interval_s={commit_interval_s!r}: expected >= 0 (s)")
         self.path = str(path)
         self.first_seq = first_seq
+        self.commit_every = commit_every
+        self.commit_interval_s = float(commit_interval_s)
         self.db = sqlite3.connect(self.path)
         version = self.db.execute("PRAGMA user_version").fetchone()[0]
         if version not in (0, SCHEMA_VERSION):
+            self.db.close()
             raise ValueError(f"archive {self.path!r} has schema {version}, expected 1")
+        if self.path != ":memory:" and not self.path.startswith("file::memory:"):
+            self.db.execute("PRAGMA journal_mode = WAL")
+            self.db.execute("PRAGMA synchronous = NORMAL")
         self.db.executescript(_SCHEMA)
         self.db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")
         self.db.commit()
+        #: (module, apid) -> highest count seen (mirror of ``seq_state``; this is its writer)
+        self._last_seq: dict[tuple[int, int], int] = {
+            (m, a): s for m, a, s in self.db.execute("SELECT module, apid, last_seq FROM seq_state")
+        }
+        self._pending = 0
+        self._last_commit = time.monotonic()
 
     def __enter__(self) -> Archive:
         return self
@@ -129,11 +208,31 @@ class Archive:
         self.close()
 
     def close(self) -> None:
-        self.db.commit()
+        """Commit everything recorded and close the database."""
+        self.flush()
         self.db.close()
 
-    def commit(self) -> None:
+    def flush(self) -> None:
+        """Commit everything recorded so far (durable from here on)."""
         self.db.commit()
+        self._pending = 0
+        self._last_commit = time.monotonic()
+
+    commit = flush
+
+    @property
+    def uncommitted_frames(self) -> int:
+        """Frames recorded since the last commit (what a crash now would lose)."""
+        return self._pending
+
+    def maybe_commit(self) -> None:
+        """Commit if the batch is full or old enough (called after each packet and by
+        ``GroundStation.receive``; never splits a frame from its packet row)."""
+        if self._pending and (
+            self._pending >= self.commit_every
+            or time.monotonic() - self._last_commit >= self.commit_interval_s
+        ):
+            self.flush()
 
     # ------------------------------------------------------------ writing
     def record_frame(
@@ -144,14 +243,14 @@ class Archive:
             "INSERT INTO frames (rx_t_s, module, raw, status, detail) VALUES (?, ?, ?, ?, ?)",
             (rx_t_s, module, bytes(raw), status, detail),
         )
+        self._pending += 1
         return int(cur.lastrowid)  # type: ignore[arg-type]
 
     def _sequence(self, module: int, apid: int, seq: int, rx_t_s: float) -> bool:
         """Update the count state; record a gap if counts were skipped. Returns ``late``."""
-        row = self.db.execute(
-            "SELECT last_seq FROM seq_state WHERE module = ? AND apid = ?", (module, apid)
-        ).fetchone()
-        if row is None:
+        last = self._last_seq.get((module, apid))
+        if last is None:
+            self._last_seq[(module, apid)] = seq
             self.db.execute("INSERT INTO seq_state VALUES (?, ?, ?)", (module, apid, seq))
             if self.first_seq is not None:
                 missing = (seq - self.first_seq) % SEQ_COUNT_MODULO
@@ -162,7 +261,6 @@ class Archive:
                         (module, apid, seq, missing, rx_t_s),
                     )
             return False
-        last = row[0]
         d = (seq - last) % SEQ_COUNT_MODULO
         if d == 0 or d >= HALF:
             return True
@@ -172,6 +270,7 @@ class Archive:
                 "VALUES (?, ?, ?, ?, ?, ?)",
                 (module, apid, last, seq, d - 1, rx_t_s),
             )
+        self._last_seq[(module, apid)] = seq
         self.db.execute(
             "UPDATE seq_state SET last_seq = ? WHERE module = ? AND apid = ?", (seq, module, apid)
         )
@@ -221,6 +320,7 @@ class Archive:
                 for eid, name, sev, text, args in events
             ],
         )
+        self.maybe_commit()
         return packet_id
 
     # ------------------------------------------------------------ reading

@@ -6,7 +6,9 @@ as PUS TC[8,1] (or the TC[8,200] arm of a critical command, TC[17,1] ping, TC[11
 schedule), authenticated with the module's key and the next sequence number from a
 :class:`SequenceStore`, and KISS-framed. Downlink: byte chunks from a module's link are
 deframed, every frame is archived raw, and good packets are decoded (names and units
-from the dictionary) and archived with their samples and events.
+from the dictionary) and archived with their samples and events. The archive commits in
+batches (:mod:`ground.archive`, "Durability"); :meth:`GroundStation.flush` /
+:meth:`GroundStation.close` commit the rest — call one before reading the file elsewhere.
 """
 
 from __future__ import annotations
@@ -201,8 +203,16 @@ class GroundStation:
                 out.append(item)
                 continue
             out.append(self._packet(module, rx_t_s, item, counters))
-        self.archive.commit()
+        self.archive.maybe_commit()
         return out
+
+    def flush(self) -> None:
+        """Commit everything archived so far (the archive batches its commits)."""
+        self.archive.flush()
+
+    def close(self) -> None:
+        """Commit and close the archive."""
+        self.archive.close()
 
     def _packet(
         self, module: int, rx_t_s: float, packet: bytes, counters: DecodeCounters
