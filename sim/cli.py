@@ -13,17 +13,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-
-def _overrides(text: str | None) -> dict[str, Any]:
-    if not text:
-        return {}
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise ValueError(f"--set: expected a JSON object, got {text!r} ({error})") from error
-    if not isinstance(value, dict):
-        raise ValueError(f"--set: expected a JSON object, got {text!r}")
-    return value
+from sim.scenes.overrides import parse_overrides
 
 
 def cmd_run(args: argparse.Namespace) -> dict[str, Any]:
@@ -32,7 +22,7 @@ def cmd_run(args: argparse.Namespace) -> dict[str, Any]:
     from sim.physics.run import simulate
     from sim.scenes import load_scene
 
-    overrides = _overrides(args.set)
+    overrides = parse_overrides(args.set)
     if args.horizon is not None:
         overrides["horizon_s"] = args.horizon
     scene = load_scene(args.scene, overrides)

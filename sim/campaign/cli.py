@@ -15,27 +15,16 @@ case that does not reproduce its record exits 1.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 from typing import Any
 
-
-def _overrides(text: str | None) -> dict[str, Any]:
-    if not text:
-        return {}
-    try:
-        value = json.loads(text)
-    except json.JSONDecodeError as error:
-        raise ValueError(f"--set: expected a JSON object, got {text!r} ({error})") from error
-    if not isinstance(value, dict):
-        raise ValueError(f"--set: expected a JSON object, got {text!r}")
-    return value
+from sim.scenes.overrides import parse_overrides
 
 
 def _spec(args: argparse.Namespace, folder: Path) -> Any:
     from sim.campaign.engine import build_spec
 
-    base = _overrides(args.set)
+    base = parse_overrides(args.set)
     if args.horizon is not None:
         base["horizon_s"] = args.horizon
     return build_spec(
@@ -98,7 +87,10 @@ def cmd_bench(args: argparse.Namespace) -> dict[str, Any]:
     from sim.campaign.bench import cases_per_minute
 
     return cases_per_minute(
-        runs=args.runs, horizon_s=args.horizon, scene=args.scene, overrides=_overrides(args.set)
+        runs=args.runs,
+        horizon_s=args.horizon,
+        scene=args.scene,
+        overrides=parse_overrides(args.set),
     )
 
 
