@@ -14,6 +14,15 @@ Receive path (``poll``): every packet the radio got over the air is either
   archives it as housekeeping too, so the swarm's heartbeats are visible on the ground);
 * anything else (our own echo, other telemetry, garbage): counted and dropped.
 
+Every module hears every other module's downlink, so most packets heard are dropped: the
+APID, service, subtype and structure id are first read straight from the header bytes
+(:func:`~drivers.ccsds.packets.peek_tm`), and only a packet that could be a peer's
+crosslink report is fully parsed (CRC, time code) and decoded; what is kept is exactly
+what a full parse of every packet would keep. A packet dropped on its header is counted
+by that reason (``rx_own_or_idle``, ``rx_other_telemetry``) without its CRC checked, as
+nothing of it is used; ``rx_undecodable`` counts the packets that needed a full parse and
+failed it (and packets too short or not claiming a PUS TM header at all).
+
 Crosslink packets are not authenticated (each module holds only its own key,
 ground/README.md); the swarm logic treats them as advisory and validates their content.
 Send path: TM packets of this module's APID, one per radio packet (the radio driver
@@ -29,7 +38,14 @@ from typing import Any
 from drivers.ccsds import pus
 from drivers.ccsds.auth import Accepted, TelecommandAcceptor
 from drivers.ccsds.errors import DecodeError
-from drivers.ccsds.packets import MAX_APID, TcPacket, module_apid, parse_tm
+from drivers.ccsds.packets import (
+    MAX_APID,
+    TM_SOURCE_DATA_OFFSET,
+    TcPacket,
+    module_apid,
+    parse_tm,
+    peek_tm,
+)
 from drivers.ccsds.schedule import TimeBasedSchedule
 from drivers.ccsds.source import TelemetrySource
 from hal.devices.radio import UhfRadio
@@ -120,6 +136,22 @@ class RadioPacketLink:
         # ArmRequest: the acceptor holds the arm; TM[1,1] was the answer
 
     def _telemetry(self, data: bytes, now_s: float, inbox: LinkInbox) -> None:
+        head = peek_tm(data)
+        if head is not None:
+            apid, service, subtype = head
+            if apid == self._apid:
+                self._counts["rx_own_or_idle"] += 1
+                return
+            if apid <= MAX_APID and (
+                self._source_module(apid) is None
+                or service != 3
+                or subtype != pus.HK_REPORT
+                or len(data) < TM_SOURCE_DATA_OFFSET + 2
+                or ((data[TM_SOURCE_DATA_OFFSET] << 8) | data[TM_SOURCE_DATA_OFFSET + 1])
+                != CROSSLINK_SID
+            ):
+                self._counts["rx_other_telemetry"] += 1
+                return
         try:
             tm = parse_tm(data)
         except DecodeError:

@@ -193,8 +193,12 @@ class GroundStation:
     # ------------------------------------------------------------------ downlink
     def receive(self, module: int, rx_t_s: float, data: bytes) -> list[Received | DecodeError]:
         """Feed bytes from ``module``'s link; archive every frame; return what decoded."""
-        deframer = self._deframers.setdefault(module, KissDeframer())
-        counters = self.counters.setdefault(module, DecodeCounters())
+        deframer = self._deframers.get(module)
+        if deframer is None:
+            deframer = self._deframers[module] = KissDeframer()
+        counters = self.counters.get(module)
+        if counters is None:
+            counters = self.counters[module] = DecodeCounters()
         out: list[Received | DecodeError] = []
         for item in deframer.feed(data):
             if isinstance(item, DecodeError):

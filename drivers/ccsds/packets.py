@@ -312,6 +312,23 @@ def parse_tm(raw: bytes) -> TmPacket:
     )
 
 
+#: offset of the source data (after the primary and the PUS-C TM secondary header)
+TM_SOURCE_DATA_OFFSET = PRIMARY_HEADER_LEN + TM_SEC_HEADER_LEN
+
+
+def peek_tm(raw: bytes) -> tuple[int, int, int] | None:
+    """``(apid, service, subtype)`` read straight from the header bytes of what claims to
+    be a PUS-C telemetry packet (type bit 0, secondary header flag 1), or ``None`` when it
+    is too short or does not claim that. Nothing is validated (no CRC, no length): use it
+    only to *drop* packets early; a packet that is kept must still go through
+    :func:`parse_tm`, which reads the same fields from the same bytes (CCSDS 133.0-B-2
+    §4.1.3: APID = the low 11 bits of bytes 0-1; ECSS-E-ST-70-41C §7.4.3.1: service and
+    subtype = bytes 1 and 2 of the TM secondary header)."""
+    if len(raw) < TM_SOURCE_DATA_OFFSET or raw[0] & 0x18 != 0x08:
+        return None
+    return ((raw[0] & 0x07) << 8) | raw[1], raw[7], raw[8]
+
+
 def request_id(tc_raw_or_packet: TcPacket | bytes) -> bytes:
     """The PUS request id of a TC: its first 4 primary-header bytes (packet id + seq ctrl)."""
     raw = tc_raw_or_packet.raw if isinstance(tc_raw_or_packet, TcPacket) else tc_raw_or_packet
