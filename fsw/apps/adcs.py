@@ -31,6 +31,12 @@ inertial frame ``I``; wheels 0, 1, 2 spin about body x, y, z; a wheel motor torq
 Modes by mission phase: STOWED off; DEPLOYED and SAFE detumble; SEPARATION, APPROACH,
 CAPTURE point; LATCHED, MAPPING, DISPOSAL hold (estimation only, every
 ``HOLD_PERIOD_S``, wheels idle: the module moves with the target).
+
+``DETUMBLED`` (the capture sequencer's DEPLOYED exit): body rate below
+``DETUMBLED_RADPS`` = 0.035 rad/s (2 °/s, a usual B-dot exit rate). It must lie above
+the rate of a module that turns with a spinning target (SPEC.md §3.5: |[1, 0.5, 0.2]
+°/s| = 0.0199 rad/s), which no detumble can or should remove; tip-off rates from a
+deployer are several °/s, so the test still separates a tumble from a spin.
 """
 
 from __future__ import annotations
@@ -112,7 +118,11 @@ class Adcs(Component):
     VISION_GAIN = ParameterSpec(13, 0.1, ge=0.0, le=1.0, description="vision blend per sample")
     HOLD_PERIOD_S = ParameterSpec(14, 1.0, ge=0.0, le=60.0, units="s")
     WHEEL_TLM_PERIOD_S = ParameterSpec(15, 1.0, ge=0.0, le=60.0, units="s")
-    DETUMBLED_RADPS = ParameterSpec(16, 0.01, ge=0.0, le=1.0, units="rad/s")
+    DETUMBLED_RADPS = ParameterSpec(
+        16, 0.035, ge=0.0, le=1.0, units="rad/s",
+        description="2 deg/s: above a target's spin (SPEC §3.5, 0.0199 rad/s) a latched "
+        "module turns with",
+    )  # fmt: skip
     IMU_SAFE_COUNT = ParameterSpec(
         17, 50, ge=1, le=100000, description="consecutive invalid IMU readings before SAFE"
     )

@@ -9,23 +9,40 @@ STOWED→DEPLOYED ``STOWED_DWELL_S`` after boot (the deployer's release; there  
                 is no release switch among the devices) or ``DEPLOY``
 DEPLOYED→SEP.   body rate below ``adcs.DETUMBLED_RADPS`` (ADCS ``DETUMBLED``)  agreed
                 for ``DETUMBLE_HOLD_S``
-SEP.→APPROACH   tether taut: tension ≥ ``TAUT_TENSION_N`` for ``TAUT_HOLD_S``   agreed
-                (without a tension sensor: ``SEPARATION_MAX_S`` elapsed)
+SEP.→APPROACH   tether taut: the tensioning pulses reach the load pin —         agreed
+                ``TAUT_RESPONSES`` samples ≥ ``TAUT_TENSION_N`` within the last
+                ``TAUT_WINDOW_S`` (without a tension sensor: ``SEPARATION_MAX_S``)
 APPROACH→CAPT.  target range (vision) ≤ ``CAPTURE_RANGE_M``, or contact: a     no
-                tension jump ≥ ``CONTACT_TENSION_N``
-CAPTURE→LATCHED wrap (tension ≥ ``WRAP_TENSION_N`` for ``WRAP_HOLD_S``, or       no
-                range ≤ ``WRAP_RANGE_M``) → gripper ENGAGE; latched when the
-                gripper reports it. No latch in ``CAPTURE_TIMEOUT_S``: back to
-                APPROACH (retry; the mode table allows it)
+                tension jump ≥ ``CONTACT_TENSION_N`` or the gripper's contact
+                switch
+CAPTURE→LATCHED wrap: the gripper's contact switch closed, or a contact spike    no
+                (≥ ``CONTACT_TENSION_N``, in CAPTURE or the one that began it)
+                with the target within ``WRAP_RANGE_M`` (vision) → gripper
+                ENGAGE; latched when the gripper reports it. No latch in
+                ``CAPTURE_TIMEOUT_S``: back to APPROACH (retry; the mode table
+                allows it)
 LATCHED→MAPPING ``LATCHED_DWELL_S`` in LATCHED                                   agreed
 MAPPING→DISP.   map coverage ≥ ``MAP_DONE_COVERAGE`` or ``MAPPING_MAX_S``         agreed
 ==============  ===========================================================  =========
 
+Why these criteria, with the numbers of SPEC.md §2 (0.5 N from all four nozzles, Isp
+0.6 s so ``g0 Isp`` = 5.88 m/s, 60 g of propellant: 0.5 N for 0.71 s in all). An unspun
+star carries tension only while a module thrusts, so a tension *held* for 1 s would
+cost 0.5 N · 1 s / 5.88 m/s = 85 g of propellant (more than there is); even a duty cycle
+whose mean is 0.05 N for 1 s costs 8.5 g (14 %), and the pin still sees pulses. What
+shows a taut tether is that each tensioning pulse of the propulsion app is transmitted
+to the load pin (a slack tether transmits nothing): three 2 ms pulses (0.5 s apart)
+cost 3 × 0.17 g = 0.51 g (0.85 %). At contact the module hits the target and rests
+against it, so its last segment goes slack: the load pin shows a spike (hundreds of N
+for milliseconds) and then ~0 — there is no held wrap tension to wait for; contact is
+the spike, the gripper's contact switch and the vision range.
+
 "agreed": the swarm app's leaderless agreement (``fsw.apps.swarm``). Tension comes from
 the tether load pin (``hal.tether``), published on ``tether.tension`` for propulsion;
 range from the vision app's ``vision.pose``. The tether is read every step in
-SEPARATION, APPROACH and CAPTURE, the gripper in CAPTURE only (and each
-``LATCH_CHECK_S`` in LATCHED and after, to notice a lost latch: SAFE).
+SEPARATION, APPROACH and CAPTURE (the load pin reports the peak since its last sample),
+the gripper in APPROACH and CAPTURE (and each ``LATCH_CHECK_S`` in LATCHED and after, to
+notice a lost latch: SAFE).
 """
 
 from __future__ import annotations
@@ -63,12 +80,9 @@ class CaptureSequencer(Component):
     STOWED_DWELL_S = ParameterSpec(2, 1.0, ge=0.0, le=1e6, units="s")
     DETUMBLE_HOLD_S = ParameterSpec(3, 2.0, ge=0.0, le=3600.0, units="s")
     TAUT_TENSION_N = ParameterSpec(4, 0.05, ge=0.0, le=100.0, units="N")
-    TAUT_HOLD_S = ParameterSpec(5, 1.0, ge=0.0, le=600.0, units="s")
     SEPARATION_MAX_S = ParameterSpec(6, 30.0, ge=0.0, le=1e5, units="s")
     CAPTURE_RANGE_M = ParameterSpec(7, 2.5, ge=0.0, le=1000.0, units="m")
     CONTACT_TENSION_N = ParameterSpec(8, 2.0, ge=0.0, le=1000.0, units="N")
-    WRAP_TENSION_N = ParameterSpec(9, 1.0, ge=0.0, le=1000.0, units="N")
-    WRAP_HOLD_S = ParameterSpec(10, 0.5, ge=0.0, le=600.0, units="s")
     WRAP_RANGE_M = ParameterSpec(11, 1.0, ge=0.0, le=100.0, units="m")
     CAPTURE_TIMEOUT_S = ParameterSpec(12, 60.0, ge=0.0, le=1e5, units="s")
     LATCHED_DWELL_S = ParameterSpec(13, 5.0, ge=0.0, le=1e5, units="s")
@@ -77,6 +91,12 @@ class CaptureSequencer(Component):
     LATCH_CHECK_S = ParameterSpec(16, 5.0, ge=0.0, le=3600.0, units="s")
     LATCH_WITHOUT_GRIPPER = ParameterSpec(
         17, False, description="no gripper device: take wrap as latch (SITL before its emulator)"
+    )
+    TAUT_RESPONSES = ParameterSpec(
+        18, 3, ge=1, le=1000, description="load-pin samples >= TAUT_TENSION_N that show taut"
+    )
+    TAUT_WINDOW_S = ParameterSpec(
+        19, 2.0, ge=0.0, le=600.0, units="s", description="window of the TAUT_RESPONSES"
     )
 
     PHASE_TIME = TelemetrySpec(1, TlmType.F64, "s", "time in the current phase")
@@ -114,6 +134,9 @@ class CaptureSequencer(Component):
         self._mode: Mode | None = None
         self._since: dict[str, float] = {}
         self._prev_tension = math.nan
+        self._responses: list[float] = []  # times of load-pin samples >= TAUT_TENSION_N
+        self._spike_s = -math.inf  # last contact spike (>= CONTACT_TENSION_N)
+        self.gripper_contact = False
         self.contact = self.wrapped = self.latched = False
         self._engaged = False
         self._last_latch_check = -math.inf
@@ -150,6 +173,12 @@ class CaptureSequencer(Component):
                 self._prev_tension, self.tension_n = self.tension_n, r.tension_n
                 self.set_tlm(self.TENSION, r.tension_n)
                 self.core.bus.publish(self._tension_topic, float(r.tension_n))
+                if r.tension_n >= self.param(self.CONTACT_TENSION_N):
+                    self._spike_s = now
+        if self.gripper is not None and mode in (Mode.APPROACH, Mode.CAPTURE):
+            g = self.gripper.read_telemetry()
+            if g.valid:
+                self.gripper_contact = bool(g.contact)
 
     def step(self) -> None:
         """Sense, then check the exit condition of the current phase."""
@@ -158,6 +187,7 @@ class CaptureSequencer(Component):
         if mode is not self._mode:
             self._mode, self.entered_s = mode, now
             self._since.clear()
+            self._responses.clear()
             self.swarm.propose(None)
         self._sense(mode, now)
         self.set_tlm(self.PHASE_TIME, now - self.entered_s)
@@ -203,17 +233,26 @@ class CaptureSequencer(Component):
             if dwell >= self.param(self.SEPARATION_MAX_S):
                 self._swarm_go(Mode.APPROACH, "separation time over (no tension sensor)")
             return
-        taut = math.isfinite(self.tension_n) and self.tension_n >= self.param(self.TAUT_TENSION_N)
+        p = self.param
+        taut = math.isfinite(self.tension_n) and self.tension_n >= p(self.TAUT_TENSION_N)
+        if taut:
+            self._responses.append(now)
+        self._responses = [t for t in self._responses if now - t <= p(self.TAUT_WINDOW_S)]
         self.set_tlm(self.TAUT, taut)
-        if self._held("taut", taut, now, self.param(self.TAUT_HOLD_S)) or (
-            self.param(self.TAUT_HOLD_S) <= 0.0 and taut
-        ):
-            self._swarm_go(Mode.APPROACH, f"tether taut at {self.tension_n:.3f} N")
+        n = len(self._responses)
+        if n >= p(self.TAUT_RESPONSES):
+            self._swarm_go(
+                Mode.APPROACH,
+                f"tether taut: {n} load-pin samples >= {p(self.TAUT_TENSION_N):.3f} N "
+                f"in {p(self.TAUT_WINDOW_S):.1f} s",
+            )
 
     def _approach(self) -> None:
         jump = self.tension_n - self._prev_tension
         if math.isfinite(jump) and jump >= self.param(self.CONTACT_TENSION_N):
             why = f"tension jump {jump:.2f} N"
+        elif self.gripper_contact:
+            why = "gripper contact switch"
         elif math.isfinite(self.range_m) and self.range_m <= self.param(self.CAPTURE_RANGE_M):
             why = f"target at {self.range_m:.2f} m"
         else:
@@ -226,12 +265,16 @@ class CaptureSequencer(Component):
     def _capture(self, now: float, dwell: float) -> None:
         p = self.param
         if not self.wrapped:
-            taut = math.isfinite(self.tension_n) and self.tension_n >= p(self.WRAP_TENSION_N)
             close = math.isfinite(self.range_m) and self.range_m <= p(self.WRAP_RANGE_M)
-            if self._held("wrap", taut, now, p(self.WRAP_HOLD_S)) or close:
+            spike = self._spike_s >= self.entered_s - 0.5  # in CAPTURE or the one entering
+            why = ""
+            if self.gripper_contact:
+                why = "gripper contact switch"
+            elif spike and close:
+                why = f"contact spike and target at {self.range_m:.2f} m"
+            if why:
                 self.wrapped = True
                 self.set_tlm(self.WRAPPED, True)
-                why = f"tension {self.tension_n:.2f} N" if taut else f"range {self.range_m:.2f} m"
                 self.emit(self.WRAP_EVT, why=why)
         if self.wrapped and self.gripper is not None:
             if not self._engaged:

@@ -5,7 +5,11 @@ during APPROACH and CAPTURE, every ``POSE_PERIOD_SLOW_S`` in SEPARATION and ever
 ``POSE_PERIOD_LATCHED_S`` in LATCHED and MAPPING (the module moves with the target then;
 a depth frame takes a fresh pose when the last is older than ``POSE_MAX_AGE_S``),
 published on the bus topic ``vision.pose`` (``hal.devices.PoseReading``) and as range
-telemetry.
+telemetry. Once latched the module moves with the target, so its relative pose is fixed:
+with ``LATCHED_POSE_FIXED`` the last valid pose read in LATCHED or MAPPING stands for
+every later depth frame when a fresh pose cannot be had (the board loses its lock on a
+close view now and then, or never has one from where the module latched yet saw it
+once).
 
 Map: in MAPPING a depth frame is taken every ``DEPTH_PERIOD_S``. Each finite pixel
 ``(row, col)`` at depth ``z`` is the camera-frame point
@@ -111,6 +115,9 @@ class Mapping(Component):
     DOWNLINK_PERIOD_S = ParameterSpec(7, 10.0, ge=0.0, le=3600.0, units="s")
     POSE_MAX_AGE_S = ParameterSpec(8, 1.0, ge=0.0, le=60.0, units="s")
     POSE_PERIOD_LATCHED_S = ParameterSpec(9, 5.0, ge=0.0, le=3600.0, units="s")
+    LATCHED_POSE_FIXED = ParameterSpec(
+        10, True, description="latched: the last pose read in LATCHED/MAPPING stays valid"
+    )
 
     RANGE_M = TelemetrySpec(1, TlmType.F64, "m", "distance to the target centre")
     TARGET_SEEN = TelemetrySpec(2, TlmType.BOOL, "", "the board has a lock")
@@ -135,6 +142,8 @@ class Mapping(Component):
         g = self.param(self.GRID)
         self.cells = np.zeros((FACES, g, g), dtype=bool)
         self.pose: PoseReading | None = None
+        #: last valid pose read while latched (LATCHED, MAPPING): the fixed relative pose
+        self.latched_pose: PoseReading | None = None
         self.frames = 0
         self.failures = 0
         self.parts_sent = 0
@@ -178,6 +187,8 @@ class Mapping(Component):
                 self._fail(pose.fault.value)
             return None
         self.pose = pose
+        if self.core.modes.mode in _LATCHED:
+            self.latched_pose = pose
         self.set_tlm(self.RANGE_M, float(np.linalg.norm(pose.r_C_m)))
         self.core.bus.publish(self._topic, pose)
         return pose
@@ -243,6 +254,8 @@ class Mapping(Component):
                 pose = self.pose
                 if pose is None or now - pose.t_s > self.param(self.POSE_MAX_AGE_S):
                     pose = self.read_pose()
+                if pose is None and self.param(self.LATCHED_POSE_FIXED):
+                    pose = self.latched_pose
                 if pose is not None:
                     self.fuse(frame, pose)
         if now - self._last_part >= self.param(self.DOWNLINK_PERIOD_S):

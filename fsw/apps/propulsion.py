@@ -7,6 +7,15 @@ bus, from the capture sequencer's load-pin readings) drops below ``TAUT_TENSION_
 most one every ``TENSION_MIN_INTERVAL_S``);
 without a tension sensor it pulses open-loop every ``TENSION_PERIOD_S``.
 
+Why pulses and not a held tension: all four nozzles give 0.5 N and ``g0 Isp`` = 5.88 m/s,
+so the 60 g of propellant pay 0.5 N for 0.71 s in all. An unspun star is tensioned only
+while a module thrusts; holding 0.5 N for 1 s would take 85 g, a mean of 0.05 N for 1 s
+(10 % duty) 8.5 g. A 2 ms pulse (0.17 g of propellant, 0.77 mm/s of Δv) is transmitted
+to the load pin by a taut tether, which is the capture sequencer's separation test
+(``capture.TAUT_RESPONSES`` such samples): three pulses, 0.51 g. Keeping the tether taut
+through a 15 s approach at one pulse per ``TENSION_MIN_INTERVAL_S`` costs about 30 × 0.17
+g = 5 g, inside what is above ``RESERVE_KG``.
+
 Budget (Tsiolkovsky, SPEC.md §2): a firing of thrust ``F`` for ``t`` seconds uses
 ``dm = F t / (g0 Isp)`` of propellant and gives ``Δv = g0 Isp ln(m / (m − dm))`` with
 ``m`` the current mass. What is left can give at most

@@ -180,6 +180,7 @@ class FakeGripper:
     latched: bool = False
     engaged: int = 0
     latch_on_engage: bool = True
+    contact: bool = False  # the contact switch (also closed while latched)
     health: DeviceHealth = field(default_factory=DeviceHealth)
 
     def engage(self) -> CommandResult:
@@ -193,7 +194,10 @@ class FakeGripper:
 
     def read_telemetry(self) -> GripperTelemetry:
         return GripperTelemetry(
-            t_s=0.0, contact=self.latched, latched=self.latched, engaged_fraction=0.9
+            t_s=0.0,
+            contact=self.contact or self.latched,
+            latched=self.latched,
+            engaged_fraction=0.9,
         )
 
 

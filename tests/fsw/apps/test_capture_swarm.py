@@ -53,9 +53,11 @@ class Rig:
 
 
 def test_phases_follow_the_sensor_history() -> None:
-    """Synthetic history: release dwell, detumbled rate, a short taut blip (< TAUT_HOLD_S,
-    no transition), sustained tension, target range closing, wrap tension, gripper latch,
-    dwell, coverage. Each phase is left exactly when its condition holds, never before."""
+    """Synthetic history: release dwell, detumbled rate, tensioning-pulse responses on the
+    load pin (too few, then too sparse for the window, then TAUT_RESPONSES = 3 within
+    TAUT_WINDOW_S = 2 s), target range closing, a held tension without contact (no wrap:
+    the criterion is contact, not tension), the gripper's contact switch (wrap → engage →
+    latch), dwell, coverage. Each phase is left exactly when its condition holds."""
     r = Rig()
     r.tick(5)
     assert r.mode is Mode.STOWED  # STOWED_DWELL_S = 1 s not yet over
@@ -66,22 +68,35 @@ def test_phases_follow_the_sensor_history() -> None:
     r.adcs.set_tlm(Adcs.DETUMBLED, True)
     r.tick(25)
     assert r.mode is Mode.SEPARATION  # after DETUMBLE_HOLD_S = 2 s
-    r.tether.tension_n = 0.2
-    r.tick(5)
-    r.tether.tension_n = 0.0
-    r.tick(5)
-    assert r.mode is Mode.SEPARATION  # 0.5 s blip < TAUT_HOLD_S = 1 s
-    r.tether.tension_n = 0.2
-    r.tick(12)
-    assert r.mode is Mode.APPROACH
+
+    def response(gap: int) -> None:  # one load-pin sample seeing a pulse, then `gap` quiet
+        r.tether.tension_n = 0.2
+        r.tick(1)
+        r.tether.tension_n = 0.0
+        r.tick(gap)
+
+    response(4)
+    response(4)
+    assert r.mode is Mode.SEPARATION  # 2 responses < TAUT_RESPONSES = 3
+    r.tick(30)
+    for _ in range(4):  # one response every 1.5 s: at most 2 in any 2 s window
+        response(14)
+    assert r.mode is Mode.SEPARATION
+    response(4)
+    response(4)
+    response(1)
+    assert r.mode is Mode.APPROACH  # 3 responses within 2 s
     r.pose(10.0)
     r.tick(3)
     assert r.mode is Mode.APPROACH
     r.pose(2.4)  # ≤ CAPTURE_RANGE_M = 2.5 m: contact phase
     r.tick(2)
     assert r.mode is Mode.CAPTURE
-    r.tether.tension_n = 1.5  # wrap: ≥ WRAP_TENSION_N for WRAP_HOLD_S
-    r.tick(8)
+    r.tether.tension_n = 1.5  # a held tension is no wrap (no contact, target 2.4 m off)
+    r.tick(10)
+    assert r.mode is Mode.CAPTURE and r.gripper.engaged == 0
+    r.gripper.contact = True  # the spine pad touches the target
+    r.tick(3)
     assert r.mode is Mode.LATCHED and r.gripper.engaged == 1
     r.tick(52)
     assert r.mode is Mode.MAPPING  # LATCHED_DWELL_S = 5 s
@@ -93,14 +108,56 @@ def test_phases_follow_the_sensor_history() -> None:
                     "MAPPING"]  # fmt: skip
 
 
+def _to_capture(r: Rig) -> None:
+    for m in (Mode.DEPLOYED, Mode.SEPARATION, Mode.APPROACH, Mode.CAPTURE):
+        r.core.modes.request(m, "test")
+
+
+def test_contact_spike_and_close_range_is_a_wrap() -> None:
+    """Without the contact switch: a contact spike (≥ CONTACT_TENSION_N, here 350 N for one
+    sample, then slack — what the SITL's load pin shows at contact) with the target within
+    WRAP_RANGE_M = 1 m is a wrap; the spike alone (target 2 m off) or the range alone is
+    not."""
+    r = Rig()
+    _to_capture(r)
+    r.tick(1)
+    r.pose(2.0)
+    r.tether.tension_n = 350.0
+    r.tick(1)
+    r.tether.tension_n = 0.0
+    r.tick(3)
+    assert r.gripper.engaged == 0  # spike, but far
+    r.pose(0.8)
+    r.tick(3)
+    assert r.mode is Mode.LATCHED and r.gripper.engaged == 1  # the spike was in CAPTURE
+    s = Rig()
+    _to_capture(s)
+    s.pose(0.8)
+    s.tick(10)
+    assert s.mode is Mode.CAPTURE and s.gripper.engaged == 0  # close but no contact
+
+
+def test_gripper_contact_in_approach_is_contact() -> None:
+    """APPROACH → CAPTURE on the gripper's contact switch (no range, no tension jump)."""
+    r = Rig()
+    for m in (Mode.DEPLOYED, Mode.SEPARATION, Mode.APPROACH):
+        r.core.modes.request(m, "test")
+    r.tick(5)
+    assert r.mode is Mode.APPROACH
+    r.gripper.contact = True
+    r.tick(1)
+    assert r.mode is Mode.CAPTURE
+
+
 def test_capture_without_latch_backs_off_to_approach() -> None:
     """No latch within CAPTURE_TIMEOUT_S: CAPTURE_ABORT and back to APPROACH (retry)."""
     r = Rig()
     r.core.parameters.set("capture.CAPTURE_TIMEOUT_S", 3.0)
     r.gripper.latch_on_engage = False
-    for m in (Mode.DEPLOYED, Mode.SEPARATION, Mode.APPROACH, Mode.CAPTURE):
-        r.core.modes.request(m, "test")
-    r.tether.tension_n = 1.5
+    _to_capture(r)
+    r.gripper.contact = True  # a touch: wrap, ENGAGE, but the spines do not hold
+    r.tick(2)
+    r.gripper.contact = False  # bounced off
     r.tick(40)
     assert "capture.CAPTURE_ABORT" in r.core.events.names()
     assert r.mode is Mode.APPROACH
@@ -109,12 +166,12 @@ def test_capture_without_latch_backs_off_to_approach() -> None:
 def test_lost_latch_goes_safe() -> None:
     """Latched, then the gripper reports no latch: LATCH_LOST and SAFE."""
     r = Rig()
-    for m in (Mode.DEPLOYED, Mode.SEPARATION, Mode.APPROACH, Mode.CAPTURE):
-        r.core.modes.request(m, "test")
-    r.tether.tension_n = 1.5
+    _to_capture(r)
+    r.gripper.contact = True
     r.tick(8)
     assert r.mode is Mode.LATCHED
     r.gripper.latched = False
+    r.gripper.contact = False
     r.tick(60)
     assert r.mode is Mode.SAFE and "capture.LATCH_LOST" in r.core.events.names()
 
@@ -162,11 +219,12 @@ def run_swarm(lose_at: float | None, seconds: float) -> list[list[tuple[float, M
 
 
 def test_swarm_waits_for_every_live_module() -> None:
-    """All three alive: nobody enters APPROACH before module 3 is taut (≥ 21 s)."""
+    """All three alive: nobody enters APPROACH before module 3 is taut (its third load-pin
+    response at 20.2 s: TAUT_RESPONSES = 3 samples at 10 Hz from 20 s)."""
     h = run_swarm(None, 30.0)
     for module in h:
         t_approach = next(t for t, m in module if m is Mode.APPROACH)
-        assert 21.0 <= t_approach <= 22.5
+        assert 20.2 <= t_approach <= 22.5
 
 
 def test_swarm_drops_a_silent_module_and_carries_on() -> None:

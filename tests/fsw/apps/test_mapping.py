@@ -8,6 +8,7 @@ import pytest
 from fsw.apps import quat
 from fsw.apps.mapping import MAP_SID, Mapping, mark_cube_faces
 from fsw.core.executive import FlightCore
+from fsw.core.modes import Mode
 from hal.devices.vision import DepthFrame, PoseReading
 from sim.devices.models.raycast import CameraParams, depth_image
 from sim.devices.plant import cube_vertices
@@ -81,3 +82,54 @@ def test_points_off_the_surface_mark_nothing() -> None:
     cells = np.zeros((6, 4, 4), dtype=bool)
     pts = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.7], [0.2, 0.1, EDGE / 2 + 0.1]])
     assert mark_cube_faces(cells, pts, EDGE, 0.03) == 0 and not cells.any()
+
+
+class _LatchedBoard:
+    """A vision board with one lock, then none (``locks`` poses), always a depth frame of the
+    cube seen head on from 3 m on its −z side (``view``)."""
+
+    def __init__(self, core: FlightCore, locks: int) -> None:
+        self.core, self.locks = core, locks
+        self.frame, self.truth = view(quat.IDENTITY, np.array([0.0, 0.0, 3.0]))
+        self.poses = 0
+
+    def read_pose(self) -> PoseReading:
+        t = self.core.clock.now_ns() * 1e-9
+        self.poses += 1
+        if self.poses > self.locks:
+            return PoseReading(t_s=t, valid=False, target_seen=False)
+        return PoseReading(t_s=t, r_C_m=self.truth.r_C_m, q_CT=self.truth.q_CT, quality=0.9,
+                           target_seen=True)  # fmt: skip
+
+    def read_depth_frame(self) -> DepthFrame:
+        f = self.frame
+        return DepthFrame(t_s=self.core.clock.now_ns() * 1e-9, depth_m=f.depth_m, frame_id=1,
+                          fx_px=f.fx_px, fy_px=f.fy_px, cx_px=f.cx_px, cy_px=f.cy_px)  # fmt: skip
+
+
+@pytest.mark.parametrize("fixed", [True, False])
+def test_latched_pose_stands_for_later_frames(fixed: bool) -> None:
+    """Latched, the module moves with the target, so the relative pose read once in
+    LATCHED is the pose of every later frame (LATCHED_POSE_FIXED): the board locks once
+    and never again, and the depth frames of MAPPING are still fused (face 5 mapped, as
+    the head-on view of ``test_head_on_view_covers_exactly_the_facing_face``); without it,
+    no frame has a fresh pose and the map stays empty."""
+    from tests.fsw.apps.fakes import force_mode, step_core
+
+    core = FlightCore({"module_id": 1})
+    board = _LatchedBoard(core, locks=1)
+    m = core.add_component(Mapping(core, board, FakeLink()))  # type: ignore[arg-type]
+    core.scheduler.add_task("mapping", m.step, "medium")
+    core.parameters.set("mapping.LATCHED_POSE_FIXED", fixed)
+    core.start()
+    force_mode(core, Mode.LATCHED)
+    step_core(core, 100)  # 2 s: the one lock, read on entering LATCHED, is then stale
+    assert m.latched_pose is not None
+    force_mode(core, Mode.MAPPING)
+    step_core(core, 50 * 25)  # 25 s: depth frames at 0, 10, 20 s, the pose then 5+ s old
+    assert board.poses > 1  # it tried for a fresh pose
+    if fixed:
+        assert m.frames >= 2
+        assert m.cells.mean(axis=(1, 2))[5] == 1.0 and m.coverage() == pytest.approx(1 / 6)
+    else:
+        assert m.frames == 0 and m.coverage() == 0.0
