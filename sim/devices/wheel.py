@@ -24,6 +24,17 @@ class WheelEmulator(Emulator):
         net = self.ctrl.update(self.plant.wheel_speed_radps(self.node))
         self.plant.apply_wheel_torque_nm(self.node, net)
 
+    def advance(self) -> None:
+        """``Emulator.advance`` without the generic step call: the controller only needs
+        re-evaluating at the plant's newest speed (runs for every wheel every frame)."""
+        t = self.plant.t_s()
+        if t - self._t > 0.0:
+            self._t = t
+            ctrl = self.ctrl
+            node = self.node
+            plant = self.plant
+            plant.apply_wheel_torque_nm(node, ctrl.update(plant.wheel_speed_radps(node)))
+
     def step(self, t_s: float, dt_s: float) -> None:
         """Re-evaluate the controller at the new speed (zero-order hold to the plant)."""
         self._push()

@@ -16,6 +16,7 @@ import math
 from pydantic import BaseModel, ConfigDict, Field
 
 IDLE, SPEED, TORQUE = 0, 1, 2
+_tanh = math.tanh
 
 
 class WheelParams(BaseModel):
@@ -46,6 +47,11 @@ class WheelController:
         self.motor_torque_nm = 0.0
         self.speed_limited = False
         self.torque_limited = False
+        # the frozen parameters, read once (update runs for every wheel every frame)
+        self._kp = self.p.speed_gain_nms
+        self._c = self.p.coulomb_nm
+        self._wc = self.p.coulomb_smoothing_radps
+        self._b = self.p.viscous_nms
 
     def friction_nm(self, speed_radps: float) -> float:
         """Bearing friction torque on the wheel, N·m."""
@@ -55,20 +61,25 @@ class WheelController:
 
     def update(self, speed_radps: float) -> float:
         """Motor torque for the current speed; returns the net torque on the wheel."""
-        if self.mode == SPEED:
-            set_w = max(min(self.speed_set, self.max_speed_radps), -self.max_speed_radps)
-            raw = self.p.speed_gain_nms * (set_w - speed_radps)
-        elif self.mode == TORQUE:
+        mode = self.mode
+        max_w = self.max_speed_radps
+        if mode == SPEED:
+            set_w = max(min(self.speed_set, max_w), -max_w)
+            raw = self._kp * (set_w - speed_radps)
+        elif mode == TORQUE:
             raw = self.torque_set
         else:
             raw = 0.0
-        tau = max(min(raw, self.max_torque_nm), -self.max_torque_nm)
+        max_t = self.max_torque_nm
+        tau = max(min(raw, max_t), -max_t)
         self.torque_limited = tau != raw
-        self.speed_limited = abs(speed_radps) >= self.max_speed_radps and tau * speed_radps > 0
-        if self.speed_limited:
+        limited = (speed_radps >= max_w or speed_radps <= -max_w) and tau * speed_radps > 0
+        self.speed_limited = limited
+        if limited:
             tau = 0.0
         self.motor_torque_nm = tau
-        return tau + self.friction_nm(speed_radps)
+        # friction_nm inlined (the same operations, so the same floats)
+        return tau + -(self._c * _tanh(speed_radps / self._wc) + self._b * speed_radps)
 
     def current_a(self) -> float:
         """Motor current, A (sign of the torque)."""
