@@ -117,7 +117,7 @@ class VisionEmulator(Emulator):
         if p.attitude_noise_rad > 0.0:
             q_out = _quat_mul_f(_small_rotation_f(noise[3], noise[4], noise[5]), q_out)
         quality = 0.95 / scale if seen else 0.0
-        return vp.PoseMsg(bool(seen), r_out, q_out, quality)  # type: ignore[arg-type]
+        return vp.PoseMsg(bool(seen), r_out, q_out, quality)
 
     def _frame(self, kind: int) -> list[tuple[int, bytes]]:
         cam = self.p.camera

@@ -10,8 +10,12 @@ target (the plant's contact state) or once latched; ENGAGE arms the spines, and 
 latches at the first instant it is engaged and in contact (then ``Latched``,
 ``EngagedFraction`` 1); RELEASE retracts (a latched module stays latched in the plant:
 the rigid assembly cannot let go — logged by the plant if it ever happens).
-Load pin: the tension of the arm's last segment at the module's attachment, N
-(0 once latched: no load), clipped to the DBC range; deployed length = the arm length.
+Load pin *(assumed conditioner)*: peak-hold — each sample reports the largest tension of
+the arm's last segment at the module's attachment since the previous sample, N (0 once
+latched: no load), clipped to the DBC range, and restarts the peak; deployed length = the
+arm length. A plain sample-and-hold read at the sequencer's 10 Hz would miss both loads
+the mission needs to see: a 2 ms tensioning pulse (the tether carries the thrust only
+while the nozzles fire) and the contact spike (hundreds of N for a few milliseconds).
 """
 
 from __future__ import annotations
@@ -75,7 +79,7 @@ class TetherEmulator(Emulator):
     def handle(self, name: str, s: dict[str, float]) -> list[tuple[str, dict[str, Any]]]:
         """One tension sample."""
         plant, k = self.view.plant, self.view.k
-        tension = min(float(plant.attachment_tension_n(k)), TENSION_MAX_N)
+        tension = min(plant.take_peak_tension_n(k), TENSION_MAX_N)
         return [("TETHER_TLM", {
             "Tension": tension, "DeployedLength": plant.arm_length_m, "Fault": 0,
         })]  # fmt: skip

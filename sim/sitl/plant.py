@@ -142,6 +142,8 @@ class SitlPlant:
         self._cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._tension_t = -1.0
         self._tension = np.zeros(model.n_points)
+        #: peak attachment tension of each module since its load pin was last read, N
+        self._peak_load = np.zeros(M)
         physics.warm_up(self.model, self.state)
         self.coast: list[RigidAssembly] | None = None
         if coast_s > 0.0:
@@ -221,7 +223,7 @@ class SitlPlant:
         return self._tension
 
     def attachment_tension_n(self, k: int) -> float:
-        """Tension of module ``k``'s last segment (its load pin), N.
+        """Tension of module ``k``'s last segment (its load pin) now, N.
 
         Coast: quasi-static load of a taut, massless tether on an unspun formation — the
         module's thrust component along its arm (outward), while the nozzles fire; 0
@@ -229,13 +231,41 @@ class SitlPlant:
         if self.rigid is not None:
             return 0.0
         if self.coast is not None:
-            m, N = self.model, self.model.n_nodes
-            arm = m.arm_points(k)
-            e = self.state.x[N + k] - self.state.x[arm[-2]]
-            e /= np.linalg.norm(e)
-            f_I = self.coast[k].R_IT() @ np.array([self.inputs[k].nozzle_thrust.sum(), 0, 0])
-            return max(0.0, float(e @ f_I))
+            return self._coast_load(k, self.inputs[k].nozzle_thrust)
         return float(self._tensions()[self.model.n_nodes + k])
+
+    def _coast_load(self, k: int, nozzle_thrust: np.ndarray) -> float:
+        """Coast load pin of module ``k`` under nozzle thrusts (4,), N (see above)."""
+        m, N = self.model, self.model.n_nodes
+        assert self.coast is not None
+        arm = m.arm_points(k)
+        e = self.state.x[N + k] - self.state.x[arm[-2]]
+        e /= np.linalg.norm(e)
+        f_I = self.coast[k].R_IT() @ np.array([float(np.sum(nozzle_thrust)), 0.0, 0.0])
+        return max(0.0, float(e @ f_I))
+
+    def note_thrust(self, k: int, nozzle_thrust: np.ndarray) -> None:
+        """A nozzle command of module ``k`` took effect now (the emulator's instantaneous
+        thrust, before the frame's mean is held): in coast its load enters the peak."""
+        if self.coast is not None and self.rigid is None:
+            load = self._coast_load(k, nozzle_thrust)
+            self._peak_load[k] = max(self._peak_load[k], load)
+
+    def _note_attachment_tensions(self) -> None:
+        """Tethered: the attachment tensions now enter each module's peak."""
+        t = self._tensions()[self.model.n_nodes :]
+        np.maximum(self._peak_load, t, out=self._peak_load)
+
+    def take_peak_tension_n(self, k: int) -> float:
+        """Largest attachment tension of module ``k`` since the last call (or now), N; the
+        peak then restarts (a peak-hold load pin read out and reset by each sample).
+
+        Coast: the instantaneous thrust of each pulse (a 2 ms pulse shorter than the frame
+        is held as its frame mean by the plant, but the pin sees the full thrust).
+        Tethered: the tension at each of the ``contact_checks`` points of every frame."""
+        peak = max(float(self._peak_load[k]), self.attachment_tension_n(k))
+        self._peak_load[k] = 0.0
+        return peak
 
     def in_contact(self, k: int) -> bool:
         """Whether a corner of module ``k`` touches the target now."""
@@ -382,6 +412,7 @@ class SitlPlant:
                 return
             done += steps
             self.t_s = self.t0_scene + float(self.state.t_s)
+            self._note_attachment_tensions()
             for k in range(self.n_modules):
                 if self.state.in_cm[k].any():
                     self.contact_frames[k] += 1
@@ -511,6 +542,8 @@ class ModuleView:
         """Thrust of each nozzle (4,), N (along +x of B), and mass flow, kg/s."""
         self.u.nozzle_thrust[:] = nozzle_thrust_n
         self.u.mass_flow_kg_s = float(mass_flow_kg_s)
+        if nozzle_thrust_n.any():
+            self.plant.note_thrust(self.k, self.u.nozzle_thrust)
 
     def apply_dipole_am2(self, m_B_am2: np.ndarray) -> None:
         """Magnetic dipole in ``B``, A·m²."""

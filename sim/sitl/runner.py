@@ -168,7 +168,9 @@ class SitlRun:
     def _flight_params(self) -> dict[str, Any]:
         """Flight parameters the SITL sets on every module: the mapping time and the
         drag device's verification pressure (``inflated_fraction`` of the sublimate's
-        vapour pressure, what the inflatable model can reach), then ``flight_params``."""
+        vapour pressure, what the inflatable model can reach); with ``start = latched``
+        the skipped separation; then the user's ``flight_params``. No capture or ADCS
+        threshold is overridden: the flight defaults fly the scene."""
         from sim.devices.models.inflatable import InflatableParams
 
         ip = InflatableParams()
@@ -177,23 +179,9 @@ class SitlRun:
             "capture.MAPPING_MAX_S": self.cfg.mapping_s,
             "disposal.MIN_PRESSURE_PA": p_ok,
         }
-        if self.cfg.start == "deploy":
-            # the scene deploys the star taut (initial.extension = 1, SPEC §1: tensioned by
-            # the thrusters) and unspun: no sustained tension exists to hold for
-            # TAUT_HOLD_S (a 2 ms tension pulse loads the tether for milliseconds), so the
-            # SITL takes the scene's taut deployment as the separation's end
-            params["capture.TAUT_TENSION_N"] = 0.0
-            params["capture.TAUT_HOLD_S"] = 0.0
-            # once wrapped the module rests against the target and its last segment is
-            # slack: the load pin reads the contact spike (hundreds of N) and then ~0, so
-            # a tension held >= WRAP_TENSION_N never happens; the SITL takes WRAP_HOLD_S
-            # in CAPTURE (entered on that spike) as the wrap
-            params["capture.WRAP_TENSION_N"] = 0.0
         if self.cfg.start == "latched":
-            # already latched on a spinning target: the body rate is the target's spin
-            # (not a tumble to damp), and there is no tether to tension
-            spin = float(np.linalg.norm(self.plant.module_w_B(0)))
-            params["adcs.DETUMBLED_RADPS"] = min(1.0, 2.0 * spin + 0.01)
+            # the latched start has no tether in the model (nothing to spread and tension,
+            # no load pin): SEPARATION is a phase the scenario skipped, not one to wait for
             params["capture.SEPARATION_MAX_S"] = 0.0
         return {**params, **self.cfg.flight_params}
 

@@ -25,16 +25,19 @@ def _fly(scene: str, **kw: Any) -> tuple[SitlRun, dict[str, Any]]:
     return run, run.run()
 
 
-def _visible_faces(run: SitlRun) -> set[int]:
+def _visible_faces(run: SitlRun, min_fraction: float = 0.01) -> set[int]:
     """Target faces (0..5: +x −x +y −y +z −z in T) that some latched module's camera
     sees: ray-cast of the camera's depth image against the target, independent of the
-    flight map (``sim.devices.models.raycast``)."""
+    flight map (``sim.devices.models.raycast``); each return is put on the face whose
+    plane it lies on (within 1 mm), and a face counts when at least ``min_fraction`` of
+    the image lies on it (not a few pixels at a corner)."""
     import numpy as np
     from scipy.spatial.transform import Rotation
 
     from sim.devices.models.raycast import depth_image, depth_to_points
 
     cam = run.rigs[0].vision.p.camera
+    h = 1.15 / 2.0
     faces: set[int] = set()
     tr, tq = run.plant.target_pose_I()
     for k in range(3):
@@ -47,8 +50,10 @@ def _visible_faces(run: SitlRun) -> set[int]:
         p_I = pts_C @ R_IB.T + r_I  # camera frame = body frame (boresight +z of B)
         p_T = Rotation.from_quat(tq).inv().apply(p_I - tr)
         for axis in range(3):
-            faces |= {2 * axis} if np.any(p_T[:, axis] > 0.57) else set()
-            faces |= {2 * axis + 1} if np.any(p_T[:, axis] < -0.57) else set()
+            on = np.abs(np.abs(p_T[:, axis]) - h) < 1e-3
+            for face, side in ((2 * axis, p_T[:, axis] > 0), (2 * axis + 1, p_T[:, axis] < 0)):
+                if np.count_nonzero(on & side) >= min_fraction * depth.size:
+                    faces.add(face)
     return faces
 
 
@@ -75,24 +80,33 @@ def test_reference_scenes_latch_and_inflate(flown: tuple[SitlRun, dict[str, Any]
     assert s["ok"], s["failures"]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="fsw.apps.mapping fuses a depth frame only with a fresh vision pose, and the "
-    "board has a pose only while the target's centre is in view: from where the modules "
-    "latch (camera along +z of B, attitude as they hit) it is not, so the flight map stays "
-    "empty although the cameras see target faces (reported to the apps engineer)",
-)
 def test_map_covers_the_faces_the_modules_see(flown: tuple[SitlRun, dict[str, Any]]) -> None:
     """The flight map (``mapping.FACE_COVERAGE`` of the three modules together) covers
-    every target face that some latched module's camera sees (independent ray-cast)."""
-    run, _ = flown
+    every target face that some latched module's camera sees (independent ray-cast), and
+    on a face none sees it holds at most one edge row of cells (GRID = 8: 1/8 of the
+    face; the pose noise of a few mm moves pixels at an edge across it) — a wrong pose
+    would spread points over unseen faces; ``map_coverage`` in the summary is the best
+    module's mapped fraction of all cells."""
+    run, s = flown
     faces = _visible_faces(run)
     assert faces, "no camera sees the target"
-    mapped: set[int] = set()
+    per_face = [0.0] * 6
     for h in run.modules:
-        cov = h.core.telemetry.snapshot().get("mapping.FACE_COVERAGE") or []
-        mapped |= {i for i, c in enumerate(cov) if c and c > 0.0}
-    assert faces <= mapped, (faces, mapped)
+        cov = h.core.telemetry.snapshot().get("mapping.FACE_COVERAGE") or [0.0] * 6
+        per_face = [max(a, b or 0.0) for a, b in zip(per_face, cov, strict=True)]
+    mapped = {i for i, c in enumerate(per_face) if c > 0.0}
+    assert faces <= mapped, (faces, per_face)
+    assert all(per_face[i] <= 1 / 8 for i in set(range(6)) - faces), (faces, per_face)
+    assert s["map_coverage"] is not None and s["map_coverage"] > 0.0
+
+
+def test_the_sitl_overrides_no_flight_threshold(flown: tuple[SitlRun, dict[str, Any]]) -> None:
+    """The mission flies on the flight software's own capture and ADCS thresholds: the SITL
+    sets only the run's mapping time and the drag device's verification pressure."""
+    _, s = flown
+    assert set(s["flight_params_set_by_sitl"]) == {
+        "capture.MAPPING_MAX_S", "disposal.MIN_PRESSURE_PA"
+    }  # fmt: skip
 
 
 def test_losing_a_module_during_approach() -> None:
