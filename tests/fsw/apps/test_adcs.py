@@ -155,3 +155,19 @@ def test_vision_bounds_the_drift_while_latched() -> None:
     drift = _hold_with_bias(vision=False)
     assert abs(drift - 1e-3 * 99) < 0.01
     assert _hold_with_bias(vision=True) < 0.02
+
+
+def test_target_spin_is_detumbled_a_tip_off_tumble_is_not() -> None:
+    """DETUMBLED (DEPLOYED's exit) with the default DETUMBLED_RADPS: a module turning with
+    the spinning reference target (SPEC.md §3.5, ω = [1, 0.5, 0.2] °/s, |ω| = 0.0199
+    rad/s) counts as detumbled; a 5 °/s tip-off tumble does not (one DEPLOYED step: the
+    gyro rate before any torque acts)."""
+    from fsw.core.modes import Mode
+    from tests.fsw.apps.fakes import force_mode
+
+    for w_deg, expected in (([1.0, 0.5, 0.2], True), ([5.0, 0.0, 0.0], False)):
+        body = Body(np.radians(w_deg))
+        core, adcs, _, _ = make(body)
+        force_mode(core, Mode.DEPLOYED)
+        adcs.step()
+        assert core.telemetry.channel("adcs.DETUMBLED").value is expected
