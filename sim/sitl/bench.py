@@ -14,6 +14,7 @@ attitude tracking error and MRP feedback (C++ FSW modules) at 50 Hz, dynamics RK
 
 from __future__ import annotations
 
+import os
 import platform
 import time
 from typing import Any
@@ -111,10 +112,19 @@ def basilisk(sim_s: float) -> dict[str, Any]:
     }
 
 
+def _load() -> float | None:
+    """1-minute load average (the numbers are only comparable at similar load)."""
+    try:
+        return round(os.getloadavg()[0], 2)
+    except OSError:  # not available on this platform
+        return None
+
+
 def run_bench(sim_s: float = 60.0, repeats: int = 1, basilisk: bool = True) -> dict[str, Any]:
     """Both, ``repeats`` times interleaved; the best of each is reported."""
     if not sim_s > 0 or repeats < 1:
         raise ValueError(f"--seconds {sim_s} / --repeats {repeats}: expected > 0 and >= 1")
+    load_before = _load()
     ours(min(sim_s, 5.0))  # warm caches (numba, imports)
     rounds: list[dict[str, Any]] = []
     bsk_error = None
@@ -134,6 +144,7 @@ def run_bench(sim_s: float = 60.0, repeats: int = 1, basilisk: bool = True) -> d
         "machine": f"{platform.machine()} {platform.python_implementation()} "
         f"{platform.python_version()}",
         "rounds": rounds,
+        "load_avg_1m": {"before": load_before, "after": _load()},
     }
     bsk = [r["basilisk"] for r in rounds if "basilisk" in r]
     if bsk:
