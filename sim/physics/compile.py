@@ -79,10 +79,10 @@ def compile_scene(scene: Scene) -> tuple[Model, State]:
     from scipy.spatial.transform import Rotation
 
     tet, mod, tgt, con, frc = scene.tether, scene.modules, scene.target, scene.contact, scene.forces
-    if frc.self_contact:
+    if frc.self_contact and scene.integrator.method == "rk4":
         raise ValueError(
-            "forces.self_contact = true: tether self-contact forces are not implemented in "
-            "this build (sim.physics.contact provides the queries only); set it to false"
+            "forces.self_contact = true with integrator.method = 'rk4': tether self-contact "
+            "is integrated by symplectic_euler and implicit_euler only; choose one of those"
         )
     A = math.pi * tet.diameter_m**2 / 4.0
     n_arm = tet.nodes_per_arm
@@ -186,9 +186,10 @@ def compile_scene(scene: Scene) -> tuple[Model, State]:
             if name == "tether_damping" or not has_target:
                 entry["error_bound_m"] = 0.0  # absent physics, not an approximation
             left_out.append(entry)
-    left_out.append(
-        {"model": "self_contact", "reason": "scene: off (not implemented)", "error_bound_m": None}
-    )
+    if frc.self_contact:
+        models_on.append("self_contact")
+    else:
+        left_out.append({"model": "self_contact", "reason": "scene: off", "error_bound_m": None})
 
     # --- target
     kind_id = {"none": K.TARGET_NONE, "kinematic": K.TARGET_KINEMATIC, "dynamic": K.TARGET_DYNAMIC}
@@ -229,7 +230,8 @@ def compile_scene(scene: Scene) -> tuple[Model, State]:
     cparams[K.C_GK] = mod.gripper_stiffness_n_m
     cparams[K.C_GD] = mod.gripper_damping_n_s_m
     cparams[K.C_GV] = mod.gripper_max_speed_m_s
-    flags = np.zeros(8, dtype=np.bool_)
+    flags = np.zeros(9, dtype=np.bool_)
+    flags[K.F_SELF] = frc.self_contact
     flags[K.F_ELASTIC] = frc.tether_elastic
     flags[K.F_DAMPING] = damping_on
     flags[K.F_DRAG] = drag_on

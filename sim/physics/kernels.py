@@ -33,6 +33,11 @@ _numba_cache.refresh()
 
 # flag indices (model.flags)
 F_ELASTIC, F_DAMPING, F_DRAG, F_CONTACT, F_FRICTION, F_MODCONTACT, F_THRUST, F_GRIP = range(8)
+# tether self-contact (capsules between node–node segments; a 9th flag, absent = off)
+F_SELF = 8
+# self-contact broad phase: candidate pairs are rebuilt once a node moved more than half
+# this margin (m) since the last build, so the culling stays exact in between
+SELF_MARGIN = 0.01
 # contact parameter indices (model.cparams)
 C_KN, C_DN, C_KM, C_DM, C_EXP, C_MUS, C_MUD, C_VS, C_P, C_KT, C_MAXPEN, C_GK, C_GD, C_GV = range(14)
 # methods
@@ -125,7 +130,80 @@ def contact_depth(p_T, radius, normals, offsets, verts, edges, tol, n_e, in_cont
     a deep node is pushed back out the way it came, never through the far side.
     Returns (δ, nx, ny, nz); δ ≤ 0 is no contact. ``update``: write ``n_e``/``in_contact``.
     """
-    sd, nx, ny, nz = point_query(p_T[0], p_T[1], p_T[2], normals, offsets, verts, edges, tol)
+    return contact_depth_fast(
+        p_T, radius, normals, offsets, verts, edges, tol, n_e, in_contact, update, False,
+        offsets, offsets,
+    )  # fmt: skip
+
+
+@njit(cache=True)
+def box_bounds(verts, normals, lo, hi):
+    """lo, hi (3,) ← the vertices' bounding box (T frame). True when the polytope is that
+    axis-aligned box itself (8 vertices on its corners, 6 axis-aligned face normals), the
+    case ``point_query_fast`` answers in closed form."""
+    for a in range(3):
+        lo[a] = np.inf
+        hi[a] = -np.inf
+        for j in range(verts.shape[0]):
+            lo[a] = min(lo[a], verts[j, a])
+            hi[a] = max(hi[a], verts[j, a])
+    if verts.shape[0] != 8 or normals.shape[0] != 6:
+        return False
+    for j in range(8):
+        for a in range(3):
+            if verts[j, a] != lo[a] and verts[j, a] != hi[a]:
+                return False
+    for f in range(6):
+        nz = 0
+        for a in range(3):
+            if normals[f, a] != 0.0:
+                nz += 1
+                if abs(normals[f, a]) != 1.0:
+                    return False
+        if nz != 1:
+            return False
+    return True
+
+
+@njit(cache=True)
+def point_query_fast(px, py, pz, normals, offsets, verts, edges, tol, is_box, lo, hi):
+    """``point_query`` with a closed form for an axis-aligned box target (``box_bounds``):
+    the face pass is the same (same least-depth face and tie-breaking inside); outside, the
+    closest boundary point is the clamp of p to [lo, hi] — exact, with no edge loop."""
+    if not is_box:
+        return point_query(px, py, pz, normals, offsets, verts, edges, tol)
+    smax = -np.inf
+    fmax = 0
+    for f in range(normals.shape[0]):
+        s = normals[f, 0] * px + normals[f, 1] * py + normals[f, 2] * pz - offsets[f]
+        if s > smax:
+            smax = s
+            fmax = f
+    if smax <= 0.0:
+        return smax, normals[fmax, 0], normals[fmax, 1], normals[fmax, 2]
+    dx = px - min(max(px, lo[0]), hi[0])
+    dy = py - min(max(py, lo[1]), hi[1])
+    dz = pz - min(max(pz, lo[2]), hi[2])
+    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+    return dist, dx / dist, dy / dist, dz / dist
+
+
+@njit(cache=True)
+def support_fast(nx, ny, nz, verts, is_box, lo, hi):
+    """``support`` with the box closed form h(n) = Σ_a max(n_a lo_a, n_a hi_a)."""
+    if not is_box:
+        return support(nx, ny, nz, verts)
+    return max(nx * lo[0], nx * hi[0]) + max(ny * lo[1], ny * hi[1]) + max(nz * lo[2], nz * hi[2])
+
+
+@njit(cache=True)
+def contact_depth_fast(
+    p_T, radius, normals, offsets, verts, edges, tol, n_e, in_contact, update, is_box, lo, hi
+):
+    """``contact_depth`` (same rule) with the box closed forms when ``is_box``."""
+    sd, nx, ny, nz = point_query_fast(
+        p_T[0], p_T[1], p_T[2], normals, offsets, verts, edges, tol, is_box, lo, hi
+    )
     if sd > 0.0:
         if update:
             n_e[0], n_e[1], n_e[2] = nx, ny, nz
@@ -139,8 +217,20 @@ def contact_depth(p_T, radius, normals, offsets, verts, edges, tol, n_e, in_cont
     if update:
         in_contact[0] = 1
     ex, ey, ez = n_e[0], n_e[1], n_e[2]
-    depth = support(ex, ey, ez, verts) + radius - (ex * p_T[0] + ey * p_T[1] + ez * p_T[2])
+    depth = (
+        support_fast(ex, ey, ez, verts, is_box, lo, hi)
+        + radius
+        - (ex * p_T[0] + ey * p_T[1] + ez * p_T[2])
+    )
     return depth, ex, ey, ez
+
+
+@njit(cache=True)
+def hertz_pow(delta, expo):
+    """δ^n, with n = 3/2 (Hertz) as δ √δ (no pow call)."""
+    if expo == 1.5:
+        return delta * math.sqrt(delta)
+    return delta**expo
 
 
 @njit(cache=True)
@@ -287,7 +377,7 @@ def _contact_force(
 ):  # fmt: skip
     """Contact force (I) on the body at world point c with relative velocity u: Hertz
     elastic part, plus (``damped``) clamped damping and Anderson friction. Into ``out``."""
-    fn = K * delta ** cparams[C_EXP]
+    fn = K * hertz_pow(delta, cparams[C_EXP])
     un = ux * nx + uy * ny + uz * nz
     if damped:
         fn = max(fn - dc * un, 0.0)
@@ -324,9 +414,7 @@ def contact_points(
     f = W[12]
     lo = W[13]
     hi = W[14]
-    for a in range(3):
-        lo[a] = verts[:, a].min()
-        hi[a] = verts[:, a].max()
+    is_box = box_bounds(verts, normals, lo, hi)
     for i in range(N):
         if not flags[F_CONTACT]:
             break
@@ -344,9 +432,10 @@ def contact_points(
             if update:
                 in_c[i] = 0
             continue
-        delta, nx, ny, nz = contact_depth(
-            pT, radius, normals, offsets, verts, edges, tol, n_e[i], in_c[i : i + 1], update
-        )
+        delta, nx, ny, nz = contact_depth_fast(
+            pT, radius, normals, offsets, verts, edges, tol, n_e[i], in_c[i : i + 1], update,
+            is_box, lo, hi,
+        )  # fmt: skip
         if delta <= 0.0:
             continue
         if delta > stats[2]:
@@ -403,9 +492,9 @@ def contact_points(
                     if update:
                         in_cm[b, j] = 0
                     continue
-                delta, nx, ny, nz = contact_depth(
+                delta, nx, ny, nz = contact_depth_fast(
                     pT, 0.0, normals, offsets, verts, edges, tol, n_em[b, j], in_cm[b, j : j + 1],
-                    update,
+                    update, is_box, lo, hi,
                 )  # fmt: skip
                 if delta <= 0.0:
                     continue
@@ -560,7 +649,23 @@ def contact_implicit(
             wy = v_prev[i, 1] - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
             wz = v_prev[i, 2] - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
             _implicit_point(
-                h, m, m, ux, uy, uz, wx, wy, wz, mx, my, mz, Kn * delta**expo, dn, fric, prm_n, J
+                h,
+                m,
+                m,
+                ux,
+                uy,
+                uz,
+                wx,
+                wy,
+                wz,
+                mx,
+                my,
+                mz,
+                Kn * hertz_pow(delta, expo),
+                dn,
+                fric,
+                prm_n,
+                J,
             )
             for a in range(3):
                 v[i, a] += J[a] / m
@@ -603,8 +708,8 @@ def contact_implicit(
                 wy = uy + v_prev[i, 1] - v[i, 1]
                 wz = uz + v_prev[i, 2] - v[i, 2]
                 _implicit_point(
-                    h, m_n, m_t, ux, uy, uz, wx, wy, wz, mx, my, mz, Km * delta**expo, dm, fric,
-                    prm_m, J,
+                    h, m_n, m_t, ux, uy, uz, wx, wy, wz, mx, my, mz, Km * hertz_pow(delta, expo),
+                    dm, fric, prm_m, J,
                 )  # fmt: skip
                 for a in range(3):
                     v[i, a] += J[a] / mass[i]

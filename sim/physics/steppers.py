@@ -26,13 +26,19 @@ import math
 import numpy as np
 from numba import njit
 
+from sim.physics.contact.segments import (
+    self_contact_candidates_kernel,
+    self_contact_forces_kernel,
+)
 from sim.physics.kernels import (
     C_GK,
     F_CONTACT,
     F_GRIP,
     F_MODCONTACT,
+    F_SELF,
     IMPLICIT_EULER,
     RK4,
+    SELF_MARGIN,
     TARGET_DYNAMIC,
     TARGET_NONE,
     WORK_ROWS,
@@ -49,10 +55,44 @@ from sim.physics.kernels import (
 @njit(cache=True)
 def _advance_positions(h, x, v, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W):
     P = x.shape[0]
-    M = q.shape[0]
     for i in range(P):
         for a in range(3):
             x[i, a] += h * v[i, a]
+    _advance_bodies(h, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W)
+
+
+@njit(cache=True)
+def _moved_beyond(x, x_ref, n, dist):
+    """True if one of the first ``n`` points moved more than ``dist`` (m, per axis bound
+    dist/√3 — conservative) from ``x_ref``."""
+    lim = dist / math.sqrt(3.0)
+    for i in range(n):
+        for a in range(3):
+            if abs(x[i, a] - x_ref[i, a]) > lim:
+                return True
+    return False
+
+
+@njit(cache=True)
+def _kick_drift(h, mass, F, x, v):
+    """Fused symplectic-Euler point update, one pass: v ← v + h F/m, x ← x + h v.
+    Returns the sum of the new positions and velocities (non-finite iff one of them is:
+    the NaN guard's test, ``_finite_check`` only runs to name the point)."""
+    acc = 0.0
+    for i in range(x.shape[0]):
+        im = h / mass[i]
+        for a in range(3):
+            va = v[i, a] + im * F[i, a]
+            v[i, a] = va
+            xa = x[i, a] + h * va
+            x[i, a] = xa
+            acc += xa + va
+    return acc
+
+
+@njit(cache=True)
+def _advance_bodies(h, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W):
+    M = q.shape[0]
     R = W[40:43]
     w_B = W[43]
     w_I = W[44]
@@ -126,6 +166,20 @@ def run_steps(
     WM = np.zeros((3, M, 3))
     dynamic = tkind == TARGET_DYNAMIC
     use_contact = tkind != TARGET_NONE and (flags[F_CONTACT] or flags[F_MODCONTACT])
+    # tether self-contact: capsules of radius node_radius on the node–node segments
+    use_self = flags.shape[0] > F_SELF and flags[F_SELF] and method != RK4
+    n_seg = P - M - 1 if use_self else 0
+    segs = np.empty((n_seg, 2), dtype=np.int64)
+    k = 0
+    for i in range(1, P - M):
+        if k < n_seg:
+            segs[k, 0] = parent[i]
+            segs[k, 1] = i
+            k += 1
+    pairs = np.empty((max(n_seg * (n_seg - 1) // 2, 1), 2), dtype=np.int64)
+    n_pairs = -1
+    x_ref = x.copy() if use_self else x[:0].copy()
+    reach = 2.0 * node_radius + SELF_MARGIN
     if method == RK4:
         return _run_rk4(
             nsteps, h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B,
@@ -147,6 +201,26 @@ def run_steps(
             if st == 2:
                 stats[4] = stats[1]
             return st, step
+        if use_self:
+            if n_pairs < 0 or _moved_beyond(x, x_ref, P - M, 0.5 * SELF_MARGIN):
+                n_pairs = self_contact_candidates_kernel(x, segs, reach, pairs)
+                x_ref[:] = x
+            self_contact_forces_kernel(x, v, segs, pairs[:n_pairs], node_radius, prm_n, F)
+        if method != IMPLICIT_EULER and not use_contact:
+            # no implicit contact pass between kick and drift: one fused pass over points
+            for b in range(M):
+                for a in range(3):
+                    L[b, a] += h * tau[b, a]
+                    hw[b, a] += h * wheel_tq_B[b, a]
+            if dynamic:
+                for a in range(3):
+                    tv[a] += h * FT[a] / t_mass
+                    tL[a] += h * tauT[a]
+            acc = _kick_drift(h, mass, F, x, v)
+            _advance_bodies(h, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W)
+            if not math.isfinite(acc) and _finite_check(x, v, stats):
+                return 1, step + 1
+            continue
         if method == IMPLICIT_EULER:
             tree_solve(
                 h, x, v, q, L, hw, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B,
