@@ -26,8 +26,8 @@ import numpy as np
 from numba import njit
 
 from sim.physics import _numba_cache
-from sim.physics.contact.forces import slip_speed_solve_kernel
 from sim.physics.contact.queries import point_polytope_kernel
+from sim.physics.friction import saturation_speed, slip_speed_solve
 
 _numba_cache.refresh()
 
@@ -72,8 +72,16 @@ def quat_integrate(q, w_B, h):
     th = math.sqrt(wx * wx + wy * wy + wz * wz)
     if th < 1e-300:
         return
-    s = math.sin(0.5 * th) / th
-    rx, ry, rz, rw = wx * s, wy * s, wz * s, math.cos(0.5 * th)
+    if th < 1e-3:
+        # series of sin(θ/2)/θ and cos(θ/2): next terms θ⁶/322560 and θ⁶/46080 relative
+        # (< 3e-23 here), exact to double precision without sin/cos calls
+        t2 = th * th
+        s = 0.5 - t2 * (1.0 / 48.0) + t2 * t2 * (1.0 / 3840.0)
+        cw = 1.0 - t2 * 0.125 + t2 * t2 * (1.0 / 384.0)
+    else:
+        s = math.sin(0.5 * th) / th
+        cw = math.cos(0.5 * th)
+    rx, ry, rz, rw = wx * s, wy * s, wz * s, cw
     px, py, pz, pw = q[0], q[1], q[2], q[3]
     q[0] = pw * rx + rw * px + (py * rz - pz * ry)
     q[1] = pw * ry + rw * py + (pz * rx - px * rz)
@@ -168,24 +176,32 @@ def box_bounds(verts, normals, lo, hi):
 @njit(cache=True)
 def point_query_fast(px, py, pz, normals, offsets, verts, edges, tol, is_box, lo, hi):
     """``point_query`` with a closed form for an axis-aligned box target (``box_bounds``):
-    the face pass is the same (same least-depth face and tie-breaking inside); outside, the
-    closest boundary point is the clamp of p to [lo, hi] — exact, with no edge loop."""
+    outside, the closest boundary point is the clamp of p to [lo, hi] (exact: the same
+    point as the polytope kernel's face/edge search); inside, the least-depth face (the
+    polytope kernel's answer, up to the order in which exact ties are broken)."""
     if not is_box:
         return point_query(px, py, pz, normals, offsets, verts, edges, tol)
-    smax = -np.inf
-    fmax = 0
-    for f in range(normals.shape[0]):
-        s = normals[f, 0] * px + normals[f, 1] * py + normals[f, 2] * pz - offsets[f]
-        if s > smax:
-            smax = s
-            fmax = f
-    if smax <= 0.0:
-        return smax, normals[fmax, 0], normals[fmax, 1], normals[fmax, 2]
     dx = px - min(max(px, lo[0]), hi[0])
     dy = py - min(max(py, lo[1]), hi[1])
     dz = pz - min(max(pz, lo[2]), hi[2])
-    dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-    return dist, dx / dist, dy / dist, dz / dist
+    d2 = dx * dx + dy * dy + dz * dz
+    if d2 > 0.0:
+        dist = math.sqrt(d2)
+        inv = 1.0 / dist
+        return dist, dx * inv, dy * inv, dz * inv
+    # inside (or on the boundary): the face of least depth (ties: −x, +x, −y, … first)
+    best = px - lo[0]
+    ax = 0
+    sg = -1.0
+    for a in range(3):
+        p_a = px if a == 0 else (py if a == 1 else pz)
+        d_lo = p_a - lo[a]
+        d_hi = hi[a] - p_a
+        if d_lo < best:
+            best, ax, sg = d_lo, a, -1.0
+        if d_hi < best:
+            best, ax, sg = d_hi, a, 1.0
+    return -best, sg if ax == 0 else 0.0, sg if ax == 1 else 0.0, sg if ax == 2 else 0.0
 
 
 @njit(cache=True)
@@ -217,6 +233,35 @@ def contact_depth_fast(
     if update:
         in_contact[0] = 1
     ex, ey, ez = n_e[0], n_e[1], n_e[2]
+    depth = (
+        support_fast(ex, ey, ez, verts, is_box, lo, hi)
+        + radius
+        - (ex * p_T[0] + ey * p_T[1] + ez * p_T[2])
+    )
+    return depth, ex, ey, ez
+
+
+@njit(cache=True)
+def contact_depth_node(
+    p_T, radius, normals, offsets, verts, edges, tol, n_e, in_c, i, update, is_box, lo, hi
+):
+    """``contact_depth_fast`` for node ``i`` with its memory in rows ``n_e[i]``, ``in_c[i]``
+    addressed by index (no array views on the hot path)."""
+    sd, nx, ny, nz = point_query_fast(
+        p_T[0], p_T[1], p_T[2], normals, offsets, verts, edges, tol, is_box, lo, hi
+    )
+    if sd > 0.0:
+        if update:
+            n_e[i, 0], n_e[i, 1], n_e[i, 2] = nx, ny, nz
+            in_c[i] = 1 if sd < radius else 0
+        return radius - sd, nx, ny, nz
+    if in_c[i] == 0 and update:
+        n_e[i, 0], n_e[i, 1], n_e[i, 2] = nx, ny, nz
+    if in_c[i] == 0 and not update:
+        return radius - sd, nx, ny, nz
+    if update:
+        in_c[i] = 1
+    ex, ey, ez = n_e[i, 0], n_e[i, 1], n_e[i, 2]
     depth = (
         support_fast(ex, ey, ez, verts, is_box, lo, hi)
         + radius
@@ -298,6 +343,9 @@ def compute_forces(
     # --- tether: pull-only Kelvin–Voigt segments (SPEC.md §3.1) and drag (§3.4)
     use_damp = flags[F_DAMPING]
     use_drag = flags[F_DRAG]
+    use_el = flags[F_ELASTIC]
+    smax = stats[0]  # running maximum strain in registers (stats may alias nothing, but
+    imax = stats[1]  # the compiler cannot know: one store after the loop)
     for i in range(1, P):
         p = parent[i]
         b = point_body[i]
@@ -309,11 +357,13 @@ def compute_forces(
             ux, uy, uz = v[i, 0], v[i, 1], v[i, 2]
         rx, ry, rz = cx - x[p, 0], cy - x[p, 1], cz - x[p, 2]
         ln = math.sqrt(rx * rx + ry * ry + rz * rz)
-        strain = (ln - l0[i]) / l0[i]
-        if strain > stats[0]:
-            stats[0] = strain
-            stats[1] = i
-        if ln > l0[i] and flags[F_ELASTIC]:
+        ext = ln - l0[i]
+        if ext > smax * l0[i]:  # strain ext / l0 above the maximum: divide only then
+            strain = ext / l0[i]
+            if strain > smax:
+                smax = strain
+                imax = i
+        if ext > 0.0 and use_el:
             inv = 1.0 / ln
             sx, sy, sz = rx * inv, ry * inv, rz * inv
             T = kk[i] * (ln - l0[i])
@@ -345,6 +395,8 @@ def compute_forces(
                 F[j, 0] += c * (rx * wr - wx * ln * ln)
                 F[j, 1] += c * (ry * wr - wy * ln * ln)
                 F[j, 2] += c * (rz * wr - wz * ln * ln)
+    stats[0] = smax
+    stats[1] = imax
     if strain_guard(stats):
         status = 2
     # --- contact with the target (SPEC.md §3.2, §3.3)
@@ -432,10 +484,9 @@ def contact_points(
             if update:
                 in_c[i] = 0
             continue
-        delta, nx, ny, nz = contact_depth_fast(
-            pT, radius, normals, offsets, verts, edges, tol, n_e[i], in_c[i : i + 1], update,
-            is_box, lo, hi,
-        )  # fmt: skip
+        delta, nx, ny, nz = contact_depth_node(
+            pT, radius, normals, offsets, verts, edges, tol, n_e, in_c, i, update, is_box, lo, hi
+        )
         if delta <= 0.0:
             continue
         if delta > stats[2]:
@@ -631,6 +682,8 @@ def contact_implicit(
     tauJ[:] = 0.0
     expo = cparams[C_EXP]
     fric = flags[F_FRICTION]
+    ssat_n = saturation_speed(prm_n)
+    ssat_m = saturation_speed(prm_m)
     if flags[F_CONTACT]:
         Kn, dn = cparams[C_KN], cparams[C_DN]
         for i in range(N):
@@ -649,24 +702,9 @@ def contact_implicit(
             wy = v_prev[i, 1] - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
             wz = v_prev[i, 2] - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
             _implicit_point(
-                h,
-                m,
-                m,
-                ux,
-                uy,
-                uz,
-                wx,
-                wy,
-                wz,
-                mx,
-                my,
-                mz,
-                Kn * hertz_pow(delta, expo),
-                dn,
-                fric,
-                prm_n,
-                J,
-            )
+                h, m, m, ux, uy, uz, wx, wy, wz, mx, my, mz, Kn * hertz_pow(delta, expo), dn,
+                fric, prm_n, ssat_n, J,
+            )  # fmt: skip
             for a in range(3):
                 v[i, a] += J[a] / m
                 JT[a] -= J[a]
@@ -709,7 +747,7 @@ def contact_implicit(
                 wz = uz + v_prev[i, 2] - v[i, 2]
                 _implicit_point(
                     h, m_n, m_t, ux, uy, uz, wx, wy, wz, mx, my, mz, Km * hertz_pow(delta, expo),
-                    dm, fric, prm_m, J,
+                    dm, fric, prm_m, ssat_m, J,
                 )  # fmt: skip
                 for a in range(3):
                     v[i, a] += J[a] / mass[i]
@@ -727,7 +765,7 @@ def contact_implicit(
 
 
 @njit(cache=True)
-def _implicit_point(h, m_n, m_t, ux, uy, uz, wx, wy, wz, nx, ny, nz, f_el, dc, fric, prm, J):
+def _implicit_point(h, m_n, m_t, ux, uy, uz, wx, wy, wz, nx, ny, nz, f_el, dc, fric, prm, s_sat, J):
     """Impulse J (I) of the implicit damping + friction update of one contact point.
 
     u: predicted relative velocity (holding the explicit Hertz force); w: the relative
@@ -748,7 +786,7 @@ def _implicit_point(h, m_n, m_t, ux, uy, uz, wx, wy, wz, nx, ny, nz, f_el, dc, f
         if s0 > 0.0:
             wn = wx * nx + wy * ny + wz * nz
             s_prev = math.sqrt((wx - wn * nx) ** 2 + (wy - wn * ny) ** 2 + (wz - wn * nz) ** 2)
-            s = slip_speed_solve_kernel(s0, h * fN / m_t, s_prev, prm)
+            s = slip_speed_solve(s0, h * fN / m_t, s_prev, prm, s_sat)
             jt = m_t * (s - s0) / s0
             J[0] += jt * tx
             J[1] += jt * ty
