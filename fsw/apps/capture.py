@@ -17,10 +17,10 @@ APPROACH→CAPT.  target range (vision) ≤ ``CAPTURE_RANGE_M``, or contact: a  
                 switch
 CAPTURE→LATCHED wrap: the gripper's contact switch closed, or a contact spike    no
                 (≥ ``CONTACT_TENSION_N``, in CAPTURE or the one that began it)
-                with the target within ``WRAP_RANGE_M`` (vision) → gripper
-                ENGAGE; latched when the gripper reports it. No latch in
-                ``CAPTURE_TIMEOUT_S``: back to APPROACH (retry; the mode table
-                allows it)
+                with the target within ``WRAP_RANGE_M`` (vision; a module with
+                no load pin: that range alone) → gripper ENGAGE; latched when
+                the gripper reports it. No latch in ``CAPTURE_TIMEOUT_S``: back
+                to APPROACH (retry; the mode table allows it)
 LATCHED→MAPPING ``LATCHED_DWELL_S`` in LATCHED                                   agreed
 MAPPING→DISP.   map coverage ≥ ``MAP_DONE_COVERAGE`` or ``MAPPING_MAX_S``         agreed
 ==============  ===========================================================  =========
@@ -272,6 +272,8 @@ class CaptureSequencer(Component):
                 why = "gripper contact switch"
             elif spike and close:
                 why = f"contact spike and target at {self.range_m:.2f} m"
+            elif close and self.tether is None:  # no load pin: no spike to wait for
+                why = f"target at {self.range_m:.2f} m (no tension sensor)"
             if why:
                 self.wrapped = True
                 self.set_tlm(self.WRAPPED, True)
