@@ -9,6 +9,7 @@ Reference: the emulator's own state after the commands, as in the ``virtual`` ro
 
 from __future__ import annotations
 
+import contextlib
 import os
 import select
 import threading
@@ -105,7 +106,11 @@ def test_classic_can_drivers_over_pty_pairs(cables: NullModems) -> None:
     nozzle = NozzleDriver(next(host), 0, clock, POLICY)
     mtq = MagnetorquerDriver(next(host), 0, clock, POLICY)
     try:
-        with BackgroundServer(*endpoints, poll_s=0.004):
+        # one server thread per line: python-can's serial reader gives each frame the
+        # receive timeout, so a short shared poll could cut a frame that is mid-cable
+        with contextlib.ExitStack() as servers:
+            for endpoint in endpoints:
+                servers.enter_context(BackgroundServer(endpoint, poll_s=0.05))
             assert all(w.set_torque_nm(0.0005 * (i + 1)).ok for i, w in enumerate(wheels))
             tel = [w.read_telemetry() for w in wheels]
             bat = battery.read_telemetry()
