@@ -10,6 +10,9 @@ from sim.devices.base import Emulator
 from sim.devices.models.thruster import ThrusterModel, ThrusterParams
 from sim.devices.plant import Plant
 
+_ZERO4 = np.zeros(4)
+_ZERO4.flags.writeable = False  # shared idle thrust: the plant copies what it is given
+
 
 class NozzleEmulator(Emulator):
     """Answers NOZZLE_CMD with NOZZLE_TLM; pushes nozzle thrust and mass flow to the plant.
@@ -26,13 +29,30 @@ class NozzleEmulator(Emulator):
         super().__init__(plant)
         self.node = node
         self.model = ThrusterModel(params)
-        self.plant.apply_thrust(np.zeros(4), 0.0)
+        self.plant.apply_thrust(_ZERO4, 0.0)
+        self._zero_held = True  # what this emulator last pushed was zero thrust and flow
+
+    def _hold(self, thrust: np.ndarray, mdot: float) -> None:
+        """Push ``thrust`` and ``mdot`` unless both are zero and zero is already held (the
+        idle frames: nothing to write again)."""
+        if mdot == 0.0 and (thrust is _ZERO4 or not thrust.any()):
+            if self._zero_held:
+                return
+            self._zero_held = True
+        else:
+            self._zero_held = False
+        self.plant.apply_thrust(thrust, mdot)
 
     def prepare(self, dt_s: float) -> None:
         """Hold the mean thrust of the coming step ``dt_s`` in the plant."""
         self.advance()
-        thrust, mdot, _ = self.model.preview(self.plant.t_s(), dt_s)
-        self.plant.apply_thrust(thrust, mdot)
+        m = self.model
+        t = self.plant.t_s()
+        if t >= m.fire_until_s or m.propellant_kg <= 0.0 or dt_s <= 0.0:
+            self._hold(_ZERO4, 0.0)  # idle: what ``preview`` gives, without its arrays
+            return
+        thrust, mdot, _ = m.preview(t, dt_s)
+        self._hold(thrust, mdot)
 
     def step(self, t_s: float, dt_s: float) -> None:
         """Propellant, temperature; then hold the thrust for the next step."""
@@ -42,10 +62,10 @@ class NozzleEmulator(Emulator):
     def _push(self, t_s: float) -> None:
         m = self.model
         if t_s >= m.fire_until_s or m.propellant_kg <= 0.0:  # idle: zero thrust and flow
-            self.plant.apply_thrust(np.zeros(4), 0.0)
+            self._hold(_ZERO4, 0.0)
             return
         thrust = m.nozzle_thrust_n(t_s)
-        self.plant.apply_thrust(thrust, float(thrust.sum()) / (9.80665 * m.p.isp_s))
+        self._hold(thrust, float(thrust.sum()) / (9.80665 * m.p.isp_s))
 
     def handle(self, name: str, s: dict[str, float]) -> list[tuple[str, dict[str, Any]]]:
         """Fire, heater, or query."""

@@ -136,6 +136,7 @@ class SitlPlant:
         c = self.p.nozzle_offset_m
         self.nozzle_r_B = np.array([[-s / 2, c, c], [-s / 2, -c, c], [-s / 2, -c, -c],
                                     [-s / 2, c, -c]])  # fmt: skip
+        self._idle_tau: tuple[float, float, float] | None = None  # see ``_actuation``
         self.module_mass = float(model.mass[model.n_nodes]) - 0.0
         self.t_s = 0.0
         self._cache_t = -1.0
@@ -364,15 +365,23 @@ class SitlPlant:
         F = np.zeros((M, 3))
         tau = np.zeros((M, 3))
         tw = np.zeros((M, 3))
-        b_I = self.env.b_I_t(self.t_s)
+        tethered = self.rigid is None
+        b_I = self.env.b_I_t(self.t_s) if tethered else None  # latched: not used here
         ny, nz = self.nozzle_r_B[:, 1], self.nozzle_r_B[:, 2]
+        if self._idle_tau is None:  # the exact floats the general path gives for no thrust
+            z4 = np.zeros(4)
+            self._idle_tau = (float(z4.sum()), float(nz @ z4), -float(ny @ z4))
+        idle_f, idle_t1, idle_t2 = self._idle_tau
         for k, u in enumerate(self.inputs):
             f = u.nozzle_thrust
-            F[k, 0] = float(f.sum())
-            # Σ r_i × (f_i, 0, 0) = (0, Σ z_i f_i, −Σ y_i f_i)
-            tau[k, 1] = float(nz @ f)
-            tau[k, 2] = -float(ny @ f)
-            if self.rigid is None and u.dipole_B.any():
+            if any(f.tolist()):  # (as ``f.any()``, NaN included, at a fraction of its cost)
+                F[k, 0] = float(f.sum())
+                # Σ r_i × (f_i, 0, 0) = (0, Σ z_i f_i, −Σ y_i f_i)
+                tau[k, 1] = float(nz @ f)
+                tau[k, 2] = -float(ny @ f)
+            else:  # no nozzle open (nearly every frame): skip the dot products
+                F[k, 0], tau[k, 1], tau[k, 2] = idle_f, idle_t1, idle_t2
+            if tethered and u.dipole_B.any():
                 R = self.module_pose(k)[1]
                 tau[k] += cross3(u.dipole_B, R.T @ b_I)  # m × B, in B
             tw[k] = u.wheel_torque
@@ -511,9 +520,16 @@ class ModuleView:
         return R.T @ self.plant.env.sun_I
 
     def wheel_speed_radps(self, axis: int) -> float:
-        """Wheel speed relative to the body, rad/s."""
-        hw = self.plant.wheel_momentum(self.k)
-        return float(hw[axis] / self.plant.p.wheel_inertia_kgm2)
+        """Wheel speed relative to the body, rad/s (the element of ``wheel_momentum`` read
+        in place: no copy of the momentum array per wheel per frame)."""
+        p = self.plant
+        if p.coast is not None:
+            h = p.coast[self.k].hw[0][axis]
+        elif p.rigid is None:
+            h = p.state.hw[self.k][axis]
+        else:
+            h = p.rigid.hw[self.k][axis]
+        return float(h / p.p.wheel_inertia_kgm2)
 
     def _camera(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         r_B, R_IB = self.plant.module_pose(self.k)

@@ -130,6 +130,14 @@ class SitlRun:
         # only emulators that override ``prepare`` (the nozzle chip) have work in it
         self._prepare = [e for r in self.rigs for e in r.emulators
                          if type(e).prepare is not Emulator.prepare]  # fmt: skip
+        # per frame, in rig order; an emulator that overrides neither ``step`` nor
+        # ``advance`` (the magnetorquer: it only answers requests) has nothing to advance
+        self._fast_lists = [
+            [e for e in self._fast[id(r)]
+             if type(e).step is not Emulator.step or type(e).advance is not Emulator.advance]
+            for r in self.rigs
+        ]  # fmt: skip
+        self._stuck_open: list[int] = []  # modules with the nozzle-stuck-open fault
         # the ground archives at 10 Hz (each frame keeps its own arrival time)
         self.ground_every = max(1, round(config.frame_hz / 10.0))
         self.modules: list[FlightHandle] = []
@@ -246,6 +254,8 @@ class SitlRun:
                 rig.nozzle.advance()
                 rig.nozzle.model.fire(self.t, 0b1111, 6.5)
                 self.plant.inputs[k].stuck_open = True
+                if k not in self._stuck_open:
+                    self._stuck_open.append(k)
             elif f.kind == "battery-cell":
                 bm = rig.battery.model
                 bm.p = bm.p.model_copy(update={"cells_series": max(1, bm.p.cells_series - 1)})
@@ -263,22 +273,28 @@ class SitlRun:
             for pkt in self.ground.uplink_packets(h.module_id, t):
                 self.rigs[k].radio.deliver(pkt)
             h.run_frame()
-        self._keep_stuck_open()
+        if self._stuck_open:
+            self._keep_stuck_open()
+        dt = self.dt
         for e in self._prepare:
-            e.prepare(self.dt)
-        self.plant.step_frame(self.dt)
+            e.prepare(dt)
+        self.plant.step_frame(dt)
         self.frame += 1
-        self.t = self.frame * self.dt
-        slow = self.frame % self.slow_every == 0
-        for rig in self.rigs:
-            for e in rig.emulators if slow else self._fast[id(rig)]:
-                e.advance()
+        self.t = self.frame * dt
+        if self.frame % self.slow_every == 0:
+            for rig in self.rigs:
+                for e in rig.emulators:
+                    e.advance()
+        else:
+            for fast in self._fast_lists:
+                for e in fast:
+                    e.advance()
         if self.frame % self.ground_every == 0:
             self.ground.step(self.t)
 
     def _keep_stuck_open(self) -> None:
-        for k, u in enumerate(self.plant.inputs):
-            if getattr(u, "stuck_open", False):
+        for k in self._stuck_open:
+            if self.plant.inputs[k].stuck_open:
                 model = self.rigs[k].nozzle.model
                 if model.propellant_kg > 0.0 and not model.open_mask(self.t):
                     model.fire(self.t, 0b1111, 6.5)
