@@ -33,12 +33,17 @@ from sim.physics.contact.segments import (
 from sim.physics.kernels import (
     C_GK,
     F_CONTACT,
+    F_DAMPING,
+    F_DRAG,
+    F_ELASTIC,
     F_GRIP,
     F_MODCONTACT,
     F_SELF,
+    F_THRUST,
     IMPLICIT_EULER,
     RK4,
     SELF_MARGIN,
+    SYMPLECTIC_EULER,
     TARGET_DYNAMIC,
     TARGET_NONE,
     WORK_ROWS,
@@ -48,6 +53,7 @@ from sim.physics.kernels import (
     contact_implicit,
     quat_integrate,
     quat_to_R,
+    strain_guard,
     tree_solve,
 )
 
@@ -187,6 +193,15 @@ def run_steps(
             normals, offsets, verts, edges, tol, bradius, box_B, cparams, flags,
             x, v, q, L, hw, tr, tv, tq, tL, n_e, in_c, n_em, in_cm, latch, ccache, stats,
         )  # fmt: skip
+    if (
+        method == SYMPLECTIC_EULER
+        and tkind == TARGET_NONE
+        and not (flags[F_DRAG] or flags[F_THRUST] or use_self)
+    ):
+        return _run_tether_se(
+            nsteps, h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, wheel_tq_B,
+            flags, x, v, q, L, hw, tr, tv, tq, tL, t_inertia, stats, W, WM,
+        )  # fmt: skip
     for step in range(nsteps):
         if use_contact:
             v_prev[:] = v
@@ -252,6 +267,138 @@ def run_steps(
         if _finite_check(x, v, stats):
             return 1, step + 1
     return 0, nsteps
+
+
+@njit(cache=True, fastmath={"reassoc", "contract", "arcp"})
+def _tether_se_pass(h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, flags,
+                    x, v, xn, vn, q, L, hw, F, tau, stats, W, WM):  # fmt: skip
+    """One symplectic-Euler step of a tether-only plant (no target, drag, thrust or
+    self-contact) in ONE pass over the segments, leaves first.
+
+    Visiting i = P−1 … 1 (``parent[i] < i``), every segment touching point i — its own and
+    its children's (j > i) — is done when segment i is, so point i is kicked and drifted
+    right there: v' = v + h F/m into ``vn``, x' = x + h v' into ``xn`` (the old state stays
+    intact for the guards); ``F`` rows are re-zeroed as they are consumed. Forces are those
+    of ``compute_forces`` (pull-only Kelvin–Voigt, modules at their attachment levers).
+    Returns (status 0 | 2 strain, Σ x' + v' — non-finite iff the new state is).
+    """
+    P = x.shape[0]
+    M = q.shape[0]
+    N = P - M
+    R = W[0:3]
+    w_B = W[3]
+    w_I = W[4]
+    A = WM[0]
+    vA = WM[1]
+    a_I = WM[2]
+    for b in range(M):
+        body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+        for a in range(3):
+            a_I[b, a] = (
+                R[a, 0] * attach_B[b, 0] + R[a, 1] * attach_B[b, 1] + R[a, 2] * attach_B[b, 2]
+            )
+            tau[b, a] = 0.0
+        A[b, 0] = x[N + b, 0] + a_I[b, 0]
+        A[b, 1] = x[N + b, 1] + a_I[b, 1]
+        A[b, 2] = x[N + b, 2] + a_I[b, 2]
+        vA[b, 0] = v[N + b, 0] + w_I[1] * a_I[b, 2] - w_I[2] * a_I[b, 1]
+        vA[b, 1] = v[N + b, 1] + w_I[2] * a_I[b, 0] - w_I[0] * a_I[b, 2]
+        vA[b, 2] = v[N + b, 2] + w_I[0] * a_I[b, 1] - w_I[1] * a_I[b, 0]
+    use_damp = flags[F_DAMPING]
+    use_el = flags[F_ELASTIC]
+    smax = stats[0]
+    imax = stats[1]
+    acc = 0.0
+    for i in range(P - 1, -1, -1):
+        if i > 0:
+            p = parent[i]
+            b = point_body[i]
+            if b >= 0:
+                cx, cy, cz = A[b, 0], A[b, 1], A[b, 2]
+                ux, uy, uz = vA[b, 0], vA[b, 1], vA[b, 2]
+            else:
+                cx, cy, cz = x[i, 0], x[i, 1], x[i, 2]
+                ux, uy, uz = v[i, 0], v[i, 1], v[i, 2]
+            rx, ry, rz = cx - x[p, 0], cy - x[p, 1], cz - x[p, 2]
+            ln = math.sqrt(rx * rx + ry * ry + rz * rz)
+            ext = ln - l0[i]
+            if ext > smax * l0[i]:
+                strain = ext / l0[i]
+                if strain > smax:
+                    smax = strain
+                    imax = i
+            if ext > 0.0 and use_el:
+                inv = 1.0 / ln
+                sx, sy, sz = rx * inv, ry * inv, rz * inv
+                T = kk[i] * ext
+                if use_damp:
+                    T += dd[i] * ((ux - v[p, 0]) * sx + (uy - v[p, 1]) * sy + (uz - v[p, 2]) * sz)
+                if T > 0.0:
+                    fx, fy, fz = T * sx, T * sy, T * sz
+                    F[p, 0] += fx
+                    F[p, 1] += fy
+                    F[p, 2] += fz
+                    F[i, 0] -= fx
+                    F[i, 1] -= fy
+                    F[i, 2] -= fz
+                    if b >= 0:
+                        tau[b, 0] -= a_I[b, 1] * fz - a_I[b, 2] * fy
+                        tau[b, 1] -= a_I[b, 2] * fx - a_I[b, 0] * fz
+                        tau[b, 2] -= a_I[b, 0] * fy - a_I[b, 1] * fx
+        im = h / mass[i]
+        for a in range(3):
+            va = v[i, a] + im * F[i, a]
+            F[i, a] = 0.0
+            vn[i, a] = va
+            xa = x[i, a] + h * va
+            xn[i, a] = xa
+            acc += xa + va
+    stats[0] = smax
+    stats[1] = imax
+    return (2 if strain_guard(stats) else 0), acc
+
+
+@njit(cache=True)
+def _run_tether_se(
+    nsteps, h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, wheel_tq_B, flags,
+    x, v, q, L, hw, tr, tv, tq, tL, t_inertia, stats, W, WM,
+):  # fmt: skip
+    """``run_steps`` for a tether-only plant under symplectic Euler: one fused pass per
+    step (``_tether_se_pass``) into a second buffer, swapped each step (no copies)."""
+    P = x.shape[0]
+    M = q.shape[0]
+    F = np.zeros((P, 3))
+    tau = np.zeros((M, 3))
+    xa, va, xb, vb = x, v, np.empty_like(x), np.empty_like(v)
+    in_state = True  # xa/va are the state's own arrays
+    status = 0
+    done = nsteps
+    for step in range(nsteps):
+        st, acc = _tether_se_pass(
+            h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, flags,
+            xa, va, xb, vb, q, L, hw, F, tau, stats, W, WM,
+        )  # fmt: skip
+        if st != 0:
+            stats[4] = stats[1]
+            status, done = st, step
+            break
+        for b in range(M):
+            for a in range(3):
+                L[b, a] += h * tau[b, a]
+                hw[b, a] += h * wheel_tq_B[b, a]
+        _advance_bodies(h, q, L, hw, inertia_B, tr, tv, tq, tL, TARGET_NONE, t_inertia, W)
+        xa, xb = xb, xa
+        va, vb = vb, va
+        in_state = not in_state
+        if not math.isfinite(acc):
+            status, done = 1, step + 1
+            break
+    if not in_state:
+        x[:] = xa
+        v[:] = va
+    if status == 1:
+        _finite_check(x, v, stats)
+    return status, done
 
 
 @njit(cache=True)
