@@ -51,11 +51,17 @@ def box_vertices(half_extents: ArrayLike) -> NDArray[np.float64]:
     return signs * h
 
 
+#: Smallest body the queries accept (bounding radius, m): a micrometre, far below any
+#: target or module, far above where float64 rounding of metre-scale coordinates matters.
+MIN_SIZE_M = 1e-6
+
+
 def compile_polyhedron(vertices_T: ArrayLike) -> Polyhedron:
     """Build the convex hull of ``vertices_T`` (V, 3), m, and merge coplanar facets.
 
     Raises ``ValueError`` naming the field when the points are not a finite (V, 3) array of at
-    least 4 points that span 3-D (coplanar or collinear points have no volume).
+    least 4 points that span 3-D (coplanar or collinear points have no volume) over at least
+    ``MIN_SIZE_M``.
     """
     pts = np.asarray(vertices_T, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
@@ -67,9 +73,16 @@ def compile_polyhedron(vertices_T: ArrayLike) -> Polyhedron:
         raise ValueError(
             f"vertices_T: expected finite coordinates, got {pts[bad[0]]!r} at row {bad[0]}"
         )
+    pts = _flush_subnormals(pts)
     size = float(np.max(np.linalg.norm(pts - pts.mean(axis=0), axis=1)))
+    if size < MIN_SIZE_M:
+        raise ValueError(
+            f"vertices_T: the points span {size:.3g} m; expected a body of at least "
+            f"{MIN_SIZE_M:g} m (bounding radius) — below that the queries' rounding, not the "
+            "shape, sets the answer"
+        )
     sv = np.linalg.svd(pts - pts.mean(axis=0), compute_uv=False)
-    if size == 0.0 or sv[2] <= 1e-9 * sv[0]:
+    if sv[2] <= 1e-9 * sv[0]:
         raise ValueError(
             "vertices_T: the points are coplanar or collinear (no volume); singular values "
             f"{sv.tolist()}; expected 4 or more points spanning 3-D"
@@ -119,6 +132,7 @@ def compile_polyhedron(vertices_T: ArrayLike) -> Polyhedron:
             edge_set.add((min(a, b), max(a, b)))
     edges = np.array(sorted(edge_set), dtype=np.int64).reshape(-1, 2)
 
+    normals, offsets = _flush_subnormals(normals), _flush_subnormals(offsets)
     lo, hi = verts.min(axis=0), verts.max(axis=0)
     center = 0.5 * (lo + hi)
     radius = float(np.max(np.linalg.norm(verts - center, axis=1)))
@@ -133,3 +147,10 @@ def compile_polyhedron(vertices_T: ArrayLike) -> Polyhedron:
         aabb_max=hi,
         scale=radius,
     )
+
+
+def _flush_subnormals(a: np.ndarray) -> np.ndarray:
+    """``a`` with subnormal entries (|x| < 2.2e-308) set to 0: the compiled kernels run
+    with flush-to-zero arithmetic, where such a value would turn a finite quotient into a
+    division by zero; as lengths in metres they are zero."""
+    return np.where(np.abs(a) < np.finfo(np.float64).tiny, 0.0, a)

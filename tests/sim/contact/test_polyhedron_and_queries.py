@@ -107,8 +107,9 @@ def test_signed_distance_is_consistent(pts: np.ndarray, q: np.ndarray) -> None:
     except ValueError:
         return  # degenerate hull (rejected by validation, tested above)
     sd, n, cp = sphere_vs_polyhedron(q, 0.0, poly)
-    tol = 1e-9 * poly.scale
     for i in range(len(q)):
+        # rounding scales with the coordinates involved: the body's and the query point's
+        tol = 1e-9 * (poly.scale + float(np.linalg.norm(q[i])))
         # the closest point lies on the boundary: inside all faces, on at least one
         s = poly.normals @ cp[i] - poly.offsets
         assert s.max() == pytest.approx(0.0, abs=tol)
