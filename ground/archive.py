@@ -110,7 +110,8 @@ def _json(value: Any) -> str:
     (which walks the value) does it. The text is the reference's for every value with
     ``str``, ``int`` or ``float`` dict keys — all the station produces (channel and field
     names; records come from ``json.loads``). Only ``bool``/``None`` keys differ: JSON's
-    ``true``/``null`` here, ``str()``'s ``True``/``None`` in the reference."""
+    ``true``/``null`` here, ``str()``'s ``True``/``None`` in the reference; and keys that
+    collide once written (``3`` and ``"3"`` in one dict) appear twice here, once there."""
     t = type(value)
     if t is str:
         return _dumps(value)
