@@ -26,8 +26,9 @@ import numpy as np
 from numba import njit
 
 from sim.physics import _numba_cache
+from sim.physics.contact.forces import saturation_speed
+from sim.physics.contact.forces import slip_speed_solve_saturated as slip_speed_solve
 from sim.physics.contact.queries import point_polytope_kernel
-from sim.physics.friction import saturation_speed, slip_speed_solve
 
 _numba_cache.refresh()
 

@@ -113,8 +113,23 @@ def _refine(lo, hi, flo, x, a, c, prm):
 
 
 @njit(cache=True)
+def saturation_speed(prm):
+    """Slip speed (m/s) above which g = mu_d to double precision: exp(-(s/v_s)^p) < 1e-17
+    and tanh(k_t s) == 1.0. Constant per parameter set: hoist it out of per-contact loops
+    and call ``slip_speed_solve_saturated``."""
+    return max(prm.v_s * 39.2 ** (1.0 / prm.p), 19.1 / prm.k_t)
+
+
+@njit(cache=True)
 def slip_speed_solve_kernel(c, a, s_prev, prm):
-    """Solve ``s + a g(s) = c`` for s in [0, c] (c >= 0, a >= 0) by continuation from s_prev.
+    """``slip_speed_solve_saturated`` with its ``s_sat`` computed here (see below)."""
+    return slip_speed_solve_saturated(c, a, s_prev, prm, saturation_speed(prm))
+
+
+@njit(cache=True)
+def slip_speed_solve_saturated(c, a, s_prev, prm, s_sat):
+    """Solve ``s + a g(s) = c`` for s in [0, c] (c >= 0, a >= 0) by continuation from s_prev;
+    ``s_sat = saturation_speed(prm)``.
 
     Starting at s0 = clip(s_prev, 0, c), the sign of phi(s0) says which way the slip speed
     moves (phi > 0: friction wins, the speed falls; phi < 0: it rises); the first root met
@@ -125,8 +140,7 @@ def slip_speed_solve_kernel(c, a, s_prev, prm):
     if c <= 0.0 or a <= 0.0:
         return c
     s0 = min(max(s_prev, 0.0), c)
-    # saturated branch: exp(-(s/v_s)^p) < 1e-17 and tanh(k_t s) == 1.0 in double precision
-    s_sat = max(prm.v_s * 39.2 ** (1.0 / prm.p), 19.1 / prm.k_t)
+    # saturated branch (above s_sat): g is mu_d in double precision, a closed form
     cand = c - a * prm.mu_d
     if cand >= s_sat and s0 >= s_sat:
         return cand
