@@ -20,7 +20,7 @@ from __future__ import annotations
 import threading
 from collections import deque
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Any, Protocol, Self
 
 from drivers import kiss
 from drivers.can.codec import CanCodec, default_codec
@@ -106,7 +106,34 @@ class _Endpoint:
             self.service(poll_s)
 
 
-class CobsEndpoint(_Endpoint):
+class _StreamEndpoint(_Endpoint):
+    """Device side of a byte-stream link: the stream, the device, fault-filtered writes."""
+
+    def __init__(
+        self,
+        stream: ByteStream,
+        device: Any,
+        faults: FaultConfig | None,
+        clock: Callable[[], float] | None,
+    ) -> None:
+        super().__init__(faults, clock or _plant_clock(device))
+        self.stream = stream
+        self.device = device
+        if hasattr(device, "telemetry_filter"):
+            device.telemetry_filter = self.faults.telemetry
+
+    def attach(self) -> Self:
+        """Make this the service hook of an in-memory ``stream``."""
+        self.stream.set_service(self.service)  # type: ignore[attr-defined]
+        return self
+
+    def _write(self, data: bytes) -> None:
+        out = self.faults.outgoing(data)
+        if out is not None:
+            self.stream.write(out)
+
+
+class CobsEndpoint(_StreamEndpoint):
     """Device side of a COBS link on ``stream``."""
 
     def __init__(
@@ -116,22 +143,8 @@ class CobsEndpoint(_Endpoint):
         faults: FaultConfig | None = None,
         clock: Callable[[], float] | None = None,
     ) -> None:
-        super().__init__(faults, clock or _plant_clock(device))
-        self.stream = stream
-        self.device = device
+        super().__init__(stream, device, faults, clock)
         self.decoder = StreamDecoder()
-        if hasattr(device, "telemetry_filter"):
-            device.telemetry_filter = self.faults.telemetry
-
-    def attach(self) -> CobsEndpoint:
-        """Make this the service hook of an in-memory ``stream``."""
-        self.stream.set_service(self.service)  # type: ignore[attr-defined]
-        return self
-
-    def _write(self, data: bytes) -> None:
-        out = self.faults.outgoing(data)
-        if out is not None:
-            self.stream.write(out)
 
     def service(self, timeout_s: float = 0.0) -> None:
         """Answer every complete request waiting on the stream."""
@@ -174,7 +187,7 @@ class KissDevice(Protocol):
         ...
 
 
-class KissEndpoint(_Endpoint):
+class KissEndpoint(_StreamEndpoint):
     """Device side of a KISS + SMACK link on ``stream``."""
 
     def __init__(
@@ -184,22 +197,8 @@ class KissEndpoint(_Endpoint):
         faults: FaultConfig | None = None,
         clock: Callable[[], float] | None = None,
     ) -> None:
-        super().__init__(faults, clock or _plant_clock(device))
-        self.stream = stream
-        self.device = device
+        super().__init__(stream, device, faults, clock)
         self.decoder = kiss.KissDecoder(require_crc=True)
-        if hasattr(device, "telemetry_filter"):
-            device.telemetry_filter = self.faults.telemetry
-
-    def attach(self) -> KissEndpoint:
-        """Make this the service hook of an in-memory ``stream``."""
-        self.stream.set_service(self.service)  # type: ignore[attr-defined]
-        return self
-
-    def _write(self, data: bytes) -> None:
-        out = self.faults.outgoing(data)
-        if out is not None:
-            self.stream.write(out)
 
     def service(self, timeout_s: float = 0.0) -> None:
         """Handle host frames, then push what the device sends on its own."""
