@@ -32,6 +32,7 @@ from __future__ import annotations
 import struct
 from dataclasses import dataclass
 
+import crcmod.predefined
 from spacepackets.ccsds.spacepacket import (
     PacketType,
     SequenceFlags,
@@ -41,7 +42,7 @@ from spacepackets.ecss.tc import InvalidTcCrc16Error, PusTc
 from spacepackets.ecss.tm import InvalidTmCrc16Error, PusTm
 
 from drivers.ccsds.errors import DecodeError, DecodeReason
-from drivers.ccsds.timecode import TIMECODE_LEN, decode_time, encode_time
+from drivers.ccsds.timecode import TIMECODE_LEN, cds_fields, decode_time, encode_time
 
 PRIMARY_HEADER_LEN = 6
 TC_SEC_HEADER_LEN = 5
@@ -250,6 +251,51 @@ def parse_tc(raw: bytes, *, authenticated: bool = True, tag_len: int = TAG_LEN) 
     )
 
 
+#: PUS packet error control: CRC-16/CCITT-FALSE (what spacepackets computes with
+#: ``fastcrc.crc16.ibm_3740``; crcmod's predefined ``"crc-ccitt-false"`` is the same CRC)
+PACKET_CRC16 = crcmod.predefined.mkPredefinedCrcFun("crc-ccitt-false")
+_TM_HEAD_LEN = PRIMARY_HEADER_LEN + TM_SEC_HEADER_LEN
+#: (apid, service, subtype, dest_id) -> the 20 header bytes spacepackets builds for them
+#: with sequence count, message counter and time 0 (the constant fields, built once)
+_TM_TEMPLATES: dict[tuple[int, int, int, int], bytes] = {}
+_SEQ_LEN = struct.Struct("!HH")  # packet sequence control, packet data length (bytes 2..5)
+_U16 = struct.Struct("!H")  # message counter (bytes 9..10)
+_DAY_MS = struct.Struct("!HI")  # CDS day and ms of day (bytes 14..19, after the P-field)
+
+
+def _tm_library(
+    apid: int,
+    seq_count: int,
+    service: int,
+    subtype: int,
+    timestamp: bytes,
+    source_data: bytes,
+    message_counter: int,
+    dest_id: int,
+) -> bytes:
+    """The packet as spacepackets builds it (``PusTm.pack``)."""
+    tm = PusTm(
+        service=service,
+        message_subtype=subtype,
+        timestamp=timestamp,
+        source_data=source_data,
+        apid=apid,
+        seq_count=seq_count,
+        message_counter=message_counter,
+        destination_id=dest_id,
+    )
+    return bytes(tm.pack())
+
+
+def _tm_template(apid: int, service: int, subtype: int, dest_id: int) -> bytes:
+    key = (apid, service, subtype, dest_id)
+    head = _TM_TEMPLATES.get(key)
+    if head is None:
+        raw = _tm_library(apid, 0, service, subtype, encode_time(0.0), b"", 0, dest_id)
+        head = _TM_TEMPLATES[key] = raw[:_TM_HEAD_LEN]
+    return head
+
+
 def build_tm(
     apid: int,
     seq_count: int,
@@ -261,24 +307,34 @@ def build_tm(
     message_counter: int = 0,
     dest_id: int = GROUND_ID,
 ) -> bytes:
-    """One PUS-C telemetry packet, time-stamped ``t_s`` (s since the mission epoch)."""
+    """One PUS-C telemetry packet, time-stamped ``t_s`` (s since the mission epoch).
+
+    The header is spacepackets' own (``PusTm.pack``), built once per (APID, service,
+    subtype, destination) with the varying fields zero; per packet only the sequence
+    count, data length, message counter and CDS day/ms are written into a copy, and the
+    CRC appended: the same bytes ``PusTm(...).pack()`` gives (hypothesis test
+    ``tests/drivers/ccsds/test_tm_template.py``), without building its header objects.
+    """
     _check_u("apid", apid, 11)
     _check_u("seq_count", seq_count, 14)
     _check_u("service", service, 8)
     _check_u("subtype", subtype, 8)
     _check_u("message_counter", message_counter, 16)
     _check_u("dest_id", dest_id, 16)
-    tm = PusTm(
-        service=service,
-        message_subtype=subtype,
-        timestamp=encode_time(t_s),
-        source_data=bytes(source_data),
-        apid=apid,
-        seq_count=seq_count,
-        message_counter=message_counter,
-        destination_id=dest_id,
-    )
-    raw = bytes(tm.pack())
+    data = bytes(source_data)
+    data_len = TM_SEC_HEADER_LEN + len(data) + CRC_LEN - 1
+    if data_len > 0xFFFF:  # too long for the length field: the library reports it
+        raw = _tm_library(apid, seq_count, service, subtype, encode_time(t_s), data,
+                          message_counter, dest_id)  # fmt: skip
+    else:
+        days, ms = cds_fields(t_s)
+        head = bytearray(_tm_template(apid, service, subtype, dest_id))
+        _SEQ_LEN.pack_into(head, 2, head[2] << 8 | seq_count, data_len)
+        _U16.pack_into(head, 9, message_counter)
+        _DAY_MS.pack_into(head, PRIMARY_HEADER_LEN + 8, days, ms)
+        head += data
+        head += _U16.pack(PACKET_CRC16(head))
+        raw = bytes(head)
     if len(raw) > 65542:
         raise ValueError(f"telemetry packet of {len(raw)} B exceeds the CCSDS packet limit")
     return raw

@@ -26,13 +26,19 @@ TIMECODE_LEN = CdsShortTimestamp.TIMESTAMP_SIZE
 MAX_T_S = ((0xFFFF - EPOCH_DAYS + 1) * MS_PER_DAY - 1) / 1000.0
 
 
-def encode_time(t_s: float) -> bytes:
-    """``t_s`` (s since the mission epoch, >= 0) as 7 CDS short bytes, rounded to 1 ms."""
+def cds_fields(t_s: float) -> tuple[int, int]:
+    """``(CCSDS day, ms of day)`` of ``t_s`` (s since the mission epoch, >= 0), rounded to
+    1 ms; ValueError outside the CDS range. What :func:`encode_time` packs."""
     if not math.isfinite(t_s) or t_s < 0 or t_s > MAX_T_S:
         raise ValueError(f"t_s={t_s!r} s is outside the CDS range [0, {MAX_T_S}] s")
-    total_ms = round(t_s * 1000.0)
-    days, ms = divmod(total_ms, MS_PER_DAY)
-    stamp = CdsShortTimestamp(EPOCH_DAYS + days, ms, init_dt_unix_stamp=False)
+    days, ms = divmod(round(t_s * 1000.0), MS_PER_DAY)
+    return EPOCH_DAYS + days, ms
+
+
+def encode_time(t_s: float) -> bytes:
+    """``t_s`` (s since the mission epoch, >= 0) as 7 CDS short bytes, rounded to 1 ms."""
+    days, ms = cds_fields(t_s)
+    stamp = CdsShortTimestamp(days, ms, init_dt_unix_stamp=False)
     return stamp.pack()
 
 

@@ -149,8 +149,28 @@ class Component:
         self._channels[spec.name].set(value)
 
     def param(self, spec: ParameterSpec) -> Any:
-        """Current value of one of this component's parameters."""
-        return self.services.parameters.get(f"{self.name}.{spec.name}")
+        """Current value of one of this component's parameters.
+
+        Read through the store's live view (``ParameterStore.live_values``) with the
+        parameter's full name cached per spec name: the value ``parameters.get`` gives,
+        without building the name and checking it on every call (apps read their
+        parameters every frame). Anything not found takes the store's own path, which
+        raises its usual error."""
+        try:
+            return self._param_view[self._param_keys[spec.name]]
+        except (AttributeError, KeyError):
+            return self._param_slow(spec)
+
+    def _param_slow(self, spec: ParameterSpec) -> Any:
+        store = self.services.parameters
+        name = f"{self.name}.{spec.name}"
+        value = store.get(name)  # raises for an unknown parameter: nothing cached then
+        if getattr(self, "_param_store", None) is not store:
+            self._param_store = store
+            self._param_view = store.live_values()
+            self._param_keys: dict[str, str] = {}
+        self._param_keys[spec.name] = name
+        return value
 
     def command_handlers(self) -> Iterator[tuple[int, str, CommandSpec, Any]]:
         """(opcode, name, spec, bound handler) of every declared command."""

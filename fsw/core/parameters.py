@@ -30,6 +30,7 @@ import struct
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 import crcmod.predefined
@@ -148,6 +149,13 @@ class ParameterStore:
     def get(self, key: int | str) -> Any:
         """Current value of the parameter with global id or name ``key``."""
         return self._values[self._name(key)]
+
+    def live_values(self) -> MappingProxyType[str, bool | int | float]:
+        """Read-only live view ``{name: current value}`` of every registered parameter:
+        every change (``set``, ``reset``, ``load``) shows in it at once, as the store
+        updates its one value table in place. Lets a component read its parameters each
+        frame without a lookup through ``get`` (``Component.param``)."""
+        return MappingProxyType(self._values)
 
     def set(self, key: int | str, value: Any) -> bool | int | float:
         """Change one value after checking type and range; bad input changes nothing."""

@@ -66,3 +66,45 @@ class WheelEmulator(Emulator):
             "SpeedLimited": int(c.speed_limited),
             "TorqueLimited": int(c.torque_limited),
         }
+
+
+class WheelBank:
+    """The wheels of one module advanced together each frame: the same per-wheel work as
+    each ``WheelEmulator.advance`` in turn (same order, same floats), with the plant time
+    read once and, where the plant offers them (the SITL's ``ModuleView``), the three
+    speeds read and the three torques written in one call each
+    (``wheel_speeds_radps`` / ``apply_wheel_torques_nm``).
+
+    Every wheel must sit on the same ``plant`` and the bank must be the only caller of
+    their ``advance`` in the frame loop (their endpoints still call it before a request).
+    """
+
+    def __init__(self, wheels: tuple[WheelEmulator, ...] | list[WheelEmulator]) -> None:
+        self.wheels = tuple(wheels)
+        plants = {id(w.plant) for w in self.wheels}
+        if len(plants) != 1:
+            raise ValueError(f"WheelBank: {len(plants)} plants for {len(self.wheels)} wheels; "
+                             "expected one")  # fmt: skip
+        self.plant = self.wheels[0].plant
+        self._nodes = tuple(w.node for w in self.wheels)
+        self._batched = self._nodes == (0, 1, 2) and hasattr(self.plant, "wheel_speeds_radps")
+
+    def advance(self) -> None:
+        """Each wheel's ``advance`` (see the class docstring)."""
+        plant = self.plant
+        t = plant.t_s()
+        wheels = self.wheels
+        if self._batched:
+            w0, w1, w2 = wheels
+            if t - w0._t > 0.0 and t - w1._t > 0.0 and t - w2._t > 0.0:
+                s0, s1, s2 = plant.wheel_speeds_radps()  # type: ignore[attr-defined]
+                w0._t = w1._t = w2._t = t
+                plant.apply_wheel_torques_nm(  # type: ignore[attr-defined]
+                    w0.ctrl.update(s0), w1.ctrl.update(s1), w2.ctrl.update(s2)
+                )
+                return
+        for w in wheels:
+            if t - w._t > 0.0:
+                w._t = t
+                node = w.node
+                plant.apply_wheel_torque_nm(node, w.ctrl.update(plant.wheel_speed_radps(node)))

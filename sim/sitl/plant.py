@@ -137,6 +137,8 @@ class SitlPlant:
         self.nozzle_r_B = np.array([[-s / 2, c, c], [-s / 2, -c, c], [-s / 2, -c, -c],
                                     [-s / 2, c, -c]])  # fmt: skip
         self._idle_tau: tuple[float, float, float] | None = None  # see ``_actuation``
+        self._latched_bufs: tuple[np.ndarray, ...] | None = None  # see ``_step_latched``
+        self._rigid_n: dict[tuple[float, float], int] = {}  # RK4 steps per (frame, RK4 dt)
         self.module_mass = float(model.mass[model.n_nodes]) - 0.0
         self.t_s = 0.0
         self._cache_t = -1.0
@@ -391,6 +393,9 @@ class SitlPlant:
         """Advance by one frame ``dt_s`` with the held actuator inputs."""
         if self.error is not None:
             raise RuntimeError(f"the plant stopped: {self.error}")
+        if self.rigid is not None and self.coast is None:
+            self._step_latched(dt_s)
+            return
         F, tau, tw = self._actuation()
         self.delta_v_mps += np.abs(F[:, 0]) / self.module_mass * dt_s
         if self.coast is not None:
@@ -474,6 +479,47 @@ class SitlPlant:
                                       "H_Nms": H.tolist()},
         })  # fmt: skip
 
+    def _step_latched(self, dt_s: float) -> None:
+        """``step_frame`` of the latched phase: ``_actuation`` + Δv + ``_step_rigid`` with
+        the same floats, into arrays kept from frame to frame (the loads (M, 3), the
+        dipoles) instead of new ones, and no Δv update while every nozzle is shut (it
+        would add exact zeros to the non-negative sums)."""
+        M = self.n_modules
+        bufs = self._latched_bufs
+        if bufs is None:
+            bufs = self._latched_bufs = (np.zeros((M, 3)), np.zeros((M, 3)), np.zeros((M, 3)),
+                                         np.zeros((M, 3)))  # fmt: skip
+        F, tau, tw, m_B = bufs
+        if self._idle_tau is None:
+            self._actuation()  # fixes the idle floats
+        idle_f, idle_t1, idle_t2 = self._idle_tau  # type: ignore[misc]
+        ny, nz = self.nozzle_r_B[:, 1], self.nozzle_r_B[:, 2]
+        thrust = False
+        for k, u in enumerate(self.inputs):
+            f = u.nozzle_thrust
+            if any(f.tolist()):  # as in ``_actuation``
+                thrust = True
+                F[k, 0] = float(f.sum())
+                tau[k, 1] = float(nz @ f)
+                tau[k, 2] = -float(ny @ f)
+            else:
+                F[k, 0], tau[k, 1], tau[k, 2] = idle_f, idle_t1, idle_t2
+            tw[k] = u.wheel_torque
+            m_B[k] = u.dipole_B
+        if thrust:
+            self.delta_v_mps += np.abs(F[:, 0]) / self.module_mass * dt_s
+        rg = self.rigid
+        assert rg is not None
+        F_T, tau_T, tau_I = assembly_loads(
+            rg.R_IT(), rg.R_TB, rg.p_T, rg.c_T, F, tau, m_B, self.env.b_I_t(self.t_s)
+        )
+        key = (dt_s, self.p.rigid_dt_s)
+        n = self._rigid_n.get(key)
+        if n is None:
+            n = self._rigid_n[key] = max(1, math.ceil(dt_s / self.p.rigid_dt_s - 1e-9))
+        rg.step(n, dt_s / n, F_T, tau_T, tau_I, tw)
+        self.t_s += dt_s
+
     def _step_rigid(self, dt_s: float, F: np.ndarray, tau: np.ndarray, tw: np.ndarray) -> None:
         rg = self.rigid
         assert rg is not None
@@ -531,6 +577,18 @@ class ModuleView:
             h = p.rigid.hw[self.k][axis]
         return float(h / p.p.wheel_inertia_kgm2)
 
+    def wheel_speeds_radps(self) -> list[float]:
+        """The three wheel speeds at once (``wheel_speed_radps`` of axes 0, 1, 2: the same
+        float divisions, elementwise)."""
+        p = self.plant
+        if p.coast is not None:
+            h = p.coast[self.k].hw[0]
+        elif p.rigid is None:
+            h = p.state.hw[self.k]
+        else:
+            h = p.rigid.hw[self.k]
+        return (h / p.p.wheel_inertia_kgm2).tolist()
+
     def _camera(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         r_B, R_IB = self.plant.module_pose(self.k)
         tr, tq = self.plant.target_pose_I()
@@ -553,6 +611,16 @@ class ModuleView:
     def apply_wheel_torque_nm(self, axis: int, torque_nm: float) -> None:
         """Net torque on wheel ``axis`` (the body feels the opposite), N·m."""
         self.u.wheel_torque[axis] = 0.0 if axis in self.u.stuck_axes else torque_nm
+
+    def apply_wheel_torques_nm(self, t0: float, t1: float, t2: float) -> None:
+        """``apply_wheel_torque_nm`` of axes 0, 1, 2 in one call (stuck axes held at 0)."""
+        u = self.u
+        if u.stuck_axes:
+            stuck = u.stuck_axes
+            u.wheel_torque[:] = (0.0 if 0 in stuck else t0, 0.0 if 1 in stuck else t1,
+                                 0.0 if 2 in stuck else t2)  # fmt: skip
+        else:
+            u.wheel_torque[:] = (t0, t1, t2)
 
     def apply_thrust(self, nozzle_thrust_n: np.ndarray, mass_flow_kg_s: float) -> None:
         """Thrust of each nozzle (4,), N (along +x of B), and mass flow, kg/s."""

@@ -31,6 +31,7 @@ from scipy.spatial.transform import Rotation
 from sim.devices.base import Emulator
 from sim.devices.faults import FaultConfig, FaultInjector
 from sim.devices.rig import InMemoryRig
+from sim.devices.wheel import WheelBank
 from sim.physics.compile import compile_scene
 from sim.scenes.loader import load_scene
 from sim.sitl.config import SitlConfig
@@ -132,9 +133,10 @@ class SitlRun:
                          if type(e).prepare is not Emulator.prepare]  # fmt: skip
         # per frame, in rig order; an emulator that overrides neither ``step`` nor
         # ``advance`` (the magnetorquer: it only answers requests) has nothing to advance
+        # (the three wheels of a rig as one ``WheelBank``: the same work, fewer calls)
         self._fast_lists = [
-            [e for e in self._fast[id(r)]
-             if type(e).step is not Emulator.step or type(e).advance is not Emulator.advance]
+            [WheelBank(r.wheels), *(e for e in self._fast[id(r)][3:]
+             if type(e).step is not Emulator.step or type(e).advance is not Emulator.advance)]
             for r in self.rigs
         ]  # fmt: skip
         self._stuck_open: list[int] = []  # modules with the nozzle-stuck-open fault

@@ -167,3 +167,41 @@ def test_bad_declarations_are_refused() -> None:
     """A default outside its own range is a declaration error."""
     with pytest.raises(ValueError, match=r"= 11 is out of range \[0, 10\]"):
         ParameterSpec(1, 11, ge=0, le=10)
+
+
+def test_component_param_follows_every_change(tmp_path: Path) -> None:
+    """``Component.param`` (read through the store's live view) always gives what
+    ``store.get`` gives: after ``set``, ``reset``, a good ``load`` and a bad one (defaults
+    restored); an unknown parameter still raises the store's error, naming it."""
+    services = Services.create()
+    gains = Gains(services)
+    store = services.parameters
+
+    def agree() -> None:
+        for spec, name in ((Gains.KP, "KP"), (Gains.SAMPLES, "SAMPLES"),
+                           (Gains.ENABLED, "ENABLED")):  # fmt: skip
+            assert gains.param(spec) == store.get(f"gains.{name}")
+            assert type(gains.param(spec)) is type(store.get(f"gains.{name}"))
+
+    agree()
+    store.set("gains.KP", 2.0)
+    store.set("gains.ENABLED", False)
+    agree()
+    assert gains.param(Gains.KP) == 2.0
+    path = tmp_path / "p.params"
+    store.save(path)
+    store.reset()
+    agree()
+    assert gains.param(Gains.KP) == 0.5
+    assert store.load(path).ok
+    agree()
+    assert gains.param(Gains.KP) == 2.0 and gains.param(Gains.ENABLED) is False
+    path.write_bytes(b"garbage")
+    assert not store.load(path).ok
+    agree()
+    assert gains.param(Gains.KP) == 0.5
+    with pytest.raises(ValueError, match=r"gains\.NOPE"):
+        gains.param(ParameterSpec(9, 1.0, name="NOPE"))
+    view = store.live_values()
+    with pytest.raises(TypeError):
+        view["gains.KP"] = 3.0  # type: ignore[index]
