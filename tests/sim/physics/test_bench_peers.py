@@ -22,6 +22,17 @@ def test_work_precision_quick(tmp_path: Path) -> None:
     assert all(r["error_m"] < 1e-3 for r in snap if r["integrator"] != "implicit_euler")
     assert Path(res["plot"]).stat().st_size > 0
     assert res["reference"]["tether-snap"]["noise_floor_m"] < 1e-4
+    # chaos floor: over these short horizons a 1e-14 m start perturbation of the nodes
+    # moves the modules by round-off amounts only (the snap's arms are still slack: not at
+    # all); on the taut capture 0 would mean the perturbation was not applied
+    assert 0.0 <= res["reference"]["tether-snap"]["chaos_floor_m"] < 1e-9
+    assert 0.0 < res["reference"]["capture-spin"]["chaos_floor_m"] < 1e-9
+    assert not res["goal"]["ill_posed"]
+    for row in res["rows"]:
+        if "error_m" in row:
+            checks = PLAN[row["scene"]]["quick_checkpoints_s"]
+            assert sorted(row["error_at_m"]) == [f"{t:g}" for t in checks]
+            assert row["error_at_m"][f"{checks[0]:g}"] <= row["error_m"] + 1e-3
 
 
 def test_mujoco_peer_agrees_on_tether_only_scene() -> None:
