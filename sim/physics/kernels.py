@@ -26,7 +26,6 @@ import numpy as np
 from numba import njit
 
 from sim.physics import _numba_cache
-from sim.physics.contact.forces import saturation_speed
 from sim.physics.contact.forces import slip_speed_solve_saturated as slip_speed_solve
 from sim.physics.contact.queries import point_polytope_kernel
 
@@ -51,7 +50,7 @@ WORK_ROWS = 52
 TARGET_NONE, TARGET_KINEMATIC, TARGET_DYNAMIC = 0, 1, 2
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def quat_to_R(q, R):
     """R (3, 3) from q (x, y, z, w), written into ``R``."""
     x, y, z, w = q[0], q[1], q[2], q[3]
@@ -93,7 +92,7 @@ def quat_integrate(q, w_B, h):
         q[a] /= n
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def body_rates(q, L, h, inertia, R, w_B, w_I):
     """ω_B = I⁻¹ (Rᵀ L − h) and ω_I = R ω_B for one body; R filled from q."""
     quat_to_R(q, R)
@@ -145,7 +144,7 @@ def contact_depth(p_T, radius, normals, offsets, verts, edges, tol, n_e, in_cont
     )  # fmt: skip
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def box_bounds(verts, normals, lo, hi):
     """lo, hi (3,) ← the vertices' bounding box (T frame). True when the polytope is that
     axis-aligned box itself (8 vertices on its corners, 6 axis-aligned face normals), the
@@ -174,7 +173,7 @@ def box_bounds(verts, normals, lo, hi):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def point_query_fast(px, py, pz, normals, offsets, verts, edges, tol, is_box, lo, hi):
     """``point_query`` with a closed form for an axis-aligned box target (``box_bounds``):
     outside, the closest boundary point is the clamp of p to [lo, hi] (exact: the same
@@ -205,7 +204,7 @@ def point_query_fast(px, py, pz, normals, offsets, verts, edges, tol, is_box, lo
     return -best, sg if ax == 0 else 0.0, sg if ax == 1 else 0.0, sg if ax == 2 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def support_fast(nx, ny, nz, verts, is_box, lo, hi):
     """``support`` with the box closed form h(n) = Σ_a max(n_a lo_a, n_a hi_a)."""
     if not is_box:
@@ -242,7 +241,7 @@ def contact_depth_fast(
     return depth, ex, ey, ez
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def contact_depth_node(
     p_T, radius, normals, offsets, verts, edges, tol, n_e, in_c, i, update, is_box, lo, hi
 ):
@@ -271,7 +270,7 @@ def contact_depth_node(
     return depth, ex, ey, ez
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def hertz_pow(delta, expo):
     """δ^n, with n = 3/2 (Hertz) as δ √δ (no pow call)."""
     if expo == 1.5:
@@ -284,7 +283,7 @@ def _hertz(delta, K, expo):
     return K * delta**expo if delta > 0.0 else 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def anderson(s, mus, mud, vs, p, kt):
     """Anderson friction coefficient φ(s) = (μd + (μs−μd) e^{−(s/vs)^p}) tanh(kt s), s ≥ 0."""
     return (mud + (mus - mud) * math.exp(-((s / vs) ** p))) * math.tanh(kt * s)
@@ -424,7 +423,7 @@ def strain_guard(stats):
     return stats[0] > stats[5]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _contact_force(
     cx, cy, cz, ux, uy, uz, delta, nx, ny, nz, K, dc, cparams, flags, damped, out,
 ):  # fmt: skip
@@ -655,7 +654,7 @@ def _inv_mass_along(m, R, inertia, ox, oy, oz, ux, uy, uz):
 def contact_implicit(
     h, x, v, q, L, hw, tr, tv, tq, tL, mass, inertia_B, N, M, tkind, t_mass, t_inertia,
     radius, normals, offsets, verts, edges, tol, bradius, box_B, cparams, flags, n_e, in_c,
-    n_em, in_cm, latch, ccache, prm_n, prm_m, v_prev, W,
+    n_em, in_cm, latch, ccache, prm_n, prm_m, fc_n, fc_m, v_prev, W,
 ):  # fmt: skip
     """IMEX contact step: contact damping and friction implicit, point by point.
 
@@ -666,7 +665,9 @@ def contact_implicit(
                   then f_N = 0 (u_n' = u_n* − h f_el / m): the contact never pulls;
       tangential: slip s' solves s' + (h f_N / m) φ(s') = |u_t*| (Anderson φ), along u_t*.
     The target is frozen within the update; the impulse −J goes to a dynamic target at the
-    contact point, so momentum is conserved exactly.
+    contact point, so momentum is conserved exactly. ``fc_n``/``fc_m``: the friction
+    solver's constants of ``prm_n``/``prm_m`` (``sim.physics.contact.forces.friction_constants``,
+    computed once per ``run_steps`` call).
     """
     if tkind == TARGET_NONE:
         return
@@ -683,8 +684,6 @@ def contact_implicit(
     tauJ[:] = 0.0
     expo = cparams[C_EXP]
     fric = flags[F_FRICTION]
-    ssat_n = saturation_speed(prm_n)
-    ssat_m = saturation_speed(prm_m)
     if flags[F_CONTACT]:
         Kn, dn = cparams[C_KN], cparams[C_DN]
         for i in range(N):
@@ -704,7 +703,7 @@ def contact_implicit(
             wz = v_prev[i, 2] - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
             _implicit_point(
                 h, m, m, ux, uy, uz, wx, wy, wz, mx, my, mz, Kn * hertz_pow(delta, expo), dn,
-                fric, prm_n, ssat_n, J,
+                fric, prm_n, fc_n, J,
             )  # fmt: skip
             for a in range(3):
                 v[i, a] += J[a] / m
@@ -748,7 +747,7 @@ def contact_implicit(
                 wz = uz + v_prev[i, 2] - v[i, 2]
                 _implicit_point(
                     h, m_n, m_t, ux, uy, uz, wx, wy, wz, mx, my, mz, Km * hertz_pow(delta, expo),
-                    dm, fric, prm_m, ssat_m, J,
+                    dm, fric, prm_m, fc_m, J,
                 )  # fmt: skip
                 for a in range(3):
                     v[i, a] += J[a] / mass[i]
@@ -765,8 +764,10 @@ def contact_implicit(
             tL[a] += tauJ[a]
 
 
-@njit(cache=True)
-def _implicit_point(h, m_n, m_t, ux, uy, uz, wx, wy, wz, nx, ny, nz, f_el, dc, fric, prm, s_sat, J):
+@njit(cache=True, inline="always")
+def _implicit_point(
+    h, m_n, m_t, ux, uy, uz, wx, wy, wz, nx, ny, nz, f_el, dc, fric, prm, fc, J
+):  # fmt: skip
     """Impulse J (I) of the implicit damping + friction update of one contact point.
 
     u: predicted relative velocity (holding the explicit Hertz force); w: the relative
@@ -787,7 +788,7 @@ def _implicit_point(h, m_n, m_t, ux, uy, uz, wx, wy, wz, nx, ny, nz, f_el, dc, f
         if s0 > 0.0:
             wn = wx * nx + wy * ny + wz * nz
             s_prev = math.sqrt((wx - wn * nx) ** 2 + (wy - wn * ny) ** 2 + (wz - wn * nz) ** 2)
-            s = slip_speed_solve(s0, h * fN / m_t, s_prev, prm, s_sat)
+            s = slip_speed_solve(s0, h * fN / m_t, s_prev, prm, fc)
             jt = m_t * (s - s0) / s0
             J[0] += jt * tx
             J[1] += jt * ty

@@ -26,6 +26,7 @@ import math
 import numpy as np
 from numba import njit
 
+from sim.physics.contact.forces import friction_constants
 from sim.physics.contact.segments import (
     self_contact_candidates_kernel,
     self_contact_forces_kernel,
@@ -172,6 +173,8 @@ def run_steps(
     WM = np.zeros((3, M, 3))
     dynamic = tkind == TARGET_DYNAMIC
     use_contact = tkind != TARGET_NONE and (flags[F_CONTACT] or flags[F_MODCONTACT])
+    fc_n = friction_constants(prm_n)  # the friction solver's constants, once per call
+    fc_m = friction_constants(prm_m)
     # tether self-contact: capsules of radius node_radius on the node–node segments
     use_self = flags.shape[0] > F_SELF and flags[F_SELF] and method != RK4
     n_seg = P - M - 1 if use_self else 0
@@ -261,7 +264,8 @@ def run_steps(
             contact_implicit(
                 h, x, v, q, L, hw, tr, tv, tq, tL, mass, inertia_B, P - M, M, tkind, t_mass,
                 t_inertia, node_radius, normals, offsets, verts, edges, tol, bradius, box_B,
-                cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache, prm_n, prm_m, v_prev, W,
+                cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache, prm_n, prm_m, fc_n, fc_m,
+                v_prev, W,
             )  # fmt: skip
         _advance_positions(h, x, v, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W)
         if _finite_check(x, v, stats):

@@ -76,26 +76,65 @@ def friction_mu_derivative_kernel(v, mu_s, mu_d, v_s, p, k_t):
     return dmu * th + mu * k_t * (1.0 - th * th)
 
 
-@njit(cache=True)
-def _phi(s, a, c, prm):
-    """phi(s) = s + a g(s) - c and phi'(s), with g and g' fused (one exp, one tanh)."""
+@njit(cache=True, inline="always")
+def _phi3(s, a, c, prm):
+    """phi(s) = s + a g(s) - c, phi'(s) and phi''(s) (s >= 0), g and its derivatives fused.
+
+    Two transcendental calls at most: exp(-x^p) (skipped where x^p > 39.2: there
+    (mu_s - mu_d) exp(-x^p) < 1e-17 is below half an ulp of mu_d, so mu == mu_d to double
+    precision — only the derivatives, which steer the iteration, drop terms of that size)
+    and tanh(k_t s) = -em / (2 + em) with em = expm1(-2 k_t s), accurate to a few ulp for
+    every s (no cancellation near 0), cheaper than libm tanh, and exactly 1 above k_t s = 19.1
+    (tanh(19.1) rounds to 1).
+
+    With x = s / v_s, X = x^p, E = exp(-X), D = mu_s - mu_d: mu = mu_d + D E,
+    mu' = -D p E X / s, mu'' = D p E X (p X - (p - 1)) / s^2, and with T = tanh(k_t s),
+    S = 1 - T^2: g' = mu' T + mu k_t S, g'' = mu'' T + 2 k_t S (mu' - k_t mu T).
+    """
+    drop = prm.mu_s - prm.mu_d
     x = s / prm.v_s
     xp = x * x if prm.p == 2.0 else x**prm.p
-    ex = math.exp(-xp)
-    mu = prm.mu_d + (prm.mu_s - prm.mu_d) * ex
-    th = math.tanh(prm.k_t * s)
-    dmu = 0.0 if s <= 0.0 else -(prm.mu_s - prm.mu_d) * ex * prm.p * xp / s
-    dg = dmu * th + mu * prm.k_t * (1.0 - th * th)
-    return s + a * mu * th - c, 1.0 + a * dg
+    de = drop * math.exp(-xp) if xp < 39.2 else 0.0
+    mu = prm.mu_d + de
+    y = prm.k_t * s
+    if y < 19.1:
+        em = math.expm1(-2.0 * y)
+        th = -em / (2.0 + em)
+        sech2 = 1.0 - th * th
+    else:
+        th = 1.0
+        sech2 = 0.0
+    if s > 0.0:
+        q = prm.p * xp / s
+        dmu = -de * q
+        d2mu = de * q * (prm.p * xp - (prm.p - 1.0)) / s
+    else:
+        dmu = 0.0
+        d2mu = 0.0
+    k = prm.k_t
+    dg = dmu * th + mu * k * sech2
+    d2g = d2mu * th + 2.0 * k * sech2 * (dmu - k * mu * th)
+    return s + a * mu * th - c, 1.0 + a * dg, a * d2g
 
 
-@njit(cache=True)
-def _refine(lo, hi, flo, x, a, c, prm):
-    """Root of phi in [lo, hi] (phi(lo) = flo and phi(hi) of opposite signs), safeguarded
-    Newton from x (bisection whenever a Newton step leaves the bracket)."""
+@njit(cache=True, inline="always")
+def _phi(s, a, c, prm):
+    """phi(s) = s + a g(s) - c and phi'(s) (``_phi3`` without the second derivative)."""
+    f, df, _ = _phi3(s, a, c, prm)
+    return f, df
+
+
+@njit(cache=True, inline="always")
+def _refine(lo, hi, flo, x, f, df, d2, a, c, prm, halley):
+    """Root of phi in [lo, hi] (phi(lo) = flo and phi(hi) of opposite signs), from x where
+    phi(x) = f, phi'(x) = df and phi''(x) = d2 are already known: safeguarded Newton, or
+    with ``halley`` Halley's iteration (Newton's step corrected by phi''; cubic convergence,
+    so typically one evaluation fewer from a start within a few per cent — used only where
+    the root in the bracket is unique, so the iteration cannot change which root is found),
+    the bracket kept up to date from every sign, bisection whenever a step leaves it. Stops
+    when the step or the bracket is below 1e-13 c (absolute)."""
     tol = 1e-13 * c
     for _ in range(_NEWTON_MAX_IT):
-        f, df = _phi(x, a, c, prm)
         if f == 0.0:
             return x
         if (f < 0.0) == (flo < 0.0):
@@ -103,12 +142,18 @@ def _refine(lo, hi, flo, x, a, c, prm):
             flo = f
         else:
             hi = x
-        xn = x - f / df if df > 0.0 else 0.5 * (lo + hi)
+        if df > 0.0:
+            t = f / df
+            den = 1.0 - 0.5 * t * d2 / df if halley else 1.0
+            xn = x - t / den if den > 0.5 else x - t  # Halley, or Newton if it is wild
+        else:
+            xn = 0.5 * (lo + hi)
         if not (lo < xn < hi):
             xn = 0.5 * (lo + hi)
         if abs(xn - x) <= tol or hi - lo <= tol:
             return xn
         x = xn
+        f, df, d2 = _phi3(x, a, c, prm)
     return x
 
 
@@ -121,63 +166,143 @@ def saturation_speed(prm):
 
 
 @njit(cache=True)
-def slip_speed_solve_kernel(c, a, s_prev, prm):
-    """``slip_speed_solve_saturated`` with its ``s_sat`` computed here (see below)."""
-    return slip_speed_solve_saturated(c, a, s_prev, prm, saturation_speed(prm))
+def monotone_limit(prm):
+    """Largest ``a`` (s) for which phi(s) = s + a g(s) - c is strictly increasing for every
+    c: 1 / max_s(-mu'(s)), since -g' = -mu' tanh(k_t s) - mu k_t sech^2(k_t s) <= -mu'.
+
+    -mu'(s) = (mu_s - mu_d) / v_s * p x^(p-1) exp(-x^p), x = s / v_s, peaks at x^p = (p-1)/p
+    (p > 1) with value p ((p-1)/p)^((p-1)/p) e^(-(p-1)/p); for p <= 1 it is unbounded (p < 1)
+    or peaks at x = 0 with value 1 (p = 1). Below this ``a`` the implicit friction equation
+    has exactly one root in [0, c]. Returns 0 when p < 1, inf when mu_s == mu_d. Constant per
+    parameter set: hoist it like ``saturation_speed``.
+    """
+    drop = prm.mu_s - prm.mu_d
+    if drop <= 0.0:
+        return np.inf
+    if prm.p < 1.0:
+        return 0.0
+    if prm.p == 1.0:
+        peak = 1.0
+    else:
+        e = (prm.p - 1.0) / prm.p
+        peak = prm.p * e**e * math.exp(-e)
+    # 1e-12 relative margin: round-off in peak must not admit a barely non-monotone case
+    return (1.0 - 1e-12) * prm.v_s / (drop * peak)
 
 
 @njit(cache=True)
-def slip_speed_solve_saturated(c, a, s_prev, prm, s_sat):
+def increasing_limit(prm):
+    """Slip speed S (m/s) below which g(s) = mu(s) tanh(k_t s) is strictly increasing, so
+    phi(s) = s + a g(s) - c is increasing on [0, S] for EVERY a >= 0 (0 if none is shown).
+
+    Sufficient condition on [0, S]: g' = mu' tanh + mu k_t sech^2 >= mu_d k_t sech^2(k_t S)
+    - (mu_s - mu_d)/v_s * B(S) > 0, with B(S) >= p x^(p-1) exp(-x^p) on [0, S/v_s] (p x^(p-1)
+    at X = S/v_s, capped by its peak; p >= 1). Found by bisection (constant per parameter
+    set: hoist it, see ``friction_constants``).
+    """
+    drop = prm.mu_s - prm.mu_d
+    if prm.mu_d <= 0.0 or prm.p < 1.0:
+        return 0.0
+    if prm.p == 1.0:
+        peak = 1.0
+    else:
+        e = (prm.p - 1.0) / prm.p
+        peak = prm.p * e**e * math.exp(-e)
+    lo = 0.0
+    hi = 10.0 / prm.k_t  # sech^2(10) = 8e-9: beyond, g' is no longer resolved in double
+    for _ in range(60):
+        S = 0.5 * (lo + hi)
+        X = S / prm.v_s
+        bound = min(prm.p * X ** (prm.p - 1.0), peak)
+        ch = math.cosh(prm.k_t * S)
+        if prm.mu_d * prm.k_t / (ch * ch) > drop / prm.v_s * bound * (1.0 + 1e-9):
+            lo = S
+        else:
+            hi = S
+    return lo
+
+
+@njit(cache=True)
+def friction_constants(prm):
+    """(s_sat, a_mono, s_inc) = (``saturation_speed``, ``monotone_limit``,
+    ``increasing_limit``) of one parameter set — what ``slip_speed_solve_saturated`` takes."""
+    return saturation_speed(prm), monotone_limit(prm), increasing_limit(prm)
+
+
+@njit(cache=True)
+def slip_speed_solve_kernel(c, a, s_prev, prm):
+    """``slip_speed_solve_saturated`` with its constants computed here."""
+    return slip_speed_solve_saturated(c, a, s_prev, prm, friction_constants(prm))
+
+
+@njit(cache=True, inline="always")
+def slip_speed_solve_saturated(c, a, s_prev, prm, fc):
     """Solve ``s + a g(s) = c`` for s in [0, c] (c >= 0, a >= 0) by continuation from s_prev;
-    ``s_sat = saturation_speed(prm)``.
+    ``fc = friction_constants(prm)`` = (s_sat, a_mono, s_inc).
 
     Starting at s0 = clip(s_prev, 0, c), the sign of phi(s0) says which way the slip speed
     moves (phi > 0: friction wins, the speed falls; phi < 0: it rises); the first root met
     that way is taken — the root nearest the previous slip speed on its side. Brackets are
     found on a geometric grid (factor 2, from 0.25/k_t), then refined by safeguarded Newton.
     Exact closed form on the saturated branch, where g is mu_d to double precision.
+
+    Where the root sought is provably the only one in an interval, the grid search is
+    skipped and safeguarded Newton runs from s0 itself (s_prev is usually within a few per
+    cent of the root) — the same root, to the same 1e-13 c tolerance, in fewer evaluations:
+    ``a < a_mono``: phi is increasing on [0, c] (phi' >= 1 - a / a_mono > 0), bracket [0, c];
+    phi(s0) > 0 with s0 <= s_inc: phi is increasing on [0, s0] (g' > 0 there), bracket
+    [0, s0]. Otherwise (the Stribeck drop can fold phi) the grid search runs as above.
     """
     if c <= 0.0 or a <= 0.0:
         return c
+    s_sat, a_mono, s_inc = fc
     s0 = min(max(s_prev, 0.0), c)
     # saturated branch (above s_sat): g is mu_d in double precision, a closed form
     cand = c - a * prm.mu_d
     if cand >= s_sat and s0 >= s_sat:
         return cand
-    f0, _ = _phi(s0, a, c, prm)
+    f0, d0, e0 = _phi3(s0, a, c, prm)
     if f0 == 0.0:
         return s0
+    if a < a_mono:  # unique root in [0, c]
+        if f0 > 0.0:
+            return _refine(0.0, s0, -c, s0, f0, d0, e0, a, c, prm, True)
+        return _refine(s0, c, f0, s0, f0, d0, e0, a, c, prm, True)
+    if f0 > 0.0 and s0 <= s_inc:  # unique root in [0, s0]
+        return _refine(0.0, s0, -c, s0, f0, d0, e0, a, c, prm, True)
     s_lo = 0.25 / prm.k_t
     if f0 > 0.0:  # root below s0: phi(0) = -c < 0
         hi = s0
+        fhi, dhi, ehi = f0, d0, e0
         lo = s0 * 0.5
         while True:
             if lo < s_lo:
                 lo = 0.0
-            flo, _ = _phi(lo, a, c, prm)
+            flo, dlo, elo = _phi3(lo, a, c, prm)
             if flo <= 0.0 or lo == 0.0:
                 break
             hi = lo
+            fhi, dhi, ehi = flo, dlo, elo
             lo *= 0.5
         if flo == 0.0:
             return lo
-        return _refine(lo, hi, flo, hi, a, c, prm)
+        return _refine(lo, hi, flo, hi, fhi, dhi, ehi, a, c, prm, False)
     # root above s0: phi(c) = a g(c) > 0
     lo = s0
-    flo = f0
+    flo, dlo, elo = f0, d0, e0
     hi = max(2.0 * s0, s_lo)
     while True:
         if hi >= c:
             hi = c
-        fhi, _ = _phi(hi, a, c, prm)
+        fhi, dhi, ehi = _phi3(hi, a, c, prm)
         if fhi >= 0.0 or hi == c:
             break
         lo = hi
-        flo = fhi
+        flo, dlo, elo = fhi, dhi, ehi
         hi *= 2.0
     if fhi == 0.0:
         return hi
-    return _refine(lo, hi, flo, lo, a, c, prm)
+    return _refine(lo, hi, flo, lo, flo, dlo, elo, a, c, prm, False)
 
 
 @njit(cache=True)
