@@ -80,11 +80,19 @@ _INT_RANGES: dict[str, tuple[int, int]] = {
 }
 
 
+#: fixed-size types: their compiled ``struct.Struct`` (the formats of ``TYPES``)
+_STRUCTS: dict[str, struct.Struct] = {
+    name: struct.Struct(fmt) for name, (_, fmt) in TYPES.items() if fmt is not None
+}
+
+
 def canonical_type(name: str) -> str:
     """The canonical type name for ``name`` (case-insensitive, aliases allowed).
 
     Raises ``ValueError`` naming the type and the accepted names.
     """
+    if type(name) is str and name in TYPES:  # already canonical (what senders pass)
+        return name
     key = str(name).strip().lower()
     key = ALIASES.get(key, key)
     if key not in TYPES:
@@ -148,13 +156,13 @@ def decode_value(data: bytes, offset: int = 0) -> tuple[str, Any, int]:
     name = TYPE_OF_CODE.get(code)
     if name is None:
         raise DecodeError(DecodeReason.BAD_VALUE, f"unknown type code {code} at offset {offset}")
-    fmt = TYPES[name][1]
+    fixed = _STRUCTS.get(name)
     pos = offset + 1
-    if fmt is not None:
-        size = struct.calcsize(fmt)
+    if fixed is not None:
+        size = fixed.size
         if pos + size > len(data):
             raise DecodeError(DecodeReason.TRUNCATED, f"{name} at offset {offset} needs {size} B")
-        (value,) = struct.unpack_from(fmt, data, pos)
+        (value,) = fixed.unpack_from(data, pos)
         if name == "bool":
             if value not in (0, 1):
                 raise DecodeError(DecodeReason.BAD_VALUE, f"bool byte {value} is not 0 or 1")

@@ -127,6 +127,12 @@ class SimulatedClock:
         if t_ns > self._t:
             self._t = t_ns
 
+    @property
+    def costs_nothing(self) -> bool:
+        """True without a cost model: every activation takes 0 ns (``end_ns`` gives 0 and
+        moves nothing), so a scheduler may skip the begin/end marks altogether."""
+        return self._cost is None
+
     def begin_ns(self) -> int:
         return self._t
 

@@ -395,6 +395,9 @@ class Scheduler(Component):
         self._table: tuple[tuple[Task, ...], ...] = ((),) * self.major_frames
         self._begin = self.clock.begin_ns
         self._end = self.clock.end_ns
+        #: activations cost nothing on this clock (a ``SimulatedClock`` without a cost
+        #: model, which cannot gain one): ``_dispatch_free`` skips the marks
+        self._free = bool(getattr(self.clock, "costs_nothing", False))
         self.epoch_ns: int | None = None
         self._next_frame = 0
         #: the frame being (or last) run: index, nominal start [ns], lateness [ns]
@@ -549,6 +552,9 @@ class Scheduler(Component):
         return tuple(t for t in ordered if t.group_index in groups)
 
     def _dispatch(self, tasks: tuple[Task, ...]) -> None:
+        if self._free:
+            self._dispatch_free(tasks)
+            return
         begin = self._begin
         end = self._end
         for task in tasks:
@@ -563,6 +569,32 @@ class Scheduler(Component):
                     self._fault(task, error)
                     continue
                 dt = end(t0, task.name)
+            else:
+                dt = self._resume(task)
+                if dt < 0:
+                    continue
+            task.activations += 1
+            task.total_ns += dt
+            task.last_ns = dt
+            if dt > task.max_ns:
+                task.max_ns = dt
+            if dt > task.budget_ns:
+                self._overrun(task, dt)
+
+    def _dispatch_free(self, tasks: tuple[Task, ...]) -> None:
+        """``_dispatch`` on a clock whose activations cost nothing (``SimulatedClock``
+        without a cost model): the begin/end marks would give 0 ns and change nothing, so
+        they are not taken; the task statistics get the same 0 ns."""
+        for task in tasks:
+            if task.state:
+                continue
+            if task.fn is not None:
+                try:
+                    task.fn()
+                except Exception as error:
+                    self._fault(task, error)
+                    continue
+                dt = 0
             else:
                 dt = self._resume(task)
                 if dt < 0:

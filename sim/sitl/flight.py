@@ -92,13 +92,18 @@ class FlightHandle:
     kind: str  # "fsw.flight" or "harness"
     obj: Any  # the FlightModule (or the harness probe)
 
+    def __post_init__(self) -> None:
+        # bound once (every frame of every module comes through here)
+        self._run = self.obj.run_frame if hasattr(self.obj, "run_frame") else self.core.run_frame
+        self._scheduler = self.core.scheduler
+
     def run_frame(self) -> None:
         """Advance the clock to the next frame and run it (lock-step)."""
-        self.clock.advance_to(max(self.clock.now_ns(), self.core.scheduler.next_frame_ns))
-        if hasattr(self.obj, "run_frame"):
-            self.obj.run_frame()
-        else:
-            self.core.run_frame()
+        clock = self.clock
+        t = self._scheduler.next_frame_ns
+        if t > clock.now_ns():
+            clock.advance_to(t)
+        self._run()
 
     @property
     def mode(self) -> str:

@@ -545,6 +545,8 @@ class ModuleView:
         self.k = k
         self.u = plant.inputs[k]
         self._vertices_T = plant.model.vertices
+        self._cam_key: tuple[float, int, int] | None = None
+        self._cam: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     # --- PlantView
     def t_s(self) -> float:
@@ -590,9 +592,20 @@ class ModuleView:
         return (h / p.p.wheel_inertia_kgm2).tolist()
 
     def _camera(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        r_B, R_IB = self.plant.module_pose(self.k)
-        tr, tq = self.plant.target_pose_I()
-        return target_in_camera(self._vertices_T, tr, tq, r_B, Rotation.from_matrix(R_IB).as_quat())
+        """(vertices_C, r_C, q_CT) now: computed once per plant state (keyed, like
+        ``SitlPlant.module_pose``'s cache, on the plant time and phase objects; scipy's
+        ``Rotation`` makes it ≈ 0.2 ms and the vision board asks twice per pose), and
+        handed out as copies."""
+        p = self.plant
+        key = (p.t_s, id(p.rigid), id(p.coast))
+        if self._cam_key != key:
+            r_B, R_IB = p.module_pose(self.k)
+            tr, tq = p.target_pose_I()
+            self._cam = target_in_camera(self._vertices_T, tr, tq, r_B,
+                                         Rotation.from_matrix(R_IB).as_quat())  # fmt: skip
+            self._cam_key = key
+        v, r, q = self._cam
+        return v.copy(), r.copy(), q.copy()
 
     def target_vertices_C_m(self) -> np.ndarray:
         """Target vertices in the camera frame, m."""

@@ -317,10 +317,10 @@ class SitlRun:
         r["rate"].append([float(np.linalg.norm(self.plant.module_w_B(k))) for k in range(3)])
         r["tension"].append(self.plant.tether_tension_n().tolist())
         r["mode"].append([h.mode for h in self.modules])
-        r["coverage"].append([_coverage(h) for h in self.modules])
-        for h in self.modules:
-            snap = h.core.telemetry.snapshot()
-            self.tlm_hash.update(json.dumps(snap, sort_keys=True, default=repr).encode())
+        snaps = [h.core.telemetry.snapshot() for h in self.modules]  # one per module
+        r["coverage"].append([_snapshot_coverage(snap) for snap in snaps])
+        for snap in snaps:
+            self.tlm_hash.update(_hash_json(snap).encode())
         for x in (self.plant.points_I(), *self.plant.target_pose_I()):
             self.tlm_hash.update(np.ascontiguousarray(x).tobytes())
 
@@ -461,10 +461,19 @@ class SitlRun:
 
 def _coverage(h: FlightHandle) -> float | None:
     """Map coverage (0..1) the module's mapping app reports, if it has such a channel."""
-    for name, value in h.core.telemetry.snapshot().items():
+    return _snapshot_coverage(h.core.telemetry.snapshot())
+
+
+def _snapshot_coverage(snap: dict[str, Any]) -> float | None:
+    """``_coverage`` of a telemetry snapshot already taken."""
+    for name, value in snap.items():
         if "coverage" in name.lower() and isinstance(value, int | float):
             return float(value)
     return None
+
+
+#: ``json.dumps(snap, sort_keys=True, default=repr)`` without a new encoder per call
+_hash_json = json.JSONEncoder(sort_keys=True, default=repr).encode
 
 
 def _safe_reason(h: FlightHandle) -> str:

@@ -430,3 +430,45 @@ def test_commands_restart_disable_enable() -> None:
     sched.enable_task(TaskArgs(task="t"))
     sched.run(frames=1)
     assert n[0] == 4
+
+
+def test_costless_clock_dispatch_equals_the_timed_dispatch() -> None:
+    """On a ``SimulatedClock`` without a cost model the scheduler skips the begin/end
+    marks (``_dispatch_free``). Reference: the general dispatch, forced by a cost model
+    that charges 0 ns (the same clock behaviour): the same calls in the same frames, the
+    same task statistics (a task that raises and restarts, a generator waiting on frames)
+    and the same events."""
+    config = SchedulerConfig(
+        base_rate_hz=50, groups=[{"name": "fast", "rate_hz": 50}, {"name": "slow", "rate_hz": 10}]
+    )
+    results = []
+    for clock in (SimulatedClock(), SimulatedClock(cost_model=lambda task: 0)):
+        sched = Scheduler(config, clock)
+        assert sched._free is (clock.costs_nothing)
+        log: list[tuple[int, str]] = []
+
+        def flaky(s: Scheduler = sched, lg: list[tuple[int, str]] = log) -> None:
+            lg.append((s.frame_index, "flaky"))
+            if s.frame_index % 7 == 3:
+                raise RuntimeError("boom")
+
+        def waiter(s: Scheduler = sched, lg: list[tuple[int, str]] = log) -> Any:
+            while True:
+                lg.append((s.frame_index, "waiter"))
+                yield Frames(3)
+
+        sched.add_task("flaky", flaky, "fast", restart="always")
+        sched.add_task("waiter", waiter, "slow")
+        sched.add_task("plain", lambda s=sched, lg=log: lg.append((s.frame_index, "p")), "slow")
+        sched.run(frames=60)
+        stats = [t.stats() for t in sched.tasks.values()]
+        events = [(r.name, r.text) for r in sched.services.events.records()]
+        results.append((log, stats, events))
+    assert [
+        SimulatedClock().costs_nothing,
+        SimulatedClock(cost_model=lambda t: 0).costs_nothing,
+    ] == [
+        True,
+        False,
+    ]
+    assert results[0] == results[1]

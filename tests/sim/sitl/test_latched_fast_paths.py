@@ -36,6 +36,7 @@ def _twin(plant):
     twin.inputs = copy.deepcopy(plant.inputs)
     twin.delta_v_mps = plant.delta_v_mps.copy()
     twin._latched_bufs = None
+    twin._cache, twin._cache_t = {}, -1.0  # its own pose cache
     return twin
 
 
@@ -116,3 +117,28 @@ def test_wheel_bank_refuses_wheels_on_different_plants(latched_run):
     p = latched_run.plant
     with pytest.raises(ValueError, match="2 plants"):
         WheelBank([WheelEmulator(p.view(0), 0), WheelEmulator(p.view(1), 1)])
+
+
+def test_camera_cache_gives_the_direct_computation(latched_run):
+    """``ModuleView._camera`` (cached per plant time) gives ``target_in_camera`` of the
+    current poses bit for bit, follows a plant step, and hands out copies."""
+    from scipy.spatial.transform import Rotation
+
+    from sim.devices.plant import target_in_camera
+
+    plant = _twin(latched_run.plant)
+    view = plant.view(1)
+
+    def direct():
+        r_B, R_IB = plant.module_pose(1)
+        tr, tq = plant.target_pose_I()
+        return target_in_camera(plant.model.vertices, tr, tq, r_B,
+                                Rotation.from_matrix(R_IB).as_quat())  # fmt: skip
+
+    for _ in range(2):
+        got = view._camera()
+        for a, b in zip(got, direct(), strict=True):
+            assert a.tobytes() == b.tobytes()
+        got[0][:] = 0.0  # a caller's change does not reach the cache
+        assert view._camera()[0].tobytes() == direct()[0].tobytes()
+        plant.step_frame(0.02)
