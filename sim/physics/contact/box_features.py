@@ -106,49 +106,33 @@ def _edge_through_box(half, R, c, verts, ia, ib, out, row):
         if t0 >= t1:
             return 0
     # depth(t) = min_k (h_k - |u_k(t)|) is concave: its maximum on [t0, t1] is at an end or
-    # a breakpoint (a zero of u_k, or where two of the six linear pieces cross)
+    # a breakpoint (a zero of u_k, or where two of the six linear pieces cross). Where the
+    # maximum is a plateau (an edge lying flat on a face) its ends are candidates too, and
+    # the contact goes to its middle: a line load's resultant, no spurious torque.
     best = -math.inf
-    best_t = t0
-    for cand in range(2 + 3 + 12):
-        if cand == 0:
-            t = t0
-        elif cand == 1:
-            t = t1
-        elif cand < 5:
-            k = cand - 2
-            du = ub[k] - ua[k]
-            if du == 0.0:
+    for sweep in range(2):
+        lo_t = math.inf
+        hi_t = -math.inf
+        for cand in range(2 + 3 + 12):
+            t = _candidate(cand, t0, t1, ua, ub, half)
+            if not (t0 <= t <= t1):  # outside, or NaN
                 continue
-            t = -ua[k] / du
-        else:
-            j = cand - 5  # pair p (0: 0-1, 1: 0-2, 2: 1-2), signs sj, sk
-            p = j // 4
-            sj = 1.0 if j & 1 else -1.0
-            sk = 1.0 if j & 2 else -1.0
-            kj = 0 if p < 2 else 1
-            kk = 1 if p == 0 else 2
-            # h_j - sj u_j(t) = h_k - sk u_k(t), linear in t
-            c0 = (half[kj] - sj * ua[kj]) - (half[kk] - sk * ua[kk])
-            c1 = -sj * (ub[kj] - ua[kj]) + sk * (ub[kk] - ua[kk])
-            if c1 == 0.0:
-                continue
-            t = -c0 / c1
-        if t < t0 or t > t1:
-            continue
-        d = _depth_in_box(
-            ua[0] + t * (ub[0] - ua[0]),
-            ua[1] + t * (ub[1] - ua[1]),
-            ua[2] + t * (ub[2] - ua[2]),
-            half[0],
-            half[1],
-            half[2],
-        )[0]
-        if d > best:
-            best = d
-            best_t = t
-    if best <= 0.0:
-        return 0
-    t = best_t
+            d = _depth_in_box(
+                ua[0] + t * (ub[0] - ua[0]),
+                ua[1] + t * (ub[1] - ua[1]),
+                ua[2] + t * (ub[2] - ua[2]),
+                half[0],
+                half[1],
+                half[2],
+            )[0]
+            if sweep == 0:
+                best = max(best, d)
+            elif d >= best - 1e-12 * (half[0] + half[1] + half[2]):
+                lo_t = min(lo_t, t)
+                hi_t = max(hi_t, t)
+        if best <= 0.0:
+            return 0
+    t = 0.5 * (lo_t + hi_t)
     u0 = ua[0] + t * (ub[0] - ua[0])
     u1 = ua[1] + t * (ub[1] - ua[1])
     u2 = ua[2] + t * (ub[2] - ua[2])
@@ -158,3 +142,27 @@ def _edge_through_box(half, R, c, verts, ia, ib, out, row):
         out[row, 4 + m] = -sg * R[m, ax]
     out[row, 3] = depth
     return 1
+
+
+@njit(cache=True, inline="always")
+def _candidate(cand, t0, t1, ua, ub, half):
+    """Candidate parameter number ``cand`` (0..16) for the maximum of the depth along the
+    edge u(t) = ua + t (ub − ua): the clipped ends, the zeros of u_k, and the crossings
+    h_j − s_j u_j(t) = h_k − s_k u_k(t) of two linear pieces; NaN when it does not exist."""
+    if cand == 0:
+        return t0
+    if cand == 1:
+        return t1
+    if cand < 5:
+        k = cand - 2
+        du = ub[k] - ua[k]
+        return -ua[k] / du if du != 0.0 else math.nan
+    j = cand - 5  # pair p (0: axes 0-1, 1: 0-2, 2: 1-2), signs sj, sk
+    p = j // 4
+    sj = 1.0 if j & 1 else -1.0
+    sk = 1.0 if j & 2 else -1.0
+    kj = 0 if p < 2 else 1
+    kk = 1 if p == 0 else 2
+    c0 = (half[kj] - sj * ua[kj]) - (half[kk] - sk * ua[kk])
+    c1 = -sj * (ub[kj] - ua[kj]) + sk * (ub[kk] - ua[kk])
+    return -c0 / c1 if c1 != 0.0 else math.nan

@@ -107,3 +107,23 @@ def test_feature_depths_are_exact() -> None:
                 assert best - 1e-12 * L <= depth <= best + step
                 checked_edges += 1
     assert checked_edges > 100 and checked_vertices > 100
+
+
+def test_edge_lying_on_a_face_pushes_at_the_middle_of_the_overlap() -> None:
+    """Reference: statics of a uniform line load — a target edge pressed flat into a box
+    face (parallel to it, across the whole box) has its resultant at the middle of the
+    overlap, at the depth the edge sits below the face, along the face's inward normal."""
+    ridge = [[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]]
+    back = [[sx * 0.4, 0.4, sz * 1.0] for sx in (-1, 1) for sz in (-1, 1)]
+    poly = compile_polyhedron(np.array(ridge + back))  # a wedge, ridge on the z axis, y >= 0
+    half = np.array([0.05, 0.05, 0.05])
+    R = Rotation.from_euler("y", 30, degrees=True).as_matrix()  # the ridge stays in the face
+    p = np.array([0.01, -0.05 + 0.002, 0.3])  # front face 2 mm behind the ridge
+    rows = _features(half, R, p, poly)
+    assert len(rows) == 1
+    point, depth, n = rows[0, :3], rows[0, 3], rows[0, 4:]
+    assert abs(depth - 0.002) < 1e-12
+    np.testing.assert_allclose(n, [0.0, -1.0, 0.0], atol=1e-12)
+    # the ridge's chord through the rotated box is centred where it crosses the box's x-y
+    # mid-plane (u_z = 0), and the plateau of the depth is symmetric about it
+    np.testing.assert_allclose(point, [0.0, 0.0, 0.3 + 0.01 * np.tan(np.radians(30))], atol=1e-12)
