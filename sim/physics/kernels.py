@@ -289,6 +289,47 @@ def anderson(s, mus, mud, vs, p, kt):
     return (mud + (mus - mud) * math.exp(-((s / vs) ** p))) * math.tanh(kt * s)
 
 
+@njit(cache=True, inline="always")
+def segment_tension(
+    i, cx, cy, cz, ux, uy, uz, px, py, pz, wx, wy, wz, l0, k, d, el, damp, smax, imax
+):  # fmt: skip
+    """Pull-only Kelvin–Voigt force of segment i (SPEC §3.1), scalars in and out.
+
+    The segment runs from its parent point p (position p·, velocity w·) to its end c
+    (position c·, velocity u·: the point itself, or a module's attachment point); rest
+    length l0 (m), stiffness k (N/m), damping d (N·s/m); ``el``/``damp``: the elastic and
+    damping terms are on. T = k (l − l0) + d l̇ while l > l0, applied only if T > 0 (a rope
+    cannot push; the damping term alone may not make it push). Also keeps the running
+    strain maximum (smax, at segment imax).
+
+    The one copy of this arithmetic, inlined (numba IR, scalars only: no array traffic or
+    reference counting across the call) into ``compute_forces`` and the fused tether-only
+    pass ``sim.physics.steppers._tether_se_pass``.
+    Returns (rx, ry, rz, l, pull, fx, fy, fz, smax, imax): r = c − p (m), l = |r|, and when
+    ``pull`` the force T ŝ (N) that acts on p (−T ŝ on the end).
+    """
+    rx, ry, rz = cx - px, cy - py, cz - pz
+    ln = math.sqrt(rx * rx + ry * ry + rz * rz)
+    ext = ln - l0
+    if ext > smax * l0:  # strain ext / l0 above the maximum: divide only then
+        strain = ext / l0
+        if strain > smax:
+            smax = strain
+            imax = i
+    pull = False
+    fx = fy = fz = 0.0
+    if ext > 0.0 and el:
+        inv = 1.0 / ln
+        sx, sy, sz = rx * inv, ry * inv, rz * inv
+        T = k * ext
+        if damp:
+            T += d * ((ux - wx) * sx + (uy - wy) * sy + (uz - wz) * sz)
+        if T > 0.0:
+            pull = True
+            fx, fy, fz = T * sx, T * sy, T * sz
+    return rx, ry, rz, ln, pull, fx, fy, fz, smax, imax
+
+
 @njit(cache=True, fastmath=FAST)
 def compute_forces(
     x, v, q, L, hw, tr, tv, tq, tL,
@@ -355,32 +396,21 @@ def compute_forces(
         else:
             cx, cy, cz = x[i, 0], x[i, 1], x[i, 2]
             ux, uy, uz = v[i, 0], v[i, 1], v[i, 2]
-        rx, ry, rz = cx - x[p, 0], cy - x[p, 1], cz - x[p, 2]
-        ln = math.sqrt(rx * rx + ry * ry + rz * rz)
-        ext = ln - l0[i]
-        if ext > smax * l0[i]:  # strain ext / l0 above the maximum: divide only then
-            strain = ext / l0[i]
-            if strain > smax:
-                smax = strain
-                imax = i
-        if ext > 0.0 and use_el:
-            inv = 1.0 / ln
-            sx, sy, sz = rx * inv, ry * inv, rz * inv
-            T = kk[i] * (ln - l0[i])
-            if use_damp:
-                T += dd[i] * ((ux - v[p, 0]) * sx + (uy - v[p, 1]) * sy + (uz - v[p, 2]) * sz)
-            if T > 0.0:  # a rope cannot push (the damping term alone may not make it push)
-                fx, fy, fz = T * sx, T * sy, T * sz
-                F[p, 0] += fx
-                F[p, 1] += fy
-                F[p, 2] += fz
-                F[i, 0] -= fx
-                F[i, 1] -= fy
-                F[i, 2] -= fz
-                if b >= 0:
-                    tau[b, 0] -= a_I[b, 1] * fz - a_I[b, 2] * fy
-                    tau[b, 1] -= a_I[b, 2] * fx - a_I[b, 0] * fz
-                    tau[b, 2] -= a_I[b, 0] * fy - a_I[b, 1] * fx
+        rx, ry, rz, ln, pull, fx, fy, fz, smax, imax = segment_tension(
+            i, cx, cy, cz, ux, uy, uz, x[p, 0], x[p, 1], x[p, 2], v[p, 0], v[p, 1], v[p, 2],
+            l0[i], kk[i], dd[i], use_el, use_damp, smax, imax,
+        )  # fmt: skip
+        if pull:
+            F[p, 0] += fx
+            F[p, 1] += fy
+            F[p, 2] += fz
+            F[i, 0] -= fx
+            F[i, 1] -= fy
+            F[i, 2] -= fz
+            if b >= 0:
+                tau[b, 0] -= a_I[b, 1] * fz - a_I[b, 2] * fy
+                tau[b, 1] -= a_I[b, 2] * fx - a_I[b, 0] * fz
+                tau[b, 2] -= a_I[b, 0] * fy - a_I[b, 1] * fx
         if use_drag and ln > 0.0:
             # node p and (if a node) i each carry the half-segment next to them
             for end in range(2):

@@ -54,6 +54,7 @@ from sim.physics.kernels import (
     contact_implicit,
     quat_integrate,
     quat_to_R,
+    segment_tension,
     strain_guard,
     tree_solve,
 )
@@ -283,7 +284,8 @@ def _tether_se_pass(h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B
     its children's (j > i) — is done when segment i is, so point i is kicked and drifted
     right there: v' = v + h F/m into ``vn``, x' = x + h v' into ``xn`` (the old state stays
     intact for the guards); ``F`` rows are re-zeroed as they are consumed. Forces are those
-    of ``compute_forces`` (pull-only Kelvin–Voigt, modules at their attachment levers).
+    of ``compute_forces`` (the same ``segment_tension``: pull-only Kelvin–Voigt, modules at
+    their attachment levers).
     Returns (status 0 | 2 strain, Σ x' + v' — non-finite iff the new state is).
     """
     P = x.shape[0]
@@ -323,32 +325,21 @@ def _tether_se_pass(h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B
             else:
                 cx, cy, cz = x[i, 0], x[i, 1], x[i, 2]
                 ux, uy, uz = v[i, 0], v[i, 1], v[i, 2]
-            rx, ry, rz = cx - x[p, 0], cy - x[p, 1], cz - x[p, 2]
-            ln = math.sqrt(rx * rx + ry * ry + rz * rz)
-            ext = ln - l0[i]
-            if ext > smax * l0[i]:
-                strain = ext / l0[i]
-                if strain > smax:
-                    smax = strain
-                    imax = i
-            if ext > 0.0 and use_el:
-                inv = 1.0 / ln
-                sx, sy, sz = rx * inv, ry * inv, rz * inv
-                T = kk[i] * ext
-                if use_damp:
-                    T += dd[i] * ((ux - v[p, 0]) * sx + (uy - v[p, 1]) * sy + (uz - v[p, 2]) * sz)
-                if T > 0.0:
-                    fx, fy, fz = T * sx, T * sy, T * sz
-                    F[p, 0] += fx
-                    F[p, 1] += fy
-                    F[p, 2] += fz
-                    F[i, 0] -= fx
-                    F[i, 1] -= fy
-                    F[i, 2] -= fz
-                    if b >= 0:
-                        tau[b, 0] -= a_I[b, 1] * fz - a_I[b, 2] * fy
-                        tau[b, 1] -= a_I[b, 2] * fx - a_I[b, 0] * fz
-                        tau[b, 2] -= a_I[b, 0] * fy - a_I[b, 1] * fx
+            _, _, _, _, pull, fx, fy, fz, smax, imax = segment_tension(
+                i, cx, cy, cz, ux, uy, uz, x[p, 0], x[p, 1], x[p, 2], v[p, 0], v[p, 1], v[p, 2],
+                l0[i], kk[i], dd[i], use_el, use_damp, smax, imax,
+            )  # fmt: skip
+            if pull:
+                F[p, 0] += fx
+                F[p, 1] += fy
+                F[p, 2] += fz
+                F[i, 0] -= fx
+                F[i, 1] -= fy
+                F[i, 2] -= fz
+                if b >= 0:
+                    tau[b, 0] -= a_I[b, 1] * fz - a_I[b, 2] * fy
+                    tau[b, 1] -= a_I[b, 2] * fx - a_I[b, 0] * fz
+                    tau[b, 2] -= a_I[b, 0] * fy - a_I[b, 1] * fx
         im = h / mass[i]
         for a in range(3):
             va = v[i, a] + im * F[i, a]
