@@ -104,7 +104,11 @@ def _phi3(s, a, c, prm):
     else:
         th = 1.0
         sech2 = 0.0
-    if s > 0.0:
+    if prm.p == 2.0:  # the SPEC's exponent: q = 2 x / v_s, no division by s
+        q = 2.0 * x / prm.v_s
+        dmu = -de * q
+        d2mu = -de * (2.0 / (prm.v_s * prm.v_s)) * (1.0 - 2.0 * xp)
+    elif s > 0.0:
         q = prm.p * xp / s
         dmu = -de * q
         d2mu = de * q * (prm.p * xp - (prm.p - 1.0)) / s
@@ -143,9 +147,9 @@ def _refine(lo, hi, flo, x, f, df, d2, a, c, prm, halley):
         else:
             hi = x
         if df > 0.0:
-            t = f / df
-            den = 1.0 - 0.5 * t * d2 / df if halley else 1.0
-            xn = x - t / den if den > 0.5 else x - t  # Halley, or Newton if it is wild
+            # Halley x - 2 f f' / (2 f'^2 - f f''), one division; Newton if that is wild
+            den = 2.0 * df * df - f * d2 if halley else 0.0
+            xn = x - 2.0 * f * df / den if den > df * df else x - f / df
         else:
             xn = 0.5 * (lo + hi)
         if not (lo < xn < hi):
