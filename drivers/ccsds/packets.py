@@ -39,7 +39,7 @@ from spacepackets.ccsds.spacepacket import (
     SpacePacketHeader,
 )
 from spacepackets.ecss.tc import InvalidTcCrc16Error, PusTc
-from spacepackets.ecss.tm import InvalidTmCrc16Error, PusTm
+from spacepackets.ecss.tm import PusTm, PusTmSecondaryHeader
 
 from drivers.ccsds.errors import DecodeError, DecodeReason
 from drivers.ccsds.timecode import TIMECODE_LEN, cds_fields, decode_time, encode_time
@@ -341,19 +341,29 @@ def build_tm(
 
 
 def parse_tm(raw: bytes) -> TmPacket:
-    """Parse one telemetry packet; :class:`DecodeError` for anything malformed."""
+    """Parse one telemetry packet; :class:`DecodeError` for anything malformed.
+
+    The steps of spacepackets' ``PusTm.unpack`` (its ``SpacePacketHeader.unpack`` and
+    ``PusTmSecondaryHeader.unpack``, the length checks, the CRC over the whole packet) in
+    its order, without the throw-away ``PusTm.empty()`` it builds first (a time stamp and
+    its date arithmetic each time) and without unpacking the primary header twice: the
+    same fields and the same errors (hypothesis test against ``PusTm.unpack``:
+    ``tests/drivers/ccsds/test_tm_template.py``)."""
     raw = bytes(raw)
-    header = _parse_primary(raw, PacketType.TM)
+    header = _parse_primary(raw, PacketType.TM)  # total length == len(raw) checked there
     minimum = PRIMARY_HEADER_LEN + TM_SEC_HEADER_LEN + CRC_LEN
     if len(raw) < minimum:
         raise DecodeError(DecodeReason.TRUNCATED, f"{len(raw)} B < minimum TM {minimum} B")
     try:
-        tm = PusTm.unpack(raw, timestamp_len=TIMECODE_LEN)
-    except InvalidTmCrc16Error:
-        raise DecodeError(DecodeReason.BAD_PACKET_CRC, "PUS TM CRC-16 mismatch") from None
+        sec = PusTmSecondaryHeader.unpack(raw[PRIMARY_HEADER_LEN:], timestamp_len=TIMECODE_LEN)
     except ValueError as error:
         raise DecodeError(DecodeReason.BAD_SECONDARY_HEADER, str(error)) from None
-    sec = tm.pus_tm_sec_header
+    total = header.packet_len
+    start = PRIMARY_HEADER_LEN + sec.header_size
+    if total < start:  # (as PusTm.unpack; the minimum above already excludes it)
+        raise DecodeError(DecodeReason.BAD_SECONDARY_HEADER, "passed packet too short")
+    if PACKET_CRC16(raw[:total]) != 0:
+        raise DecodeError(DecodeReason.BAD_PACKET_CRC, "PUS TM CRC-16 mismatch")
     t_s = decode_time(bytes(sec.timestamp))
     return TmPacket(
         header.apid,
@@ -363,7 +373,7 @@ def parse_tm(raw: bytes) -> TmPacket:
         sec.message_counter,
         sec.dest_id,
         t_s,
-        bytes(tm.source_data),
+        raw[start : total - CRC_LEN],
         raw,
     )
 

@@ -269,10 +269,15 @@ def decode_tc_payload(service: int, subtype: int, payload: bytes) -> TcPayload:
     return ScheduleInsert(activities)
 
 
+_VERIFICATION_SUBTYPES = frozenset(int(v) for v in Verification)
+_SEVERITY_SUBTYPES = frozenset(int(v) for v in Severity)
+_U16 = struct.Struct("!H")
+
+
 def decode_tm_payload(tm: TmPacket) -> TmPayload:
     """The service payload of a telemetry packet; :class:`DecodeError` if it does not parse."""
     data, service, subtype = tm.source_data, tm.service, tm.subtype
-    if service == Service.VERIFICATION and subtype in set(Verification):
+    if service == Service.VERIFICATION and subtype in _VERIFICATION_SUBTYPES:
         kind = Verification(subtype)
         _need(data, 12, f"TM[1,{subtype}]")
         req, (seq,) = bytes(data[:4]), struct.unpack_from("!Q", data, 4)
@@ -285,15 +290,18 @@ def decode_tm_payload(tm: TmPacket) -> TmPayload:
         return VerificationReport(kind, req, seq, None, [])
     if service == Service.HOUSEKEEPING and subtype == HK_REPORT:
         _need(data, 2, "TM[3,25]")
-        (structure,) = struct.unpack_from("!H", data)
-        pos, samples = 2, []
-        while pos < len(data):
-            _need(data[pos:], 2, "TM[3,25] channel id")
-            (channel,) = struct.unpack_from("!H", data, pos)
+        (structure,) = _U16.unpack_from(data)
+        pos, samples, end = 2, [], len(data)
+        while pos < end:
+            if end - pos < 2:  # (what _need(data[pos:], 2, …) says, without the copy)
+                raise DecodeError(
+                    DecodeReason.TRUNCATED, f"TM[3,25] channel id: {end - pos} B < 2 B"
+                )
+            (channel,) = _U16.unpack_from(data, pos)
             name, value, pos = decode_value(data, pos + 2)
             samples.append((channel, name, value))
         return HousekeepingReport(structure, samples)
-    if service == Service.EVENT and subtype in set(Severity):
+    if service == Service.EVENT and subtype in _SEVERITY_SUBTYPES:
         _need(data, 2, f"TM[5,{subtype}]")
         (event_id,) = struct.unpack_from("!H", data)
         return EventReport(Severity(subtype), event_id, decode_values(data, 2))

@@ -70,8 +70,16 @@ class GroundSegment:
 
     def uplink_packets(self, module: int, t_s: float) -> list[bytes]:
         """Packets that reached ``module``'s antenna by ``t_s``."""
+        link = self.station_link.links.get(module)
+        if link is None:  # the station link's own error for an unknown module
+            frames = self.station_link.uplink_deliveries(module, t_s)
+        else:  # what ``uplink_deliveries`` does, without its two extra calls per frame
+            arrived = link.uplink.poll(t_s)
+            if not arrived:
+                return []
+            frames = [d.frame for d in arrived]
         out: list[bytes] = []
-        for frame in self.station_link.uplink_deliveries(module, t_s):
+        for frame in frames:
             for item in self._deframers[module].feed(frame):
                 if isinstance(item, DecodeError):
                     self.uplink_bad += 1  # the radio's CRC drops it: never reaches the host

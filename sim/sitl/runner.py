@@ -37,7 +37,7 @@ from sim.scenes.loader import load_scene
 from sim.sitl.config import SitlConfig
 from sim.sitl.flight import FlightHandle, make_module
 from sim.sitl.groundlink import GroundSegment, sitl_key
-from sim.sitl.payload import attach_payload
+from sim.sitl.payload import GripperEmulator, attach_payload
 from sim.sitl.plant import LATCHED, TETHERED, PlantParams, SitlPlant
 from sim.sitl.rigid import Body, RigidAssembly
 
@@ -139,6 +139,12 @@ class SitlRun:
              if type(e).step is not Emulator.step or type(e).advance is not Emulator.advance)]
             for r in self.rigs
         ]  # fmt: skip
+        # latched, a gripper's step does nothing (``try_latch`` returns at once for a
+        # latched plant and the step keeps no state of its own): the per-frame lists
+        # without them (they still advance with the slow set and before each request)
+        self._fast_lists_latched = [
+            [e for e in fast if type(e) is not GripperEmulator] for fast in self._fast_lists
+        ]
         self._stuck_open: list[int] = []  # modules with the nozzle-stuck-open fault
         # the ground archives at 10 Hz (each frame keeps its own arrival time)
         self.ground_every = max(1, round(config.frame_hz / 10.0))
@@ -288,7 +294,9 @@ class SitlRun:
                 for e in rig.emulators:
                     e.advance()
         else:
-            for fast in self._fast_lists:
+            plant = self.plant
+            latched = plant.rigid is not None and plant.coast is None
+            for fast in self._fast_lists_latched if latched else self._fast_lists:
                 for e in fast:
                     e.advance()
         if self.frame % self.ground_every == 0:
@@ -325,7 +333,8 @@ class SitlRun:
             self.tlm_hash.update(np.ascontiguousarray(x).tobytes())
 
     def _done(self) -> str:
-        live = [h for k, h in enumerate(self.modules) if self.alive[k]]
+        alive = self.alive
+        live = [h for k, h in enumerate(self.modules) if alive[k]]
         if self.plant.error is not None:
             return f"plant stopped: {self.plant.error}"
         if not live:
@@ -336,11 +345,13 @@ class SitlRun:
         ):
             n = sum(t is not None for t in self.plant.latched_at)
             return f"capture timeout: {n} of 3 modules latched by {self.cfg.capture_timeout_s} s"
-        if all(h.mode == SAFE for h in live):
+        modes = [h.mode for h in live]
+        if modes.count(SAFE) == len(modes):  # every live module in SAFE
             return "every live module in SAFE"
-        entered = [self.phases[h.module_id].get(DISPOSAL) for h in live]
+        phases = self.phases
+        entered = [phases[h.module_id].get(DISPOSAL) for h in live]
         if (
-            all(e is not None for e in entered)
+            None not in entered
             and all(self._inflated(h.module_id - 1) for h in live)
             and self.t - max(e for e in entered if e is not None) >= self.cfg.disposal_s
         ):
