@@ -128,7 +128,7 @@ def _phi(s, a, c, prm):
     return f, df
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _refine(lo, hi, flo, x, f, df, d2, a, c, prm, halley):
     """Root of phi in [lo, hi] (phi(lo) = flo and phi(hi) of opposite signs), from x where
     phi(x) = f, phi'(x) = df and phi''(x) = d2 are already known: safeguarded Newton, or
@@ -239,7 +239,7 @@ def slip_speed_solve_kernel(c, a, s_prev, prm):
     return slip_speed_solve_saturated(c, a, s_prev, prm, friction_constants(prm))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def slip_speed_solve_saturated(c, a, s_prev, prm, fc):
     """Solve ``s + a g(s) = c`` for s in [0, c] (c >= 0, a >= 0) by continuation from s_prev;
     ``fc = friction_constants(prm)`` = (s_sat, a_mono, s_inc).
