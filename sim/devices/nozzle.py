@@ -45,9 +45,11 @@ class NozzleEmulator(Emulator):
 
     def prepare(self, dt_s: float) -> None:
         """Hold the mean thrust of the coming step ``dt_s`` in the plant."""
-        self.advance()
-        m = self.model
         t = self.plant.t_s()
+        if t - self._t > 0.0:  # ``advance()`` (the plant time read once)
+            self.step(self._t, t - self._t)
+            self._t = t
+        m = self.model
         if t >= m.fire_until_s or m.propellant_kg <= 0.0 or dt_s <= 0.0:
             self._hold(_ZERO4, 0.0)  # idle: what ``preview`` gives, without its arrays
             return

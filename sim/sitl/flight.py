@@ -93,9 +93,21 @@ class FlightHandle:
     obj: Any  # the FlightModule (or the harness probe)
 
     def __post_init__(self) -> None:
-        # bound once (every frame of every module comes through here)
-        self._run = self.obj.run_frame if hasattr(self.obj, "run_frame") else self.core.run_frame
+        # bound once (every frame of every module comes through here); for the flight
+        # composition root, whose ``run_frame`` is ``core.run_frame`` is
+        # ``scheduler.run_frame`` (plain delegations), the scheduler's directly
         self._scheduler = self.core.scheduler
+        self._run = self.obj.run_frame if hasattr(self.obj, "run_frame") else self.core.run_frame
+        from fsw.core.executive import FlightCore
+        from fsw.flight.module import FlightModule
+
+        if (
+            type(self.obj) is FlightModule
+            and "run_frame" not in vars(self.obj)
+            and type(self.core).run_frame is FlightCore.run_frame
+            and self.obj.core is self.core
+        ):
+            self._run = self._scheduler.run_frame
 
     def run_frame(self) -> None:
         """Advance the clock to the next frame and run it (lock-step)."""
