@@ -62,6 +62,13 @@ class WheelController:
     def update(self, speed_radps: float) -> float:
         """Motor torque for the current speed; returns the net torque on the wheel."""
         mode = self.mode
+        if mode == IDLE and self.max_torque_nm > 0.0:
+            # the general path's floats for idle: raw 0 → τ = +0.0, not torque-limited,
+            # and τ·ω > 0 never holds, so not speed-limited (the usual latched frame)
+            self.torque_limited = False
+            self.speed_limited = False
+            self.motor_torque_nm = 0.0
+            return 0.0 + -(self._c * _tanh(speed_radps / self._wc) + self._b * speed_radps)
         max_w = self.max_speed_radps
         if mode == SPEED:
             set_w = max(min(self.speed_set, max_w), -max_w)

@@ -6,11 +6,12 @@ beyond ω_max; friction −(c tanh(ω/ω_c) + b ω)) — the code before it was 
 """
 
 import math
+import struct
 
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim.devices.models.wheel import SPEED, TORQUE, WheelController, WheelParams
+from sim.devices.models.wheel import IDLE, SPEED, TORQUE, WheelController, WheelParams
 
 
 def _reference(c: WheelController, w: float) -> tuple[float, float, bool, bool]:
@@ -44,3 +45,24 @@ def test_update_is_the_law(mode, speed_set, torque_set, w, max_w, max_t, kp) -> 
     want = _reference(c, w)
     net = c.update(w)
     assert (net, c.motor_torque_nm, c.speed_limited, c.torque_limited) == want
+
+
+def _bits(x: float) -> bytes:
+    return struct.pack("<d", x)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.one_of(_f, st.sampled_from([0.0, -0.0, 700.0, -700.0, 1e300, -1e300])),
+       st.one_of(st.floats(1e-9, 0.005), st.sampled_from([0.0, -0.0, -1e-3])),
+       st.floats(1.0, 700.0))  # fmt: skip
+def test_idle_update_is_the_law_bit_for_bit(w, max_t, max_w) -> None:
+    """Idle (the latched frames' fast path, and the general path for a zero or negative
+    torque limit): net torque and motor torque bit for bit (sign of zero included), and
+    the limit flags, as the reference law."""
+    c = WheelController()
+    c.mode, c.max_speed_radps, c.max_torque_nm = IDLE, max_w, max_t
+    c.speed_limited = c.torque_limited = True  # stale flags must be overwritten
+    want = _reference(c, w)
+    net = c.update(w)
+    assert _bits(net) == _bits(want[0]) and _bits(c.motor_torque_nm) == _bits(want[1])
+    assert (c.speed_limited, c.torque_limited) == want[2:]
