@@ -446,7 +446,7 @@ def box_polytope_core(half, R, p, verts, normals, offsets, edges, tol, keep_axis
             for j in range(3):
                 wt[j] = verts[v, j]
                 wb[j] = p[j] + R[j, 0] * c0 + R[j, 1] * c1 + R[j, 2] * c2
-                n[j] = (wb[j] - wt[j]) / dist
+            _unit_or_axis(wb, wt, dist, bnx, bny, bnz, n)
     for e in range(ne):
         t0, t1 = edges[e, 0], edges[e, 1]
         for k in range(8):
@@ -465,8 +465,20 @@ def box_polytope_core(half, R, p, verts, normals, offsets, edges, tol, keep_axis
                     for j in range(3):
                         wt[j] = verts[t0, j] + s * (verts[t1, j] - verts[t0, j])
                         wb[j] = bv[k, j] + t * (bv[kk, j] - bv[k, j])
-                        n[j] = (wb[j] - wt[j]) / dist
-    return best, n, wb, wt, -1, 0
+                    _unit_or_axis(wb, wt, dist, bnx, bny, bnz, n)
+    # the separating axis's gap is a lower bound on the distance; it stands in when the
+    # feature distance underflowed (coordinates so small that their squares vanish)
+    return max(best, -best_ov), n, wb, wt, -1, 0
+
+
+@njit(cache=True, inline="always")
+def _unit_or_axis(wb, wt, dist, ax, ay, az, n):
+    """n = (wb − wt) / dist; the separating axis (ax, ay, az) where dist underflowed to 0."""
+    if dist > 0.0:
+        for j in range(3):
+            n[j] = (wb[j] - wt[j]) / dist
+    else:
+        n[0], n[1], n[2] = ax, ay, az
 
 
 @njit(cache=True)

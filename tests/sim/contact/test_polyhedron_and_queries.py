@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
@@ -172,12 +172,23 @@ def test_contact_params_validator(values: list) -> None:
             validate_contact_params(prm)
 
 
+# a corner tetrahedron whose "zero" coordinates are 2.4e-193 (their squares underflow)
+_TINY_CORNER_TETRAHEDRON = np.full((10, 3), 2.4299412e-193)
+_TINY_CORNER_TETRAHEDRON[[0, 1, 3], [2, 0, 1]] = 1.0
+
+
 @settings(max_examples=100, deadline=None)
 @given(
     pts=arrays(np.float64, (10, 3), elements=st.floats(-1.0, 1.0, allow_nan=False)),
     half=arrays(np.float64, (3,), elements=st.floats(0.02, 0.5)),
     rotvec=arrays(np.float64, (3,), elements=st.floats(-3.0, 3.0)),
     p=arrays(np.float64, (3,), elements=st.floats(-1.5, 1.5)),
+)
+@example(  # found by hypothesis: touching, the feature distance's square underflows to 0
+    pts=_TINY_CORNER_TETRAHEDRON,
+    half=np.array([0.5, 0.5, 0.5]),
+    rotvec=np.zeros(3),
+    p=np.zeros(3),
 )
 def test_box_signed_distance_is_consistent(pts, half, rotvec, p) -> None:
     """Definition of the signed distance between convex sets: separated, the witnesses are
