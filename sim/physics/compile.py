@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 
 from sim.physics import kernels as K  # noqa: N812 (a namespace of constants)
+from sim.physics.contact.box_features import feature_capacity
 from sim.physics.contact.params import ContactParams
 from sim.physics.contact.queries import INSIDE_TOL_REL
 from sim.physics.model import Model, State
@@ -407,6 +408,7 @@ def compile_scene(scene: Scene) -> tuple[Model, State]:
         n_em=np.zeros((M, 8, 3)),
         in_cm=np.zeros((M, 8), dtype=np.int64),
         latch=np.zeros((M, 7)),
-        ccache=np.zeros((N + 8 * M, 4)),
+        # rows: nodes, module corners (8 M), module target-feature contacts
+        ccache=np.zeros((N + 8 * M + M * feature_capacity(len(verts), len(edges)), 7)),
     )
     return model, state

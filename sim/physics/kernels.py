@@ -26,6 +26,7 @@ import numpy as np
 from numba import njit
 
 from sim.physics import _numba_cache
+from sim.physics.contact.box_features import target_features_in_box
 from sim.physics.contact.forces import slip_speed_solve_saturated as slip_speed_solve
 from sim.physics.contact.queries import point_polytope_kernel
 
@@ -45,7 +46,7 @@ SYMPLECTIC_EULER, IMPLICIT_EULER, RK4 = 0, 1, 2
 # fast-math flags that keep NaN/inf semantics (the guards must still see them)
 FAST = {"reassoc", "contract", "arcp"}
 # rows of the (WORK_ROWS, 3) scratch array the steppers pass down (no allocation per step)
-WORK_ROWS = 52
+WORK_ROWS = 57
 # target kinds
 TARGET_NONE, TARGET_KINEMATIC, TARGET_DYNAMIC = 0, 1, 2
 
@@ -615,9 +616,102 @@ def contact_points(
                     for a in range(3):
                         latch[b, 1 + a] = box_B[j, a]
                         latch[b, 4 + a] = pT[a]
+            status = max(
+                status,
+                _module_feature_forces(
+                    x, v, N, M, b, tr, tv, RT, wT_I, verts, edges, box_B, cparams, flags,
+                    ccache, damped, F, tau, FT, tauT, stats, R, w_I, f, W,
+                ),
+            )  # fmt: skip
     if flags[F_GRIP]:
         grip_bonds(x, v, N, M, tr, tv, RT, wT_I, q, L, hw, inertia_B, cparams, latch, F, tau, FT,
                    tauT, W)  # fmt: skip
+    return status
+
+
+@njit(cache=True, inline="always")
+def feature_rows(N, M, b, verts, edges):
+    """First ccache row and row count of module b's target-feature contacts (``ccache`` is
+    (N + 8M + M (V + 2E), 7): nodes, module corners, then these)."""
+    nf = verts.shape[0] + 2 * edges.shape[0]
+    return N + 8 * M + nf * b, nf
+
+
+@njit(cache=True, inline="always")
+def module_features_T(x, N, b, tr, RT, R, box_B, verts, edges, out, W):
+    """Target vertices / edges inside module b's box (``box_features``), rows
+    [point_T (3), depth, n_T (3)] into ``out``; returns the count. R: the module's R_IB."""
+    R_TB = W[52:55]
+    c_T = W[55]
+    half = W[56]
+    for a in range(3):
+        half[a] = 0.0
+        for j in range(box_B.shape[0]):
+            half[a] = max(half[a], abs(box_B[j, a]))
+        c_T[a] = (
+            RT[0, a] * (x[N + b, 0] - tr[0])
+            + RT[1, a] * (x[N + b, 1] - tr[1])
+            + RT[2, a] * (x[N + b, 2] - tr[2])
+        )
+        for k in range(3):
+            R_TB[a, k] = RT[0, a] * R[0, k] + RT[1, a] * R[1, k] + RT[2, a] * R[2, k]
+    return target_features_in_box(half, R_TB, c_T, verts, edges, out)
+
+
+@njit(cache=True)
+def _module_feature_forces(
+    x, v, N, M, b, tr, tv, RT, wT_I, verts, edges, box_B, cparams, flags, ccache, damped,
+    F, tau, FT, tauT, stats, R, w_I, f, W,
+):  # fmt: skip
+    """Hertz (+ damping, friction) forces of module b's target-feature contacts, the
+    reaction on the target at the same points; each row of ``ccache`` rewritten in place
+    to [depth, normal I (3), lever from the module centre I (3)] for the implicit pass.
+    Returns the guard status (3: deeper than the physical bound)."""
+    r0, nf = feature_rows(N, M, b, verts, edges)
+    rows = ccache[r0 : r0 + nf]
+    count = module_features_T(x, N, b, tr, RT, R, box_B, verts, edges, rows, W)
+    i = N + b
+    status = 0
+    for r in range(count):
+        p0, p1, p2 = rows[r, 0], rows[r, 1], rows[r, 2]
+        delta = rows[r, 3]
+        n0, n1, n2 = rows[r, 4], rows[r, 5], rows[r, 6]
+        # contact point relative to the target centre, and the normal, in I
+        dx = RT[0, 0] * p0 + RT[0, 1] * p1 + RT[0, 2] * p2
+        dy = RT[1, 0] * p0 + RT[1, 1] * p1 + RT[1, 2] * p2
+        dz = RT[2, 0] * p0 + RT[2, 1] * p1 + RT[2, 2] * p2
+        mx = RT[0, 0] * n0 + RT[0, 1] * n1 + RT[0, 2] * n2
+        my = RT[1, 0] * n0 + RT[1, 1] * n1 + RT[1, 2] * n2
+        mz = RT[2, 0] * n0 + RT[2, 1] * n1 + RT[2, 2] * n2
+        ox = tr[0] + dx - x[i, 0]
+        oy = tr[1] + dy - x[i, 1]
+        oz = tr[2] + dz - x[i, 2]
+        rows[r, 0], rows[r, 1], rows[r, 2], rows[r, 3] = delta, mx, my, mz
+        rows[r, 4], rows[r, 5], rows[r, 6] = ox, oy, oz
+        if delta > stats[2]:
+            stats[2] = delta
+            stats[3] = i
+            if delta > cparams[C_MAXPEN]:
+                status = 3
+                stats[4] = i
+        ux = v[i, 0] + w_I[1] * oz - w_I[2] * oy - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
+        uy = v[i, 1] + w_I[2] * ox - w_I[0] * oz - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
+        uz = v[i, 2] + w_I[0] * oy - w_I[1] * ox - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
+        _contact_force(
+            dx, dy, dz, ux, uy, uz, delta, mx, my, mz,
+            cparams[C_KM], cparams[C_DM], cparams, flags, damped, f,
+        )  # fmt: skip
+        for a in range(3):
+            F[i, a] += f[a]
+            FT[a] -= f[a]
+        tau[b, 0] += oy * f[2] - oz * f[1]
+        tau[b, 1] += oz * f[0] - ox * f[2]
+        tau[b, 2] += ox * f[1] - oy * f[0]
+        tauT[0] -= dy * f[2] - dz * f[1]
+        tauT[1] -= dz * f[0] - dx * f[2]
+        tauT[2] -= dx * f[1] - dy * f[0]
+    for r in range(count, nf):
+        rows[r, 0] = 0.0
     return status
 
 
@@ -760,38 +854,65 @@ def contact_implicit(
                 delta, mx, my, mz = ccache[row, 0], ccache[row, 1], ccache[row, 2], ccache[row, 3]
                 if delta <= 0.0:
                     continue
-                ux = v[i, 0] + w_I[1] * oz - w_I[2] * oy - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
-                uy = v[i, 1] + w_I[2] * ox - w_I[0] * oz - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
-                uz = v[i, 2] + w_I[0] * oy - w_I[1] * ox - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
-                un = ux * mx + uy * my + uz * mz
-                tx, ty, tz = ux - un * mx, uy - un * my, uz - un * mz
-                st = math.sqrt(tx * tx + ty * ty + tz * tz)
-                m_n = 1.0 / _inv_mass_along(mass[i], R, inertia_B[b], ox, oy, oz, mx, my, mz)
-                m_t = m_n
-                if st > 0.0:
-                    m_t = 1.0 / _inv_mass_along(
-                        mass[i], R, inertia_B[b], ox, oy, oz, tx / st, ty / st, tz / st
-                    )
-                wx = ux + v_prev[i, 0] - v[i, 0]
-                wy = uy + v_prev[i, 1] - v[i, 1]
-                wz = uz + v_prev[i, 2] - v[i, 2]
-                _implicit_point(
-                    h, m_n, m_t, ux, uy, uz, wx, wy, wz, mx, my, mz, Km * hertz_pow(delta, expo),
-                    dm, fric, prm_m, fc_m, J,
+                _implicit_module_point(
+                    h, i, b, ox, oy, oz, dx, dy, dz, delta, mx, my, mz, v, v_prev, mass, L, R,
+                    inertia_B, w_I, tv, wT_I, Km, dm, expo, fric, prm_m, fc_m, J, JT, tauJ,
                 )  # fmt: skip
-                for a in range(3):
-                    v[i, a] += J[a] / mass[i]
-                    JT[a] -= J[a]
-                L[b, 0] += oy * J[2] - oz * J[1]
-                L[b, 1] += oz * J[0] - ox * J[2]
-                L[b, 2] += ox * J[1] - oy * J[0]
-                tauJ[0] -= dy * J[2] - dz * J[1]
-                tauJ[1] -= dz * J[0] - dx * J[2]
-                tauJ[2] -= dx * J[1] - dy * J[0]
+            r0, nf = feature_rows(N, M, b, verts, edges)
+            if ccache[r0, 0] <= 0.0:
+                continue  # no feature contact (rows are filled from the first)
+            body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+            for r in range(r0, r0 + nf):
+                delta = ccache[r, 0]
+                if delta <= 0.0:
+                    break
+                mx, my, mz = ccache[r, 1], ccache[r, 2], ccache[r, 3]
+                ox, oy, oz = ccache[r, 4], ccache[r, 5], ccache[r, 6]
+                dx, dy, dz = x[i, 0] - tr[0] + ox, x[i, 1] - tr[1] + oy, x[i, 2] - tr[2] + oz
+                _implicit_module_point(
+                    h, i, b, ox, oy, oz, dx, dy, dz, delta, mx, my, mz, v, v_prev, mass, L, R,
+                    inertia_B, w_I, tv, wT_I, Km, dm, expo, fric, prm_m, fc_m, J, JT, tauJ,
+                )  # fmt: skip
     if tkind == TARGET_DYNAMIC:
         for a in range(3):
             tv[a] += JT[a] / t_mass
             tL[a] += tauJ[a]
+
+
+@njit(cache=True)
+def _implicit_module_point(
+    h, i, b, ox, oy, oz, dx, dy, dz, delta, mx, my, mz, v, v_prev, mass, L, R, inertia_B,
+    w_I, tv, wT_I, Km, dm, expo, fric, prm_m, fc_m, J, JT, tauJ,
+):  # fmt: skip
+    """Implicit damping + friction at one module contact point: lever o (I) from the module
+    centre, d (I) from the target centre, depth and normal m (I) of this step's force pass;
+    the impulse goes to the module (v, L) and, reversed, into JT / tauJ for the target."""
+    ux = v[i, 0] + w_I[1] * oz - w_I[2] * oy - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
+    uy = v[i, 1] + w_I[2] * ox - w_I[0] * oz - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
+    uz = v[i, 2] + w_I[0] * oy - w_I[1] * ox - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
+    un = ux * mx + uy * my + uz * mz
+    tx, ty, tz = ux - un * mx, uy - un * my, uz - un * mz
+    st = math.sqrt(tx * tx + ty * ty + tz * tz)
+    m_n = 1.0 / _inv_mass_along(mass[i], R, inertia_B[b], ox, oy, oz, mx, my, mz)
+    m_t = m_n
+    if st > 0.0:
+        m_t = 1.0 / _inv_mass_along(mass[i], R, inertia_B[b], ox, oy, oz, tx / st, ty / st, tz / st)
+    wx = ux + v_prev[i, 0] - v[i, 0]
+    wy = uy + v_prev[i, 1] - v[i, 1]
+    wz = uz + v_prev[i, 2] - v[i, 2]
+    _implicit_point(
+        h, m_n, m_t, ux, uy, uz, wx, wy, wz, mx, my, mz, Km * hertz_pow(delta, expo),
+        dm, fric, prm_m, fc_m, J,
+    )  # fmt: skip
+    for a in range(3):
+        v[i, a] += J[a] / mass[i]
+        JT[a] -= J[a]
+    L[b, 0] += oy * J[2] - oz * J[1]
+    L[b, 1] += oz * J[0] - ox * J[2]
+    L[b, 2] += ox * J[1] - oy * J[0]
+    tauJ[0] -= dy * J[2] - dz * J[1]
+    tauJ[1] -= dz * J[0] - dx * J[2]
+    tauJ[2] -= dx * J[1] - dy * J[0]
 
 
 @njit(cache=True, inline="always")

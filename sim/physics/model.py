@@ -100,7 +100,8 @@ class State:
     n_em: FloatArray  # (M, 8, 3) same per module corner
     in_cm: NDArray[np.int64]  # (M, 8)
     latch: FloatArray  # (M, 7) gripper bond: [latched 0/1, corner in B (3), anchor in T (3)]
-    ccache: FloatArray  # (N + 8M, 4) scratch: [depth, normal I] of the last force pass
+    # (N + 8M + M(V+2E), 7) scratch of the last force pass: [depth, normal I, lever I (features)]
+    ccache: FloatArray
     extra: dict[str, Any] = field(default_factory=dict)
 
     def copy(self) -> State:

@@ -52,6 +52,7 @@ from sim.physics.kernels import (
     compute_forces,
     contact_depth,
     contact_implicit,
+    module_features_T,
     quat_integrate,
     quat_to_R,
     segment_tension,
@@ -612,6 +613,13 @@ def energy_terms(
                     )
                     if delta > 0.0:
                         out[3] += cparams[2] * delta ** (expo + 1.0) / (expo + 1.0)
+            rows = np.empty((verts.shape[0] + 2 * edges.shape[0], 7))
+            Wf = np.empty((WORK_ROWS, 3))
+            for b in range(M):
+                quat_to_R(q[b], Rm)
+                count = module_features_T(x, N, b, tr, R, Rm, box_B, verts, edges, rows, Wf)
+                for r in range(count):
+                    out[3] += cparams[2] * rows[r, 3] ** (expo + 1.0) / (expo + 1.0)
         if flags[F_GRIP]:
             Rm = np.empty((3, 3))
             for b in range(M):

@@ -7,22 +7,23 @@ this module finds the other two, in the target frame T:
 
 - a target vertex inside the box: contact point the vertex, depth its distance to the
   nearest box face;
-- a target edge that passes through the box with both ends outside it: contact point
-  the edge's deepest point in the box, depth that point's distance to the nearest box
-  face (the maximum over the edge of a concave piecewise-linear function, found exactly
-  among its breakpoints).
+- a target edge that passes through the box with both ends outside it: two contact
+  points, the ends of its chord in the box, each with its depth below the box face the
+  edge pressed into (the face nearest the chord's midpoint). A line contact is thus
+  carried by its two ends, as a face-on-face contact is carried by the box's corners:
+  an edge lying flat on a face pushes symmetrically (no spurious torque), a tilted one
+  harder at its deeper end, and the split changes continuously with the tilt.
 
 The contact normal ``n`` follows the stepper's convention for the target: the force on
 the module is ``+f_N n`` — minus the outward normal of the box face nearest the point.
-The depth is, to first order, the box displacement along ``n`` that removes the overlap
-of that point, so K·depth^1.5 derives from the potential K·depth^2.5/2.5 (the maximum in
-the edge case obeys the envelope theorem), and force and torque about the point conserve
-momentum like the corner contacts.
+For a vertex row the depth is, to first order, the box displacement along ``n`` that
+removes the overlap of that point, so K·depth^1.5 derives from the potential
+K·depth^2.5/2.5; an edge row is exact in that sense for an edge parallel to its face (the
+chord's ends slide along a tilted edge as the box moves). Force and reaction act at the
+same point, so momentum is conserved like at the corner contacts.
 """
 
 from __future__ import annotations
-
-import math
 
 from numba import njit
 
@@ -46,7 +47,7 @@ def target_features_in_box(half, R, c, verts, edges, out):
 
     half (3,) box half extents (m); R (3, 3) box axes in T as columns (R_TB); c (3,) box
     centre in T (m); verts (V, 3) target vertices in T (m); edges (E, 2) vertex indices.
-    out (V + E, 7) rows [point_T (3), depth (m) > 0, n_T (3)] filled from row 0.
+    out (V + 2E, 7) rows [point_T (3), depth (m) > 0, n_T (3)] filled from row 0.
     """
     h0, h1, h2 = half[0], half[1], half[2]
     nv = verts.shape[0]
@@ -69,21 +70,28 @@ def target_features_in_box(half, R, c, verts, edges, out):
     return count
 
 
+def feature_capacity(n_vertices: int, n_edges: int) -> int:
+    """Rows ``target_features_in_box`` may fill for a target of V vertices and E edges."""
+    return n_vertices + 2 * n_edges
+
+
 @njit(cache=True, inline="always")
 def _edge_through_box(half, R, c, verts, ia, ib, out, row):
-    """Write the deepest point of edge (ia, ib) in the box to ``out[row]`` if the edge
-    passes through the box with both ends outside; returns 1 if written, else 0."""
-    a = (verts[ia, 0] - c[0], verts[ia, 1] - c[1], verts[ia, 2] - c[2])
-    b = (verts[ib, 0] - c[0], verts[ib, 1] - c[1], verts[ib, 2] - c[2])
+    """Rows for edge (ia, ib) if it passes through the box with both ends outside: the two
+    ends of its chord in the box, each with its depth below the box face the chord's
+    midpoint is nearest to (the face the edge pressed into), along that face's inward
+    normal. Returns the number of rows written (0–2) from ``out[row]``."""
+    a0, a1, a2 = verts[ia, 0] - c[0], verts[ia, 1] - c[1], verts[ia, 2] - c[2]
+    b0, b1, b2 = verts[ib, 0] - c[0], verts[ib, 1] - c[1], verts[ib, 2] - c[2]
     ua = (
-        R[0, 0] * a[0] + R[1, 0] * a[1] + R[2, 0] * a[2],
-        R[0, 1] * a[0] + R[1, 1] * a[1] + R[2, 1] * a[2],
-        R[0, 2] * a[0] + R[1, 2] * a[1] + R[2, 2] * a[2],
+        R[0, 0] * a0 + R[1, 0] * a1 + R[2, 0] * a2,
+        R[0, 1] * a0 + R[1, 1] * a1 + R[2, 1] * a2,
+        R[0, 2] * a0 + R[1, 2] * a1 + R[2, 2] * a2,
     )
     ub = (
-        R[0, 0] * b[0] + R[1, 0] * b[1] + R[2, 0] * b[2],
-        R[0, 1] * b[0] + R[1, 1] * b[1] + R[2, 1] * b[2],
-        R[0, 2] * b[0] + R[1, 2] * b[1] + R[2, 2] * b[2],
+        R[0, 0] * b0 + R[1, 0] * b1 + R[2, 0] * b2,
+        R[0, 1] * b0 + R[1, 1] * b1 + R[2, 1] * b2,
+        R[0, 2] * b0 + R[1, 2] * b1 + R[2, 2] * b2,
     )
     if _depth_in_box(ua[0], ua[1], ua[2], half[0], half[1], half[2])[0] > 0.0:
         return 0  # an end inside: the vertex row covers it
@@ -105,64 +113,26 @@ def _edge_through_box(half, R, c, verts, ia, ib, out, row):
         t1 = min(t1, s1)
         if t0 >= t1:
             return 0
-    # depth(t) = min_k (h_k - |u_k(t)|) is concave: its maximum on [t0, t1] is at an end or
-    # a breakpoint (a zero of u_k, or where two of the six linear pieces cross). Where the
-    # maximum is a plateau (an edge lying flat on a face) its ends are candidates too, and
-    # the contact goes to its middle: a line load's resultant, no spurious torque.
-    best = -math.inf
-    for sweep in range(2):
-        lo_t = math.inf
-        hi_t = -math.inf
-        for cand in range(2 + 3 + 12):
-            t = _candidate(cand, t0, t1, ua, ub, half)
-            if not (t0 <= t <= t1):  # outside, or NaN
-                continue
-            d = _depth_in_box(
-                ua[0] + t * (ub[0] - ua[0]),
-                ua[1] + t * (ub[1] - ua[1]),
-                ua[2] + t * (ub[2] - ua[2]),
-                half[0],
-                half[1],
-                half[2],
-            )[0]
-            if sweep == 0:
-                best = max(best, d)
-            elif d >= best - 1e-12 * (half[0] + half[1] + half[2]):
-                lo_t = min(lo_t, t)
-                hi_t = max(hi_t, t)
-        if best <= 0.0:
-            return 0
-    t = 0.5 * (lo_t + hi_t)
-    u0 = ua[0] + t * (ub[0] - ua[0])
-    u1 = ua[1] + t * (ub[1] - ua[1])
-    u2 = ua[2] + t * (ub[2] - ua[2])
-    depth, ax, sg = _depth_in_box(u0, u1, u2, half[0], half[1], half[2])
-    for m in range(3):
-        out[row, m] = verts[ia, m] + t * (verts[ib, m] - verts[ia, m])
-        out[row, 4 + m] = -sg * R[m, ax]
-    out[row, 3] = depth
-    return 1
-
-
-@njit(cache=True, inline="always")
-def _candidate(cand, t0, t1, ua, ub, half):
-    """Candidate parameter number ``cand`` (0..16) for the maximum of the depth along the
-    edge u(t) = ua + t (ub − ua): the clipped ends, the zeros of u_k, and the crossings
-    h_j − s_j u_j(t) = h_k − s_k u_k(t) of two linear pieces; NaN when it does not exist."""
-    if cand == 0:
-        return t0
-    if cand == 1:
-        return t1
-    if cand < 5:
-        k = cand - 2
-        du = ub[k] - ua[k]
-        return -ua[k] / du if du != 0.0 else math.nan
-    j = cand - 5  # pair p (0: axes 0-1, 1: 0-2, 2: 1-2), signs sj, sk
-    p = j // 4
-    sj = 1.0 if j & 1 else -1.0
-    sk = 1.0 if j & 2 else -1.0
-    kj = 0 if p < 2 else 1
-    kk = 1 if p == 0 else 2
-    c0 = (half[kj] - sj * ua[kj]) - (half[kk] - sk * ua[kk])
-    c1 = -sj * (ub[kj] - ua[kj]) + sk * (ub[kk] - ua[kk])
-    return -c0 / c1 if c1 != 0.0 else math.nan
+    tm = 0.5 * (t0 + t1)
+    dm, ax, sg = _depth_in_box(
+        ua[0] + tm * (ub[0] - ua[0]),
+        ua[1] + tm * (ub[1] - ua[1]),
+        ua[2] + tm * (ub[2] - ua[2]),
+        half[0],
+        half[1],
+        half[2],
+    )
+    if dm <= 0.0:
+        return 0
+    n = 0
+    for end in range(2):
+        t = t0 if end == 0 else t1
+        depth = half[ax] - sg * (ua[ax] + t * (ub[ax] - ua[ax]))
+        if depth <= 0.0:
+            continue
+        for m in range(3):
+            out[row + n, m] = verts[ia, m] + t * (verts[ib, m] - verts[ia, m])
+            out[row + n, 4 + m] = -sg * R[m, ax]
+        out[row + n, 3] = depth
+        n += 1
+    return n

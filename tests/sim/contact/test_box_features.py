@@ -8,7 +8,7 @@ import coal
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from sim.physics.contact.box_features import target_features_in_box
+from sim.physics.contact.box_features import feature_capacity, target_features_in_box
 from sim.physics.contact.polyhedron import compile_polyhedron
 from tests.sim.contact._coal_ref import coal_convex, coal_signed_distance
 from tests.sim.contact.test_queries_vs_coal import _random_polyhedra
@@ -20,7 +20,7 @@ def _corners(half: np.ndarray, R: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 def _features(half, R, p, poly) -> np.ndarray:
-    out = np.zeros((poly.vertices.shape[0] + poly.edges.shape[0], 7))
+    out = np.zeros((feature_capacity(poly.vertices.shape[0], poly.edges.shape[0]), 7))
     n = target_features_in_box(half, R, p, poly.vertices, poly.edges, out)
     return out[:n]
 
@@ -71,10 +71,12 @@ def test_corners_plus_features_see_every_first_touch_coal() -> None:
 
 
 def test_feature_depths_are_exact() -> None:
-    """Reference: the definition (distance to the nearest box face) at the reported point,
-    and dense sampling (20,001 points) of each edge for the maximum along it; the point
-    lies on its vertex or edge; moving the box by ε along the normal reduces a vertex
-    row's depth by ε (the normal is the separating direction of the force on the box)."""
+    """Reference: the definitions, checked independently. A vertex row: the point is a
+    target vertex, its depth the distance to the nearest box face, and moving the box by ε
+    along the normal reduces it by ε (the normal is the force's separating direction). An
+    edge row: the point is an end of the edge's chord through the box, found by dense
+    sampling of the edge (20,001 points), and its depth is the distance below the box face
+    nearest the chord's midpoint, whose inward normal is the row's normal."""
     rng = np.random.default_rng(7)
     checked_edges = checked_vertices = 0
     for pts in _random_polyhedra(rng)[:20]:
@@ -88,10 +90,9 @@ def test_feature_depths_are_exact() -> None:
                 point, depth, n = row[:3], row[3], row[4:]
                 assert depth > 0
                 assert abs(np.linalg.norm(n) - 1) < 1e-12
-                assert abs(_depth(half, R, p, point[None])[0] - depth) < 1e-12 * L
-                vert = np.flatnonzero(np.all(np.abs(poly.vertices - point) < 1e-15 * L, 1))
-                if len(vert):
+                if np.any(np.all(np.abs(poly.vertices - point) < 1e-15 * L, 1)):
                     checked_vertices += 1
+                    assert abs(_depth(half, R, p, point[None])[0] - depth) < 1e-12 * L
                     eps = 1e-7 * L
                     moved = _depth(half, R, p + eps * n, point[None])[0]
                     assert abs(moved - (depth - eps)) < 1e-6 * eps
@@ -101,18 +102,34 @@ def test_feature_depths_are_exact() -> None:
                 off = np.linalg.norm(a + t[:, None] * (b - a) - point, axis=1)
                 e = int(np.argmin(off))
                 assert off[e] < 1e-12 * L and -1e-12 <= t[e] <= 1 + 1e-12
-                samples = a[e] + np.linspace(0, 1, 20001)[:, None] * (b[e] - a[e])
-                best = _depth(half, R, p, samples).max()
-                step = np.linalg.norm(b[e] - a[e]) / 20000
-                assert best - 1e-12 * L <= depth <= best + step
+                ts = np.linspace(0, 1, 20001)
+                inside = ts[_depth(half, R, p, a[e] + ts[:, None] * (b[e] - a[e])) > 0]
+                # a chord end lies on the box's surface
+                assert abs(_depth(half, R, p, point[None])[0]) < 1e-12 * L
+                if len(inside) < 3:
+                    continue  # a chord shorter than the sampling step: nothing to compare
+                step = 1 / 20000
+                assert min(abs(t[e] - inside[0]), abs(t[e] - inside[-1])) <= step
+                mid = a[e] + 0.5 * (inside[0] + inside[-1]) * (b[e] - a[e])
+                u_mid = (mid - p) @ R
+                face_d = np.concatenate([half - u_mid, half + u_mid])  # the six faces
+                if np.sort(face_d)[1] - face_d.min() < 4 * step * np.linalg.norm(b[e] - a[e]):
+                    continue  # two faces as near as the sampling resolves: cannot tell
+                ax = int(np.argmin(half - np.abs(u_mid)))
+                face_n = -np.sign(u_mid[ax]) * R[:, ax]
+                np.testing.assert_allclose(n, face_n, atol=1e-12)
+                u = (point - p) @ R
+                assert abs(depth - (half[ax] - np.sign(u_mid[ax]) * u[ax])) < 1e-12 * L
                 checked_edges += 1
     assert checked_edges > 100 and checked_vertices > 100
 
 
-def test_edge_lying_on_a_face_pushes_at_the_middle_of_the_overlap() -> None:
-    """Reference: statics of a uniform line load — a target edge pressed flat into a box
-    face (parallel to it, across the whole box) has its resultant at the middle of the
-    overlap, at the depth the edge sits below the face, along the face's inward normal."""
+def test_edge_lying_on_a_face_pushes_at_both_ends_of_its_chord() -> None:
+    """Reference: statics of a line load — a target edge pressed flat into a box face
+    (parallel to it, across the whole box) is carried by the two ends of its chord through
+    the box, each at the depth the edge sits below the face, along the face's inward
+    normal, symmetric about the box's mid-plane: the resultant has no torque about the box.
+    Tilting the edge shifts load to the deeper end."""
     ridge = [[0.0, 0.0, -1.0], [0.0, 0.0, 1.0]]
     back = [[sx * 0.4, 0.4, sz * 1.0] for sx in (-1, 1) for sz in (-1, 1)]
     poly = compile_polyhedron(np.array(ridge + back))  # a wedge, ridge on the z axis, y >= 0
@@ -120,10 +137,12 @@ def test_edge_lying_on_a_face_pushes_at_the_middle_of_the_overlap() -> None:
     R = Rotation.from_euler("y", 30, degrees=True).as_matrix()  # the ridge stays in the face
     p = np.array([0.01, -0.05 + 0.002, 0.3])  # front face 2 mm behind the ridge
     rows = _features(half, R, p, poly)
-    assert len(rows) == 1
-    point, depth, n = rows[0, :3], rows[0, 3], rows[0, 4:]
-    assert abs(depth - 0.002) < 1e-12
-    np.testing.assert_allclose(n, [0.0, -1.0, 0.0], atol=1e-12)
-    # the ridge's chord through the rotated box is centred where it crosses the box's x-y
-    # mid-plane (u_z = 0), and the plateau of the depth is symmetric about it
-    np.testing.assert_allclose(point, [0.0, 0.0, 0.3 + 0.01 * np.tan(np.radians(30))], atol=1e-12)
+    assert len(rows) == 2
+    np.testing.assert_allclose(rows[:, 3], 0.002, atol=1e-12)
+    np.testing.assert_allclose(rows[:, 4:], [[0.0, -1.0, 0.0]] * 2, atol=1e-12)
+    # the chord is centred where the ridge crosses the box's mid-plane u_z = 0
+    mid = rows[:, :3].mean(0)
+    np.testing.assert_allclose(mid, [0.0, 0.0, 0.3 + 0.01 * np.tan(np.radians(30))], atol=1e-12)
+    R_tilt = Rotation.from_euler("yx", [30, 0.5], degrees=True).as_matrix()
+    tilted = _features(half, R_tilt, p, poly)
+    assert len(tilted) == 2 and abs(tilted[0, 3] - tilted[1, 3]) > 1e-4
