@@ -37,9 +37,11 @@ def _wedge_scene(overrides: dict) -> tuple:
 
 
 def test_face_pressed_on_a_ridge_is_pushed_back_with_hertz_force() -> None:
-    """Reference: Hertz's law f = K δ^1.5 (SPEC §3.2) for the module's contact stiffness,
-    along the face's inward normal, at the middle of the ridge's chord (no torque about the
-    module's centre); the reaction on the target is equal and opposite (momentum)."""
+    """Reference: Hertz's law f = K δ^1.5 (SPEC §3.2) for the module's contact stiffness at
+    each end of the ridge's chord through the box (a line contact carried by its two ends,
+    as a face contact is by four corners), along the face's inward normal, symmetric (no
+    torque about the module's centre); the reaction on the target is equal and opposite
+    at the same points (momentum)."""
     model, state, ridge = _wedge_scene({})
     N = model.n_nodes
     delta = 0.002
@@ -47,7 +49,7 @@ def test_face_pressed_on_a_ridge_is_pushed_back_with_hertz_force() -> None:
     state.v[:] = 0.0
     F, tau, FT, tauT = run.forces(model, state)
     K = model.cparams[2]
-    np.testing.assert_allclose(F[N + 1], [0.0, -K * delta**1.5, 0.0], rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(F[N + 1], [0.0, -2 * K * delta**1.5, 0.0], rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(tau[1], 0.0, atol=1e-9)
     np.testing.assert_allclose(FT, -F[N + 1], rtol=1e-12, atol=1e-9)
     d = state.x[N + 1] + [0.0, 0.05 - delta, 0.0] - state.tr  # contact point from the target
