@@ -153,6 +153,9 @@ def _json_reference(value: Any) -> str:
     return json.dumps(clean(value), default=default, allow_nan=False)
 
 
+_isfinite = math.isfinite
+
+
 def _number(value: Any) -> float | None:
     if isinstance(value, bool | int | float):
         return float(value)
@@ -307,13 +310,17 @@ class Archive:
             ),
         )
         packet_id = int(cur.lastrowid)  # type: ignore[arg-type]
-        self.db.executemany(
-            "INSERT INTO samples VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-            [
-                (packet_id, module, name, cid, tm.t_s, _number(v), _json(v), units)
-                for name, cid, v, units in samples
-            ],
-        )
+        t_s = tm.t_s
+        rows = []
+        for name, cid, v, units in samples:
+            t = type(v)
+            if t is float and _isfinite(v):  # ``_number`` and ``_json`` of a finite float
+                rows.append((packet_id, module, name, cid, t_s, v, float.__repr__(v), units))
+            elif t is int:  # … and of an int
+                rows.append((packet_id, module, name, cid, t_s, float(v), int.__repr__(v), units))
+            else:
+                rows.append((packet_id, module, name, cid, t_s, _number(v), _json(v), units))
+        self.db.executemany("INSERT INTO samples VALUES (?, ?, ?, ?, ?, ?, ?, ?)", rows)
         self.db.executemany(
             "INSERT INTO events VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
             [

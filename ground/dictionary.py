@@ -229,6 +229,8 @@ class Dictionary:
         self.parameters = {p.name: p for p in parameters}
         self.source = source
         self._channel_by_id = {c.id: c for c in telemetry}
+        #: (channel id, wire type) -> (name, units, record), see ``sample_meta``
+        self._sample_meta: dict[tuple[int, str], tuple[str, str, bool]] = {}
         self._event_by_id = {e.id: e for e in events}
         self._command_by_opcode = {c.opcode: c for c in commands}
         for what, items, key in (
@@ -347,6 +349,27 @@ class Dictionary:
             with contextlib.suppress(json.JSONDecodeError):
                 value = json.loads(value)
         return Sample(chan.name, channel_id, value, chan.units, True)
+
+    def sample_meta(self, channel_id: int, wire_type: str) -> tuple[str, str, bool]:
+        """(channel name, units, record) that :meth:`decode_sample` gives a sample of
+        ``channel_id`` on the wire as ``wire_type``: ``record`` says a ``str`` value is
+        JSON text to load. Memoised per (id, wire type); a contradicting type raises
+        ``decode_sample``'s ``ValueError`` every time (never memoised)."""
+        key = (channel_id, wire_type)
+        meta = self._sample_meta.get(key)
+        if meta is None:
+            chan = self._channel_by_id.get(channel_id)
+            if chan is None:
+                meta = (f"unknown.{channel_id}", "", False)
+            else:
+                if not _compatible(chan.type, wire_type):
+                    raise ValueError(
+                        f"channel {chan.name} (id {channel_id}) is {chan.type}, received "
+                        f"{wire_type}"
+                    )
+                meta = (chan.name, chan.units, chan.type == "record")
+            self._sample_meta[key] = meta
+        return meta
 
     def event_by_id(self, event_id: int) -> EventDef | None:
         return self._event_by_id.get(event_id)

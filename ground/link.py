@@ -142,6 +142,9 @@ class RadioChannel:
         if t_s < self._last_t_s:
             raise ValueError(f"t_s={t_s} s is before the previous call at {self._last_t_s} s")
         self._last_t_s = t_s
+        q = self._in_flight
+        if not q or q[0].t_s > t_s:  # nothing has arrived (``delivered`` += 0)
+            return []
         out = []
         while self._in_flight and self._in_flight[0].t_s <= t_s:
             out.append(self._in_flight.popleft())

@@ -13,6 +13,7 @@ batches (:mod:`ground.archive`, "Durability"); :meth:`GroundStation.flush` /
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 from collections.abc import Mapping, Sequence
@@ -253,14 +254,17 @@ class GroundStation:
     ) -> dict[str, Any]:
         if isinstance(payload, pus.HousekeepingReport):
             rows: list[dict[str, Any]] = []
+            meta = self.dictionary.sample_meta  # what ``decode_sample`` names, memoised
             for channel_id, wire_type, value in payload.samples:
                 try:
-                    s = self.dictionary.decode_sample(channel_id, wire_type, value)
-                    name, units = s.channel, s.units
-                    value = s.value
+                    name, units, record = meta(channel_id, wire_type)
                 except ValueError as error:
                     name, units = f"mismatch.{channel_id}", ""
                     rows.append({"error": str(error)})
+                else:
+                    if record and isinstance(value, str):  # as ``decode_sample``
+                        with contextlib.suppress(json.JSONDecodeError):
+                            value = json.loads(value)
                 samples.append((name, channel_id, value, units))
                 rows.append({"channel": name, "id": channel_id, "value": value, "units": units})
             return {"kind": "housekeeping", "structure_id": payload.structure_id, "samples": rows}

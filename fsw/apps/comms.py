@@ -178,13 +178,16 @@ class Comms(Component):
         """Send the channels written since the last report; returns packets sent."""
         assert self.link is not None
         samples = []
+        sent = self._hk_seq
         for ch in self.core.telemetry:
-            if not full and self._hk_seq.get(ch.channel_id) == ch.seq:
+            if ch.value is None:  # never written: ``wire_value`` gives None
+                continue
+            if not full and sent.get(ch.channel_id) == ch.seq:
                 continue
             wv = wire_value(ch)
             if wv is None:
                 continue
-            self._hk_seq[ch.channel_id] = ch.seq
+            sent[ch.channel_id] = ch.seq
             samples.append((ch.channel_id, wv[0], wv[1]))
         size = self.param(self.HK_MAX_SAMPLES)
         packets = 0

@@ -60,7 +60,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from fsw.core.bus import Subscription
-from fsw.core.clock import Clock
+from fsw.core.clock import Clock, SimulatedClock
 from fsw.core.commands import Arg, CommandArgs, CommandError, NoArgs, command
 from fsw.core.component import Component, Services
 from fsw.core.events import EventSpec, Severity
@@ -511,10 +511,13 @@ class Scheduler(Component):
         clock), it runs the next frame anyway; ``late_ns`` is then negative.
         """
         now = self.clock.now_ns()
-        if self.epoch_ns is None:
+        epoch = self.epoch_ns
+        if epoch is None:
             self.start()
+            epoch = self.epoch_ns
         k = self._next_frame
-        due = (now - self.epoch_ns) // self.period_ns  # type: ignore[operator]
+        period = self.period_ns
+        due = (now - epoch) // period  # type: ignore[operator]
         if due > k:
             tasks = self._merged(k, due)
             skipped = due - k
@@ -524,7 +527,7 @@ class Scheduler(Component):
         else:
             tasks = self._table[k % self.major_frames]
             skipped = 0
-        nominal = self.epoch_ns + k * self.period_ns  # type: ignore[operator]
+        nominal = epoch + k * period  # type: ignore[operator]
         self.frame_index = k
         self.frame_t_ns = nominal
         late = now - nominal
@@ -533,10 +536,48 @@ class Scheduler(Component):
             self._late_max_ns = late
         if skipped:
             self.emit(self.FRAME_SLIP, frame=k, late_us=late / 1e3, skipped=skipped)
-        self._dispatch(tasks)
-        self._next_frame = k + 1
+        if tasks:  # a frame with no task due (most frames of slow groups) dispatches nothing
+            self._dispatch(tasks)
+        k1 = self._next_frame = k + 1
         self.frames_run += 1
-        if self._next_frame % self._hk_frames == 0:
+        if k1 % self._hk_frames == 0:
+            self.housekeeping()
+        return k
+
+    def run_next_frame(self) -> int:
+        """Lock-step on a :class:`SimulatedClock`: ``clock.advance_to(next_frame_ns)`` if
+        the clock is behind it, then ``run_frame()`` — the same calls, task order and
+        bookkeeping; returns the frame index.
+
+        When the clock then reads exactly the frame's nominal start (the lock-step case)
+        the frame is due with no slip and no lateness, so its bookkeeping is written at
+        once; otherwise this is ``run_frame()``. On a plain ``SimulatedClock`` the advance
+        is the assignment ``advance_to`` makes for a whole number of ns ahead of it."""
+        if self.epoch_ns is None:
+            self.start()
+        k = self._next_frame
+        t = self.epoch_ns + k * self.period_ns  # type: ignore[operator]
+        clock = self.clock
+        now = clock.now_ns()
+        if t > now:
+            if type(clock) is SimulatedClock:
+                clock._t = t  # ``advance_to(t)``: t is an int > now
+            else:
+                clock.advance_to(t)  # type: ignore[attr-defined]
+            now = clock.now_ns()
+        if now != t:
+            return self.run_frame()
+        # ``run_frame`` with now == nominal start of frame k: due == k (no slip), late 0
+        # (``_late_max_ns`` >= 0 always), no FRAME_SLIP
+        tasks = self._table[k % self.major_frames]
+        self.frame_index = k
+        self.frame_t_ns = t
+        self.late_ns = 0
+        if tasks:
+            self._dispatch(tasks)
+        k1 = self._next_frame = k + 1
+        self.frames_run += 1
+        if k1 % self._hk_frames == 0:
             self.housekeeping()
         return k
 

@@ -51,14 +51,40 @@ class NozzleEmulator(Emulator):
             self._t = t
         m = self.model
         if t >= m.fire_until_s or m.propellant_kg <= 0.0 or dt_s <= 0.0:
-            self._hold(_ZERO4, 0.0)  # idle: what ``preview`` gives, without its arrays
+            if not self._zero_held:  # (``_hold`` of zero with zero held does nothing)
+                self._hold(_ZERO4, 0.0)  # idle: what ``preview`` gives, without its arrays
             return
         thrust, mdot, _ = m.preview(t, dt_s)
         self._hold(thrust, mdot)
 
+    def advance(self) -> None:
+        """``Emulator.advance`` (the model up to plant time) with ``step``'s idle path in
+        line: the same calls on the model, one call fewer each frame."""
+        t = self.plant.t_s()
+        t0 = self._t
+        dt = t - t0
+        if dt > 0.0:
+            m = self.model
+            if t0 >= m.fire_until_s or m.propellant_kg <= 0.0:  # ``step``'s idle path
+                m.step_thermal(dt)
+                if not self._zero_held:
+                    self._hold(_ZERO4, 0.0)
+            else:
+                self.step(t0, dt)
+            self._t = t
+
     def step(self, t_s: float, dt_s: float) -> None:
         """Propellant, temperature; then hold the thrust for the next step."""
-        self.model.step(t_s, dt_s)
+        m = self.model
+        if dt_s > 0.0 and m.idle(t_s):
+            # idle from t_s on (so at t_s + dt_s too, propellant unchanged): ``model.step``
+            # changes the temperature only, and ``_push`` holds zero — nothing to write
+            # again when zero is held already
+            m.step_thermal(dt_s)
+            if not self._zero_held:
+                self._hold(_ZERO4, 0.0)
+            return
+        m.step(t_s, dt_s)
         self._push(t_s + dt_s)
 
     def _push(self, t_s: float) -> None:

@@ -19,6 +19,7 @@ from typing import Any
 from fsw.core.clock import SimulatedClock
 from fsw.core.component import Component
 from fsw.core.executive import FlightCore
+from fsw.core.modes import Mode
 from fsw.core.telemetry import TelemetrySpec, TlmType
 from sim.devices.rig import InMemoryRig, ModuleDrivers
 
@@ -108,9 +109,17 @@ class FlightHandle:
             and self.obj.core is self.core
         ):
             self._run = self._scheduler.run_frame
+        # the scheduler's own lock-step step (same calls as ``run_frame`` below) when
+        # the handle would call the scheduler's ``run_frame`` on its own clock
+        self._lockstep = (
+            self._run == self._scheduler.run_frame and self._scheduler.clock is self.clock
+        )
 
     def run_frame(self) -> None:
         """Advance the clock to the next frame and run it (lock-step)."""
+        if self._lockstep:
+            self._scheduler.run_next_frame()
+            return
         clock = self.clock
         t = self._scheduler.next_frame_ns
         if t > clock.now_ns():
@@ -119,7 +128,10 @@ class FlightHandle:
 
     @property
     def mode(self) -> str:
-        return str(self.core.modes.mode.value)
+        m = self.core.modes.mode
+        if type(m) is Mode:  # a StrEnum: ``str`` is its value (without enum's descriptor)
+            return str(m)
+        return str(m.value)
 
 
 def flight_root() -> Callable[..., Any] | None:

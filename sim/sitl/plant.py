@@ -138,6 +138,7 @@ class SitlPlant:
                                     [-s / 2, c, -c]])  # fmt: skip
         self._idle_tau: tuple[float, float, float] | None = None  # see ``_actuation``
         self._latched_bufs: tuple[np.ndarray, ...] | None = None  # see ``_step_latched``
+        self._idle_rows: list[bool] = []
         self._rigid_n: dict[tuple[float, float], int] = {}  # RK4 steps per (frame, RK4 dt)
         self.module_mass = float(model.mass[model.n_nodes]) - 0.0
         self.t_s = 0.0
@@ -489,7 +490,9 @@ class SitlPlant:
         if bufs is None:
             bufs = self._latched_bufs = (np.zeros((M, 3)), np.zeros((M, 3)), np.zeros((M, 3)),
                                          np.zeros((M, 3)))  # fmt: skip
+            self._idle_rows = [False] * M  # rows of F, tau that hold the idle floats now
         F, tau, tw, m_B = bufs
+        idle_rows = self._idle_rows
         if self._idle_tau is None:
             self._actuation()  # fixes the idle floats
         idle_f, idle_t1, idle_t2 = self._idle_tau  # type: ignore[misc]
@@ -502,8 +505,10 @@ class SitlPlant:
                 F[k, 0] = float(f.sum())
                 tau[k, 1] = float(nz @ f)
                 tau[k, 2] = -float(ny @ f)
-            else:
+                idle_rows[k] = False
+            elif not idle_rows[k]:  # (rows still holding them from the last frame: as is)
                 F[k, 0], tau[k, 1], tau[k, 2] = idle_f, idle_t1, idle_t2
+                idle_rows[k] = True
             tw[k] = u.wheel_torque
             m_B[k] = u.dipole_B
         if thrust:

@@ -145,6 +145,8 @@ class SitlRun:
         self._fast_lists_latched = [
             [e for e in fast if type(e) is not GripperEmulator] for fast in self._fast_lists
         ]
+        self._fast_flat = [e for fast in self._fast_lists for e in fast]
+        self._fast_flat_latched = [e for fast in self._fast_lists_latched for e in fast]
         self._stuck_open: list[int] = []  # modules with the nozzle-stuck-open fault
         # the ground archives at 10 Hz (each frame keeps its own arrival time)
         self.ground_every = max(1, round(config.frame_hz / 10.0))
@@ -165,6 +167,7 @@ class SitlRun:
                                     config.seed, outages, config.procedure)  # fmt: skip
         for k, rig in enumerate(self.rigs):
             rig.radio.on_air_tx = self._make_tx(k + 1)
+        self._set_live()
         self.phases: dict[int, dict[str, float]] = {m: {} for m in self.ids}
         self.mode_log: list[dict[str, Any]] = []
         for h in self.modules:
@@ -236,6 +239,13 @@ class SitlRun:
         if self.progress:
             print(line, file=sys.stderr, flush=True)
 
+    def _set_live(self) -> None:
+        """The live modules' handles (and with their radios), in module order; called
+        whenever ``alive`` changes (only ``_apply_faults`` changes it)."""
+        self._live = [h for k, h in enumerate(self.modules) if self.alive[k]]
+        self._live_radios = [(h, self.rigs[k].radio) for k, h in enumerate(self.modules)
+                             if self.alive[k]]  # fmt: skip
+
     # ------------------------------------------------------------------ faults
     def _apply_faults(self) -> None:
         while self.pending_faults and self.pending_faults[0].t_s <= self.t + 1e-12:
@@ -244,6 +254,7 @@ class SitlRun:
             rig = self.rigs[k]
             if f.kind == "lose-module":
                 self.alive[k] = False
+                self._set_live()
                 self.plant.lost.add(k)
                 u = self.plant.inputs[k]
                 u.nozzle_thrust[:] = 0.0
@@ -275,31 +286,31 @@ class SitlRun:
     # ------------------------------------------------------------------ loop
     def _frame(self) -> None:
         t = self.t
-        for k, h in enumerate(self.modules):
-            if not self.alive[k]:
-                continue
-            for pkt in self.ground.uplink_packets(h.module_id, t):
-                self.rigs[k].radio.deliver(pkt)
+        uplink = self.ground.uplink_packets
+        for h, radio in self._live_radios:  # the live modules in order, with their radios
+            pkts = uplink(h.module_id, t)
+            if pkts:
+                for pkt in pkts:
+                    radio.deliver(pkt)
             h.run_frame()
         if self._stuck_open:
             self._keep_stuck_open()
         dt = self.dt
         for e in self._prepare:
             e.prepare(dt)
-        self.plant.step_frame(dt)
-        self.frame += 1
-        self.t = self.frame * dt
-        if self.frame % self.slow_every == 0:
+        plant = self.plant
+        plant.step_frame(dt)
+        frame = self.frame = self.frame + 1
+        self.t = frame * dt
+        if frame % self.slow_every == 0:
             for rig in self.rigs:
                 for e in rig.emulators:
                     e.advance()
-        else:
-            plant = self.plant
+        else:  # the per-frame lists, flat (rig after rig, as listed)
             latched = plant.rigid is not None and plant.coast is None
-            for fast in self._fast_lists_latched if latched else self._fast_lists:
-                for e in fast:
-                    e.advance()
-        if self.frame % self.ground_every == 0:
+            for e in self._fast_flat_latched if latched else self._fast_flat:
+                e.advance()
+        if frame % self.ground_every == 0:
             self.ground.step(self.t)
 
     def _keep_stuck_open(self) -> None:
@@ -333,8 +344,7 @@ class SitlRun:
             self.tlm_hash.update(np.ascontiguousarray(x).tobytes())
 
     def _done(self) -> str:
-        alive = self.alive
-        live = [h for k, h in enumerate(self.modules) if alive[k]]
+        live = self._live
         if self.plant.error is not None:
             return f"plant stopped: {self.plant.error}"
         if not live:
@@ -476,11 +486,20 @@ def _coverage(h: FlightHandle) -> float | None:
 
 
 def _snapshot_coverage(snap: dict[str, Any]) -> float | None:
-    """``_coverage`` of a telemetry snapshot already taken."""
-    for name, value in snap.items():
-        if "coverage" in name.lower() and isinstance(value, int | float):
+    """``_coverage`` of a telemetry snapshot already taken: the first channel, in the
+    snapshot's order, whose name has "coverage" in it and whose value is a number."""
+    names = _COVERAGE_NAMES.get(keys := tuple(snap))
+    if names is None:  # the names with "coverage", in order: once per set of channels
+        names = _COVERAGE_NAMES[keys] = tuple(n for n in keys if "coverage" in n.lower())
+    for name in names:
+        value = snap[name]
+        if isinstance(value, int | float):
             return float(value)
     return None
+
+
+#: snapshot keys (in order) -> those of them with "coverage" in the name
+_COVERAGE_NAMES: dict[tuple[str, ...], tuple[str, ...]] = {}
 
 
 #: ``json.dumps(snap, sort_keys=True, default=repr)`` without a new encoder per call

@@ -146,3 +146,39 @@ def test_csv_export(tmp_path, dictionary):
     lines = (tmp_path / "x.csv").read_text().splitlines()
     assert n == 2 and lines[0] == "module,t_s,channel,value,units"
     assert lines[1].startswith("1,0.0,power.battery_v,7.0,V")
+
+
+class _Tm:
+    """The fields of a TM packet ``Archive.record_packet`` reads."""
+
+    apid, seq_count, service, subtype, t_s = 1, 0, 3, 25, 12.5
+
+
+@settings(max_examples=80, deadline=None)
+@given(
+    values=st.lists(
+        st.one_of(
+            st.floats(allow_nan=True, allow_infinity=True), st.integers(-(2**70), 2**70),
+            st.booleans(), st.none(), st.text(max_size=5), st.binary(max_size=3),
+            st.lists(st.floats(allow_nan=True), max_size=2),
+        ),
+        max_size=8,
+    )
+)  # fmt: skip
+def test_sample_rows_hold_number_and_json_of_each_value(values):
+    """The samples table's ``value`` and ``json`` columns (floats and ints written in
+    line). Reference: the archive's ``_number`` and ``_json`` of each value, row by row,
+    read back from SQLite (non-finite floats included: JSON strings)."""
+    from ground.archive import _json, _number
+
+    archive = Archive()
+    samples = [(f"c.{i}", i, v, "u") for i, v in enumerate(values)]
+    pid = archive.record_packet(archive.record_frame(12.5, 1, b"x"), 1, _Tm(), 12.6, {}, samples)
+    rows = archive.db.execute(
+        "SELECT * FROM samples WHERE packet_id = ? ORDER BY rowid", (pid,)
+    ).fetchall()
+    want = [(pid, 1, f"c.{i}", i, 12.5, _number(v), _json(v), "u") for i, v in enumerate(values)]
+    # SQLite stores a NaN REAL as NULL
+    want = [(*w[:5], None if isinstance(w[5], float) and math.isnan(w[5]) else w[5], *w[6:])
+            for w in want]  # fmt: skip
+    assert rows == want

@@ -9,7 +9,7 @@ import contextlib
 import xml.etree.ElementTree as ET
 
 import pytest
-from hypothesis import given, settings
+from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ground.dictionary import Dictionary
@@ -183,3 +183,33 @@ def test_dictionary_loader_on_random_json_gives_a_dictionary_or_value_error(data
     """The loader (a validator of exported data) never raises anything but ValueError."""
     with contextlib.suppress(ValueError):
         Dictionary.from_data(data)
+
+
+_WIRE_TYPES = ["bool", "u8", "u16", "u32", "u64", "i8", "i16", "i32", "i64", "f32", "f64",
+               "str", "bytes"]  # fmt: skip
+
+
+@settings(
+    max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)  # read-only fixture
+@given(data=st.data())
+def test_sample_meta_is_what_decode_sample_names(dictionary, data):
+    """``Dictionary.sample_meta`` (memoised per channel id and wire type, as the station
+    reads every HK sample). Reference: ``decode_sample``: the same name and units for
+    known and unknown ids, ``record`` for the record channels, and the same ``ValueError``
+    text for a type that contradicts the dictionary — asked twice (memo filled, then read)."""
+    ids = sorted({c.id for c in dictionary.telemetry.values()})
+    cid = data.draw(st.one_of(st.sampled_from(ids), st.integers(0, 2**16 - 1)))
+    wire = data.draw(st.sampled_from(_WIRE_TYPES))
+    for _ in range(2):
+        try:
+            s = dictionary.decode_sample(cid, wire, 0)
+        except ValueError as error:
+            with pytest.raises(ValueError) as got:
+                dictionary.sample_meta(cid, wire)
+            assert str(got.value) == str(error)
+            continue
+        name, units, record = dictionary.sample_meta(cid, wire)
+        chan = dictionary.channel_by_id(cid)
+        assert (name, units) == (s.channel, s.units)
+        assert record == (chan is not None and chan.type == "record")

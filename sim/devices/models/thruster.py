@@ -103,6 +103,16 @@ class ThrusterModel:
         if mdot:  # (idle: both would add zero)
             self.propellant_kg = max(self.propellant_kg - mdot * dt_s, 0.0)
             self.impulse_ns += float(thrust.sum()) * dt_s
+        self.step_thermal(dt_s)
+        return thrust, mdot
+
+    def idle(self, t_s: float) -> bool:
+        """No nozzle fires at ``t_s`` nor after it (the pulse is over or no propellant):
+        ``step`` from ``t_s`` would then change the temperature only."""
+        return t_s >= self.fire_until_s or self.propellant_kg <= 0.0
+
+    def step_thermal(self, dt_s: float) -> None:
+        """The thermal part of ``step`` (the whole of it for an idle chip, ``idle``)."""
         # thermal: exact first-order lag plus heater input
         self.heater_on = self.heater_enabled and self.temperature_k < self.heater_setpoint_k
         if dt_s != self._thermal_dt:  # the step rarely changes: its factors once per dt
@@ -114,4 +124,3 @@ class ThrusterModel:
         self.temperature_k = env + (self.temperature_k - env) * decay
         if self.heater_on:
             self.temperature_k += heat_k
-        return thrust, mdot

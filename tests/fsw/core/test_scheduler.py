@@ -472,3 +472,50 @@ def test_costless_clock_dispatch_equals_the_timed_dispatch() -> None:
         False,
     ]
     assert results[0] == results[1]
+
+
+def _lockstep_trace(drive: str, jumps: dict[int, int]) -> list[Any]:
+    """Frames of a 50/10/1 Hz scheduler with a task in 50 Hz, 10 Hz (offset 2) and 1 Hz
+    groups (most frames run none of the slow ones) driven ``drive``-wise; ``jumps``: frame
+    number -> extra ns the clock is pushed ahead before it (a slip)."""
+    clock = SimulatedClock()
+    config = SchedulerConfig(
+        base_rate_hz=50,
+        groups=[
+            {"name": "fast", "rate_hz": 50},
+            {"name": "medium", "rate_hz": 10, "offset_frames": 2},
+            {"name": "slow", "rate_hz": 1},
+        ],
+    )
+    sched = Scheduler(config, clock)
+    log: list[Any] = []
+    for name, group in (("m", "medium"), ("s", "slow")):
+        sched.add_task(name, lambda n=name: log.append((n, sched.frame_index, clock.now_ns())),
+                       group)  # fmt: skip
+    sched.add_task("f", lambda: log.append(("f", sched.frame_t_ns, sched.late_ns)), "fast")
+    out = []
+    for i in range(130):
+        if i in jumps:
+            clock.advance_to(clock.now_ns() + jumps[i])
+        if drive == "lockstep":
+            k = sched.run_next_frame()
+        else:  # what the SITL's flight handle did before ``run_next_frame``
+            t = sched.next_frame_ns
+            if t > clock.now_ns():
+                clock.advance_to(t)
+            k = sched.run_frame()
+        s = sched
+        row = (k, s.frame_index, s.frame_t_ns, s.late_ns, s._late_max_ns, s.frames_run)
+        out.append((*row, s.skipped_frames, s.slips, clock.now_ns()))
+    snap = sched.services.telemetry.snapshot()
+    events = [(r.name, r.text) for r in sched.services.events.records()]
+    return [out, log, [t.stats() for t in sched.tasks.values()], snap, events]
+
+
+@pytest.mark.parametrize("jumps", [{}, {7: 3 * 20 * MS + 5}, {0: 11, 40: 1, 41: 20 * MS}])
+def test_run_next_frame_equals_advance_then_run_frame(jumps: dict[int, int]) -> None:
+    """``run_next_frame`` (the lock-step step with the no-slip bookkeeping written at once,
+    empty frames dispatching nothing). Reference: ``clock.advance_to(next_frame_ns)`` then
+    ``run_frame()``: the same frames, calls, times, lateness, slips, task statistics,
+    housekeeping telemetry and events — in lock-step and with the clock pushed ahead."""
+    assert _lockstep_trace("lockstep", jumps) == _lockstep_trace("general", jumps)

@@ -127,3 +127,104 @@ def test_wheel_speed_in_coast_reads_the_coast_momenta(plant: SitlPlant) -> None:
     finally:
         for a, h in zip(plant.coast, saved, strict=True):
             a.hw[0][:] = h
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    dts=st.lists(st.sampled_from([0.02, 0.01, 0.005, 0.0, 0.031]), min_size=1, max_size=30),
+    t_env=st.floats(250.0, 330.0),
+    heater=st.booleans(),
+    setpoint=st.floats(280.0, 320.0),
+    pulse=st.one_of(st.none(), st.tuples(st.integers(0, 20), st.floats(0.001, 0.2))),
+    propellant=st.sampled_from([0.060, 1e-6, 0.0]),
+)
+def test_idle_nozzle_step_equals_the_model_step(dts, t_env, heater, setpoint, pulse, propellant):
+    """``NozzleEmulator.step`` on an idle chip (pulse over, or no propellant) runs the
+    thermal part only and writes nothing while zero is held. Reference: the general step
+    — ``ThrusterModel.step`` then ``_push`` — on a twin emulator: the same temperature,
+    heater state, propellant, impulse (exact floats) and the same held thrust and flow."""
+    params = ThrusterParams(t_environment_k=t_env, propellant_kg=propellant)
+    emus = []
+    for _ in range(2):
+        plant = StandalonePlant(mass_kg=1.3)
+        emu = NozzleEmulator(plant, params)
+        emu.model.heater_enabled = heater
+        emu.model.heater_setpoint_k = setpoint
+        emus.append(emu)
+    fast, slow = emus
+    t = 0.0
+    for i, dt in enumerate(dts):
+        if pulse is not None and i == pulse[0]:
+            for e in emus:
+                e.model.fire(t, 0b0101, pulse[1])
+        fast.step(t, dt)
+        slow.model.step(t, dt)
+        slow._push(t + dt)
+        t += dt
+        a, b = fast.model, slow.model
+        assert (a.temperature_k, a.heater_on, a.propellant_kg, a.impulse_ns) == (
+            b.temperature_k, b.heater_on, b.propellant_kg, b.impulse_ns)  # fmt: skip
+        assert np.array_equal(fast.plant.nozzle_thrust_n, slow.plant.nozzle_thrust_n)
+        assert fast.plant.mass_flow_kg_s == slow.plant.mass_flow_kg_s
+        assert fast._zero_held == slow._zero_held
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    snap=st.dictionaries(
+        st.sampled_from(["a.x", "mapping.COVERAGE", "b.coverage_faces", "c.Coverage", "d.y"]),
+        st.one_of(
+            st.none(),
+            st.integers(-5, 5),
+            st.floats(0, 1),
+            st.text(max_size=3),
+            st.booleans(),
+            st.lists(st.integers(), max_size=2),
+        ),
+    )
+)
+def test_snapshot_coverage_equals_the_scan(snap) -> None:
+    """``_snapshot_coverage`` (the names with "coverage" memoised per set of channels).
+    Reference: the plain scan of every item in order (first name containing "coverage",
+    case-insensitive, with an int/float value)."""
+    from sim.sitl.runner import _snapshot_coverage
+
+    want = next((float(v) for n, v in snap.items()
+                 if "coverage" in n.lower() and isinstance(v, int | float)), None)  # fmt: skip
+    for _ in range(2):  # the first call fills the memo, the second reads it
+        got = _snapshot_coverage(snap)
+        assert got == want and type(got) is type(want)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    dts=st.lists(st.sampled_from([0.02, 0.01, 0.0, 0.031]), min_size=1, max_size=30),
+    heater=st.booleans(),
+    pulse=st.one_of(st.none(), st.tuples(st.integers(0, 20), st.floats(0.001, 0.2))),
+    propellant=st.sampled_from([0.060, 1e-6, 0.0]),
+)
+def test_nozzle_advance_equals_the_emulator_advance(dts, heater, pulse, propellant):
+    """``NozzleEmulator.advance`` (``step``'s idle path in line). Reference: the base
+    ``Emulator.advance`` (plant time read, ``step`` over the elapsed time when it is > 0)
+    on a twin over a plant that moves by ``dt`` each frame, pulses and all: the same
+    model state and the same thrust and flow held in the plant."""
+    from sim.devices.base import Emulator
+
+    params = ThrusterParams(propellant_kg=propellant)
+    plants = [StandalonePlant(mass_kg=1.3) for _ in range(2)]
+    fast, slow = (NozzleEmulator(p, params) for p in plants)
+    for e in (fast, slow):
+        e.model.heater_enabled = heater
+    for i, dt in enumerate(dts):
+        if pulse is not None and i == pulse[0]:
+            for e, p in ((fast, plants[0]), (slow, plants[1])):
+                e.model.fire(p.t, 0b0011, pulse[1])
+        for p in plants:
+            p.advance(dt)
+        fast.advance()
+        Emulator.advance(slow)
+        a, b = fast.model, slow.model
+        assert (a.temperature_k, a.heater_on, a.propellant_kg, a.impulse_ns, fast._t) == (
+            b.temperature_k, b.heater_on, b.propellant_kg, b.impulse_ns, slow._t)  # fmt: skip
+        assert np.array_equal(plants[0].nozzle_thrust_n, plants[1].nozzle_thrust_n)
+        assert plants[0].mass_flow_kg_s == plants[1].mass_flow_kg_s

@@ -60,22 +60,28 @@ thrust4 = st.lists(st.one_of(st.just(0.0), st.floats(0.0, 0.2)), min_size=4, max
 
 @settings(max_examples=40, deadline=None)
 @given(
-    thrusts=st.lists(thrust4, min_size=3, max_size=3),
+    thrusts=st.lists(
+        st.lists(st.one_of(st.just([0.0] * 4), thrust4), min_size=3, max_size=3),
+        min_size=1,
+        max_size=5,
+    ),
     torques=st.lists(st.lists(finite, min_size=3, max_size=3), min_size=3, max_size=3),
     dipoles=st.lists(st.lists(finite, min_size=3, max_size=3), min_size=3, max_size=3),
-    frames=st.integers(1, 3),
 )
-def test_latched_step_equals_the_general_step(latched_run, thrusts, torques, dipoles, frames):
-    """Any thrust (none, the usual case, included), wheel torque and dipole: the state
-    after the fast step is the general step's, byte for byte, over several frames."""
+def test_latched_step_equals_the_general_step(latched_run, thrusts, torques, dipoles):
+    """Any thrust (none, the usual case, included) changing from frame to frame (idle,
+    firing, idle again: the idle rows are rewritten only after a firing), wheel torque and
+    dipole: the state after each fast step is the general step's, byte for byte."""
     fast = _twin(latched_run.plant)
     slow = _twin(latched_run.plant)
     for p in (fast, slow):
-        for u, f, tw, m in zip(p.inputs, thrusts, torques, dipoles, strict=True):
-            u.nozzle_thrust[:] = f
+        for u, tw, m in zip(p.inputs, torques, dipoles, strict=True):
             u.wheel_torque[:] = tw
             u.dipole_B[:] = m
-    for _ in range(frames):
+    for frame_thrusts in thrusts:
+        for p in (fast, slow):
+            for u, f in zip(p.inputs, frame_thrusts, strict=True):
+                u.nozzle_thrust[:] = f
         fast.step_frame(0.02)
         _general_step(slow, 0.02)
         assert _state(fast) == _state(slow)
