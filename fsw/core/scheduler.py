@@ -561,10 +561,10 @@ class Scheduler(Component):
         now = clock.now_ns()
         if t > now:
             if type(clock) is SimulatedClock:
-                clock._t = t  # ``advance_to(t)``: t is an int > now
+                clock._t = now = t  # ``advance_to(t)``: t is an int > now
             else:
                 clock.advance_to(t)  # type: ignore[attr-defined]
-            now = clock.now_ns()
+                now = clock.now_ns()
         if now != t:
             return self.run_frame()
         # ``run_frame`` with now == nominal start of frame k: due == k (no slip), late 0
@@ -625,21 +625,25 @@ class Scheduler(Component):
     def _dispatch_free(self, tasks: tuple[Task, ...]) -> None:
         """``_dispatch`` on a clock whose activations cost nothing (``SimulatedClock``
         without a cost model): the begin/end marks would give 0 ns and change nothing, so
-        they are not taken; the task statistics get the same 0 ns."""
+        they are not taken; the task statistics get the same 0 ns: a plain task's
+        activation adds 0 to ``total_ns``, leaves ``last_ns`` at the 0 every activation on
+        this clock gave, is no new maximum (``max_ns`` >= 0) and no overrun (budgets > 0),
+        so only its count moves."""
         for task in tasks:
             if task.state:
                 continue
-            if task.fn is not None:
+            fn = task.fn
+            if fn is not None:
                 try:
-                    task.fn()
+                    fn()
                 except Exception as error:
                     self._fault(task, error)
                     continue
-                dt = 0
-            else:
-                dt = self._resume(task)
-                if dt < 0:
-                    continue
+                task.activations += 1
+                continue
+            dt = self._resume(task)
+            if dt < 0:
+                continue
             task.activations += 1
             task.total_ns += dt
             task.last_ns = dt
