@@ -244,12 +244,12 @@ def contact_depth_fast(
 
 @njit(cache=True, inline="always")
 def contact_depth_node(
-    p_T, radius, normals, offsets, verts, edges, tol, n_e, in_c, i, update, is_box, lo, hi
+    p0, p1, p2, radius, normals, offsets, verts, edges, tol, n_e, in_c, i, update, is_box, lo, hi
 ):
-    """``contact_depth_fast`` for node ``i`` with its memory in rows ``n_e[i]``, ``in_c[i]``
-    addressed by index (no array views on the hot path)."""
+    """``contact_depth_fast`` for node ``i`` at T-frame point (p0, p1, p2) with its memory in
+    rows ``n_e[i]``, ``in_c[i]`` addressed by index (no array views on the hot path)."""
     sd, nx, ny, nz = point_query_fast(
-        p_T[0], p_T[1], p_T[2], normals, offsets, verts, edges, tol, is_box, lo, hi
+        p0, p1, p2, normals, offsets, verts, edges, tol, is_box, lo, hi
     )
     if sd > 0.0:
         if update:
@@ -263,11 +263,7 @@ def contact_depth_node(
     if update:
         in_c[i] = 1
     ex, ey, ez = n_e[i, 0], n_e[i, 1], n_e[i, 2]
-    depth = (
-        support_fast(ex, ey, ez, verts, is_box, lo, hi)
-        + radius
-        - (ex * p_T[0] + ey * p_T[1] + ez * p_T[2])
-    )
+    depth = support_fast(ex, ey, ez, verts, is_box, lo, hi) + radius - (ex * p0 + ey * p1 + ez * p2)
     return depth, ex, ey, ez
 
 
@@ -455,18 +451,17 @@ def strain_guard(stats):
 
 
 @njit(cache=True, inline="always")
-def _contact_force(
-    cx, cy, cz, ux, uy, uz, delta, nx, ny, nz, K, dc, cparams, flags, damped, out,
-):  # fmt: skip
-    """Contact force (I) on the body at world point c with relative velocity u: Hertz
-    elastic part, plus (``damped``) clamped damping and Anderson friction. Into ``out``."""
+def _contact_force(cx, cy, cz, ux, uy, uz, delta, nx, ny, nz, K, dc, cparams, flags, damped):
+    """Contact force (fx, fy, fz) (I) on the body at world point c with relative velocity
+    u: Hertz elastic part, plus (``damped``) clamped damping and Anderson friction. Scalars
+    out (no array traffic: the callers' sums stay in registers)."""
     fn = K * hertz_pow(delta, cparams[C_EXP])
     un = ux * nx + uy * ny + uz * nz
     if damped:
         fn = max(fn - dc * un, 0.0)
-    out[0] = fn * nx
-    out[1] = fn * ny
-    out[2] = fn * nz
+    fx = fn * nx
+    fy = fn * ny
+    fz = fn * nz
     if damped and flags[F_FRICTION]:
         tx, ty, tz = ux - un * nx, uy - un * ny, uz - un * nz
         s = math.sqrt(tx * tx + ty * ty + tz * tz)
@@ -474,9 +469,10 @@ def _contact_force(
             phi = anderson(
                 s, cparams[C_MUS], cparams[C_MUD], cparams[C_VS], cparams[C_P], cparams[C_KT]
             )
-            out[0] -= fn * phi * tx / s
-            out[1] -= fn * phi * ty / s
-            out[2] -= fn * phi * tz / s
+            fx -= fn * phi * tx / s
+            fy -= fn * phi * ty / s
+            fz -= fn * phi * tz / s
+    return fx, fy, fz
 
 
 @njit(cache=True, fastmath=FAST)
@@ -498,26 +494,35 @@ def contact_points(
     lo = W[13]
     hi = W[14]
     is_box = box_bounds(verts, normals, lo, hi)
+    ft0 = ft1 = ft2 = tt0 = tt1 = tt2 = 0.0  # the nodes' reaction on the target
+    # loop invariants in registers (stores to F, ccache, n_e may alias any array argument)
+    t0, t1, t2 = tr[0], tr[1], tr[2]
+    r00, r01, r02 = RT[0, 0], RT[0, 1], RT[0, 2]
+    r10, r11, r12 = RT[1, 0], RT[1, 1], RT[1, 2]
+    r20, r21, r22 = RT[2, 0], RT[2, 1], RT[2, 2]
+    lo0, lo1, lo2 = lo[0] - radius, lo[1] - radius, lo[2] - radius
+    hi0, hi1, hi2 = hi[0] + radius, hi[1] + radius, hi[2] + radius
+    reach2 = (bradius + radius) ** 2
     for i in range(N):
         if not flags[F_CONTACT]:
             break
-        dx, dy, dz = x[i, 0] - tr[0], x[i, 1] - tr[1], x[i, 2] - tr[2]
-        if dx * dx + dy * dy + dz * dz > (bradius + radius) ** 2:
+        dx, dy, dz = x[i, 0] - t0, x[i, 1] - t1, x[i, 2] - t2
+        if dx * dx + dy * dy + dz * dz > reach2:
             if update:
                 in_c[i] = 0
             continue
-        far = False
-        for a in range(3):
-            pT[a] = RT[0, a] * dx + RT[1, a] * dy + RT[2, a] * dz
-            if pT[a] < lo[a] - radius or pT[a] > hi[a] + radius:
-                far = True
-        if far:  # outside the target's bounding box grown by the radius: no contact
+        p0 = r00 * dx + r10 * dy + r20 * dz
+        p1 = r01 * dx + r11 * dy + r21 * dz
+        p2 = r02 * dx + r12 * dy + r22 * dz
+        if p0 < lo0 or p0 > hi0 or p1 < lo1 or p1 > hi1 or p2 < lo2 or p2 > hi2:
+            # outside the target's bounding box grown by the radius: no contact
             if update:
                 in_c[i] = 0
             continue
         delta, nx, ny, nz = contact_depth_node(
-            pT, radius, normals, offsets, verts, edges, tol, n_e, in_c, i, update, is_box, lo, hi
-        )
+            p0, p1, p2, radius, normals, offsets, verts, edges, tol, n_e, in_c, i, update, is_box,
+            lo, hi,
+        )  # fmt: skip
         if delta <= 0.0:
             continue
         if delta > stats[2]:
@@ -526,23 +531,32 @@ def contact_points(
             if delta > cparams[C_MAXPEN]:
                 status = 3
                 stats[4] = i
-        mx = RT[0, 0] * nx + RT[0, 1] * ny + RT[0, 2] * nz
-        my = RT[1, 0] * nx + RT[1, 1] * ny + RT[1, 2] * nz
-        mz = RT[2, 0] * nx + RT[2, 1] * ny + RT[2, 2] * nz
+        mx = r00 * nx + r01 * ny + r02 * nz
+        my = r10 * nx + r11 * ny + r12 * nz
+        mz = r20 * nx + r21 * ny + r22 * nz
         ccache[i, 0], ccache[i, 1], ccache[i, 2], ccache[i, 3] = delta, mx, my, mz
         ux = v[i, 0] - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
         uy = v[i, 1] - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
         uz = v[i, 2] - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
-        _contact_force(
+        f0, f1, f2 = _contact_force(
             x[i, 0], x[i, 1], x[i, 2], ux, uy, uz, delta, mx, my, mz,
-            cparams[C_KN], cparams[C_DN], cparams, flags, damped, f,
+            cparams[C_KN], cparams[C_DN], cparams, flags, damped,
         )  # fmt: skip
-        for a in range(3):
-            F[i, a] += f[a]
-            FT[a] -= f[a]
-        tauT[0] -= dy * f[2] - dz * f[1]
-        tauT[1] -= dz * f[0] - dx * f[2]
-        tauT[2] -= dx * f[1] - dy * f[0]
+        F[i, 0] += f0
+        F[i, 1] += f1
+        F[i, 2] += f2
+        ft0 -= f0
+        ft1 -= f1
+        ft2 -= f2
+        tt0 -= dy * f2 - dz * f1
+        tt1 -= dz * f0 - dx * f2
+        tt2 -= dx * f1 - dy * f0
+    FT[0] += ft0
+    FT[1] += ft1
+    FT[2] += ft2
+    tauT[0] += tt0
+    tauT[1] += tt1
+    tauT[2] += tt2
     if flags[F_MODCONTACT]:
         R = W[15:18]
         w_B = W[18]
@@ -595,9 +609,9 @@ def contact_points(
                 ux = v[i, 0] + w_I[1] * oz - w_I[2] * oy - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
                 uy = v[i, 1] + w_I[2] * ox - w_I[0] * oz - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
                 uz = v[i, 2] + w_I[0] * oy - w_I[1] * ox - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
-                _contact_force(
+                f[0], f[1], f[2] = _contact_force(
                     dx, dy, dz, ux, uy, uz, delta, mx, my, mz,
-                    cparams[C_KM], cparams[C_DM], cparams, flags, damped, f,
+                    cparams[C_KM], cparams[C_DM], cparams, flags, damped,
                 )  # fmt: skip
                 for a in range(3):
                     F[i, a] += f[a]
@@ -697,9 +711,9 @@ def _module_feature_forces(
         ux = v[i, 0] + w_I[1] * oz - w_I[2] * oy - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
         uy = v[i, 1] + w_I[2] * ox - w_I[0] * oz - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
         uz = v[i, 2] + w_I[0] * oy - w_I[1] * ox - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
-        _contact_force(
+        f[0], f[1], f[2] = _contact_force(
             dx, dy, dz, ux, uy, uz, delta, mx, my, mz,
-            cparams[C_KM], cparams[C_DM], cparams, flags, damped, f,
+            cparams[C_KM], cparams[C_DM], cparams, flags, damped,
         )  # fmt: skip
         for a in range(3):
             F[i, a] += f[a]
@@ -800,16 +814,19 @@ def contact_implicit(
     wT_I = W[24]
     W[29, :] = 0.0
     body_rates(tq, tL, W[29], t_inertia, RT, wT_B, wT_I)
-    J = W[26]
     JT = W[27]
     tauJ = W[28]
-    J[:] = 0.0
     JT[:] = 0.0
     tauJ[:] = 0.0
     expo = cparams[C_EXP]
     fric = flags[F_FRICTION]
     if flags[F_CONTACT]:
         Kn, dn = cparams[C_KN], cparams[C_DN]
+        # target velocity at the origin and its rate: scalars (the sums stay in registers)
+        tv0, tv1, tv2 = tv[0], tv[1], tv[2]
+        wt0, wt1, wt2 = wT_I[0], wT_I[1], wT_I[2]
+        tr0, tr1, tr2 = tr[0], tr[1], tr[2]
+        jt0 = jt1 = jt2 = tj0 = tj1 = tj2 = 0.0
         for i in range(N):
             if in_c[i] == 0:
                 continue
@@ -817,24 +834,28 @@ def contact_implicit(
             delta, mx, my, mz = ccache[i, 0], ccache[i, 1], ccache[i, 2], ccache[i, 3]
             if delta <= 0.0:
                 continue
-            dx, dy, dz = x[i, 0] - tr[0], x[i, 1] - tr[1], x[i, 2] - tr[2]
-            ux = v[i, 0] - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
-            uy = v[i, 1] - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
-            uz = v[i, 2] - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
+            dx, dy, dz = x[i, 0] - tr0, x[i, 1] - tr1, x[i, 2] - tr2
+            vt0 = tv0 + wt1 * dz - wt2 * dy
+            vt1 = tv1 + wt2 * dx - wt0 * dz
+            vt2 = tv2 + wt0 * dy - wt1 * dx
+            ux, uy, uz = v[i, 0] - vt0, v[i, 1] - vt1, v[i, 2] - vt2
             m = mass[i]
-            wx = v_prev[i, 0] - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
-            wy = v_prev[i, 1] - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
-            wz = v_prev[i, 2] - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
-            _implicit_point(
+            wx, wy, wz = v_prev[i, 0] - vt0, v_prev[i, 1] - vt1, v_prev[i, 2] - vt2
+            jx, jy, jz = _implicit_point(
                 h, m, m, ux, uy, uz, wx, wy, wz, mx, my, mz, Kn * hertz_pow(delta, expo), dn,
-                fric, prm_n, fc_n, J,
+                fric, prm_n, fc_n,
             )  # fmt: skip
-            for a in range(3):
-                v[i, a] += J[a] / m
-                JT[a] -= J[a]
-            tauJ[0] -= dy * J[2] - dz * J[1]
-            tauJ[1] -= dz * J[0] - dx * J[2]
-            tauJ[2] -= dx * J[1] - dy * J[0]
+            v[i, 0] += jx / m
+            v[i, 1] += jy / m
+            v[i, 2] += jz / m
+            jt0 -= jx
+            jt1 -= jy
+            jt2 -= jz
+            tj0 -= dy * jz - dz * jy
+            tj1 -= dz * jx - dx * jz
+            tj2 -= dx * jy - dy * jx
+        JT[0], JT[1], JT[2] = jt0, jt1, jt2
+        tauJ[0], tauJ[1], tauJ[2] = tj0, tj1, tj2
     if flags[F_MODCONTACT]:
         Km, dm = cparams[C_KM], cparams[C_DM]
         R = W[30:33]
@@ -856,7 +877,7 @@ def contact_implicit(
                     continue
                 _implicit_module_point(
                     h, i, b, ox, oy, oz, dx, dy, dz, delta, mx, my, mz, v, v_prev, mass, L, R,
-                    inertia_B, w_I, tv, wT_I, Km, dm, expo, fric, prm_m, fc_m, J, JT, tauJ,
+                    inertia_B, w_I, tv, wT_I, Km, dm, expo, fric, prm_m, fc_m, JT, tauJ,
                 )  # fmt: skip
             r0, nf = feature_rows(N, M, b, verts, edges)
             if ccache[r0, 0] <= 0.0:
@@ -871,7 +892,7 @@ def contact_implicit(
                 dx, dy, dz = x[i, 0] - tr[0] + ox, x[i, 1] - tr[1] + oy, x[i, 2] - tr[2] + oz
                 _implicit_module_point(
                     h, i, b, ox, oy, oz, dx, dy, dz, delta, mx, my, mz, v, v_prev, mass, L, R,
-                    inertia_B, w_I, tv, wT_I, Km, dm, expo, fric, prm_m, fc_m, J, JT, tauJ,
+                    inertia_B, w_I, tv, wT_I, Km, dm, expo, fric, prm_m, fc_m, JT, tauJ,
                 )  # fmt: skip
     if tkind == TARGET_DYNAMIC:
         for a in range(3):
@@ -882,7 +903,7 @@ def contact_implicit(
 @njit(cache=True)
 def _implicit_module_point(
     h, i, b, ox, oy, oz, dx, dy, dz, delta, mx, my, mz, v, v_prev, mass, L, R, inertia_B,
-    w_I, tv, wT_I, Km, dm, expo, fric, prm_m, fc_m, J, JT, tauJ,
+    w_I, tv, wT_I, Km, dm, expo, fric, prm_m, fc_m, JT, tauJ,
 ):  # fmt: skip
     """Implicit damping + friction at one module contact point: lever o (I) from the module
     centre, d (I) from the target centre, depth and normal m (I) of this step's force pass;
@@ -900,26 +921,28 @@ def _implicit_module_point(
     wx = ux + v_prev[i, 0] - v[i, 0]
     wy = uy + v_prev[i, 1] - v[i, 1]
     wz = uz + v_prev[i, 2] - v[i, 2]
-    _implicit_point(
+    j0, j1, j2 = _implicit_point(
         h, m_n, m_t, ux, uy, uz, wx, wy, wz, mx, my, mz, Km * hertz_pow(delta, expo),
-        dm, fric, prm_m, fc_m, J,
+        dm, fric, prm_m, fc_m,
     )  # fmt: skip
-    for a in range(3):
-        v[i, a] += J[a] / mass[i]
-        JT[a] -= J[a]
-    L[b, 0] += oy * J[2] - oz * J[1]
-    L[b, 1] += oz * J[0] - ox * J[2]
-    L[b, 2] += ox * J[1] - oy * J[0]
-    tauJ[0] -= dy * J[2] - dz * J[1]
-    tauJ[1] -= dz * J[0] - dx * J[2]
-    tauJ[2] -= dx * J[1] - dy * J[0]
+    v[i, 0] += j0 / mass[i]
+    v[i, 1] += j1 / mass[i]
+    v[i, 2] += j2 / mass[i]
+    JT[0] -= j0
+    JT[1] -= j1
+    JT[2] -= j2
+    L[b, 0] += oy * j2 - oz * j1
+    L[b, 1] += oz * j0 - ox * j2
+    L[b, 2] += ox * j1 - oy * j0
+    tauJ[0] -= dy * j2 - dz * j1
+    tauJ[1] -= dz * j0 - dx * j2
+    tauJ[2] -= dx * j1 - dy * j0
 
 
 @njit(cache=True, inline="always")
-def _implicit_point(
-    h, m_n, m_t, ux, uy, uz, wx, wy, wz, nx, ny, nz, f_el, dc, fric, prm, fc, J
-):  # fmt: skip
-    """Impulse J (I) of the implicit damping + friction update of one contact point.
+def _implicit_point(h, m_n, m_t, ux, uy, uz, wx, wy, wz, nx, ny, nz, f_el, dc, fric, prm, fc):
+    """Impulse (jx, jy, jz) (I) of the implicit damping + friction update of one contact
+    point, as scalars (no array traffic: the caller keeps its sums in registers).
 
     u: predicted relative velocity (holding the explicit Hertz force); w: the relative
     velocity at the start of the step (selects the friction root: a sticking point stays
@@ -932,7 +955,7 @@ def _implicit_point(
         un_new = un - h * f_el / m_n
         fN = 0.0
     jn = m_n * (un_new - un)
-    J[0], J[1], J[2] = jn * nx, jn * ny, jn * nz
+    jx, jy, jz = jn * nx, jn * ny, jn * nz
     if fric and fN > 0.0:
         tx, ty, tz = ux - un * nx, uy - un * ny, uz - un * nz
         s0 = math.sqrt(tx * tx + ty * ty + tz * tz)
@@ -941,9 +964,10 @@ def _implicit_point(
             s_prev = math.sqrt((wx - wn * nx) ** 2 + (wy - wn * ny) ** 2 + (wz - wn * nz) ** 2)
             s = slip_speed_solve(s0, h * fN / m_t, s_prev, prm, fc)
             jt = m_t * (s - s0) / s0
-            J[0] += jt * tx
-            J[1] += jt * ty
-            J[2] += jt * tz
+            jx += jt * tx
+            jy += jt * ty
+            jz += jt * tz
+    return jx, jy, jz
 
 
 @njit(cache=True, fastmath=FAST)

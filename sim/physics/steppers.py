@@ -62,15 +62,6 @@ from sim.physics.kernels import (
 
 
 @njit(cache=True)
-def _advance_positions(h, x, v, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W):
-    P = x.shape[0]
-    for i in range(P):
-        for a in range(3):
-            x[i, a] += h * v[i, a]
-    _advance_bodies(h, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W)
-
-
-@njit(cache=True)
 def _moved_beyond(x, x_ref, n, dist):
     """True if one of the first ``n`` points moved more than ``dist`` (m, per axis bound
     dist/√3 — conservative) from ``x_ref``."""
@@ -93,6 +84,20 @@ def _kick_drift(h, mass, F, x, v):
         for a in range(3):
             va = v[i, a] + im * F[i, a]
             v[i, a] = va
+            xa = x[i, a] + h * va
+            x[i, a] = xa
+            acc += xa + va
+    return acc
+
+
+@njit(cache=True)
+def _drift(h, x, v):
+    """x ← x + h v in one pass; returns the sum of the new positions and velocities
+    (non-finite iff one of them is, as in ``_kick_drift``)."""
+    acc = 0.0
+    for i in range(x.shape[0]):
+        for a in range(3):
+            va = v[i, a]
             xa = x[i, a] + h * va
             x[i, a] = xa
             acc += xa + va
@@ -208,8 +213,8 @@ def run_steps(
             flags, x, v, q, L, hw, tr, tv, tq, tL, t_inertia, stats, W, WM,
         )  # fmt: skip
     for step in range(nsteps):
-        if use_contact:
-            v_prev[:] = v
+        # (v_prev, the start-of-step velocity the friction root choice needs, is copied in
+        # the kick loop below: nothing before it changes v)
         st = compute_forces(
             x, v, q, L, hw, tr, tv, tq, tL,
             mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
@@ -248,11 +253,13 @@ def run_steps(
             )  # fmt: skip
             for i in range(P):
                 for a in range(3):
+                    v_prev[i, a] = v[i, a]
                     v[i, a] += dv[i, a]
         else:
             for i in range(P):
                 im = h / mass[i]
                 for a in range(3):
+                    v_prev[i, a] = v[i, a]
                     v[i, a] += im * F[i, a]
         for b in range(M):
             for a in range(3):
@@ -269,8 +276,9 @@ def run_steps(
                 cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache, prm_n, prm_m, fc_n, fc_m,
                 v_prev, W,
             )  # fmt: skip
-        _advance_positions(h, x, v, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W)
-        if _finite_check(x, v, stats):
+        acc = _drift(h, x, v)
+        _advance_bodies(h, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W)
+        if not math.isfinite(acc) and _finite_check(x, v, stats):
             return 1, step + 1
     return 0, nsteps
 

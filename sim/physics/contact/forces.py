@@ -255,7 +255,12 @@ def slip_speed_solve_saturated(c, a, s_prev, prm, fc):
     cent of the root) — the same root, to the same 1e-13 c tolerance, in fewer evaluations:
     ``a < a_mono``: phi is increasing on [0, c] (phi' >= 1 - a / a_mono > 0), bracket [0, c];
     phi(s0) > 0 with s0 <= s_inc: phi is increasing on [0, s0] (g' > 0 there), bracket
-    [0, s0]. Otherwise (the Stribeck drop can fold phi) the grid search runs as above.
+    [0, s0]; phi(s0) < 0 with s0 < s_inc and phi(top) > 0, top = min(s_inc, c) (one
+    evaluation to certify it): phi is increasing on [s0, top], so its one root there is the
+    first one above s0, bracket [s0, top] — kept where the grid search's own bracket would
+    have held that root (its first point above the root is at most top), so the same root
+    is returned as without the shortcut. Otherwise (the Stribeck drop can fold phi) the
+    grid search runs as above.
     """
     if c <= 0.0 or a <= 0.0:
         return c
@@ -275,6 +280,19 @@ def slip_speed_solve_saturated(c, a, s_prev, prm, fc):
     if f0 > 0.0 and s0 <= s_inc:  # unique root in [0, s0]
         return _refine(0.0, s0, -c, s0, f0, d0, e0, a, c, prm, True)
     s_lo = 0.25 / prm.k_t
+    if f0 < 0.0 and s0 < s_inc:  # rising: unique root in [s0, top] if phi(top) > 0
+        top = min(s_inc, c)
+        ft, _, _ = _phi3(top, a, c, prm)
+        if ft > 0.0:
+            r = _refine(s0, top, f0, s0, f0, d0, e0, a, c, prm, True)
+            # the grid search's bracket holds r too iff its first point above r is at most
+            # top (phi >= 0 there, every earlier point below r): then it is the same root;
+            # else the grid may step over it (a fold near s_inc) and is run as before
+            g = max(2.0 * s0, s_lo)
+            while g < r:
+                g *= 2.0
+            if min(g, c) <= top:
+                return r
     if f0 > 0.0:  # root below s0: phi(0) = -c < 0
         hi = s0
         fhi, dhi, ehi = f0, d0, e0

@@ -61,7 +61,8 @@ def _phi_np(s: np.ndarray, a: float, c: float, prm: ContactParams) -> np.ndarray
 
 def _grid_bracket(prm: ContactParams, c: float, a: float, s_prev: float) -> tuple[float, float]:
     """The bracket the continuation grid search selects (factor-2 grid from s0 in the
-    direction phi(s0) points, down to 0 / up to c, from 0.25 / k_t) — the documented rule."""
+    direction phi(s0) points, down to 0 / up to c, from 0.25 / k_t) — the documented rule;
+    the solver's rising shortcut (bracket [s0, min(s_inc, c)]) returns the same root."""
     s0 = min(max(s_prev, 0.0), c)
     s_lo = 0.25 / prm.k_t
     if _phi(s0, a, c, prm) > 0.0:
@@ -110,7 +111,9 @@ def test_solver_matches_brentq_on_the_continuation_bracket(case) -> None:
 @given(_cases())
 def test_unique_root_cases_match_brentq_on_the_whole_interval(case) -> None:
     """a < a_mono (phi increasing on [0, c]): the root is brentq's on [0, c]; phi(s0) > 0 with
-    s0 <= s_inc (phi increasing on [0, s0]): brentq's on [0, s0]. To 2e-13 c."""
+    s0 <= s_inc (phi increasing on [0, s0]): brentq's on [0, s0]; phi(s0) < 0 with s0 < s_inc
+    and phi(top) > 0, top = min(s_inc, c) (phi increasing on [s0, top]): brentq's on
+    [s0, top] wherever the factor-2 grid's bracket also holds that root. To 2e-13 c."""
     prm, c, a, s_prev = case
     s_sat, a_mono, s_inc = friction_constants(prm)
     s = slip_speed_solve_saturated(c, a, s_prev, prm, (s_sat, a_mono, s_inc))
@@ -121,6 +124,14 @@ def test_unique_root_cases_match_brentq_on_the_whole_interval(case) -> None:
     elif s0 <= s_inc and _phi(s0, a, c, prm) > 0.0:
         ref = brentq(_phi, 0.0, s0, args=(a, c, prm), xtol=1e-15 * c, rtol=1e-15)
         assert abs(s - ref) <= TOL * c
+    elif s0 < s_inc and _phi(s0, a, c, prm) < 0.0 and _phi(min(s_inc, c), a, c, prm) > 0.0:
+        top = min(s_inc, c)
+        ref = brentq(_phi, s0, top, args=(a, c, prm), xtol=1e-15 * c, rtol=1e-15)
+        g = max(2.0 * s0, 0.25 / prm.k_t)  # the grid's first point above the root
+        while g < ref:
+            g *= 2.0
+        if min(g, c) <= top and abs(g - ref) > TOL * c:  # the grid's bracket holds it too
+            assert abs(s - ref) <= TOL * c
 
 
 @settings(max_examples=60, deadline=None)
