@@ -52,6 +52,7 @@ from sim.physics.kernels import (
     compute_forces,
     contact_depth,
     contact_implicit,
+    contact_points,
     module_features_T,
     quat_integrate,
     quat_to_R,
@@ -212,40 +213,61 @@ def run_steps(
             nsteps, h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, wheel_tq_B,
             flags, x, v, q, L, hw, tr, tv, tq, tL, t_inertia, stats, W, WM,
         )  # fmt: skip
+    # symplectic Euler with contact (no drag, no self-contact): contact forces first, then
+    # the tether forces and the kick in one leaves-first pass
+    fused = method == SYMPLECTIC_EULER and use_contact and not (flags[F_DRAG] or use_self)
     for step in range(nsteps):
-        # (v_prev, the start-of-step velocity the friction root choice needs, is copied in
-        # the kick loop below: nothing before it changes v)
-        st = compute_forces(
-            x, v, q, L, hw, tr, tv, tq, tL,
-            mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
-            drag_factor, air_v, node_radius, tkind, t_inertia, normals, offsets, verts, edges, tol,
-            bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache, False, True,
-            F, tau, FT, tauT, stats, W, WM,
-        )  # fmt: skip
-        if st != 0:
-            if st == 2:
-                stats[4] = stats[1]
-            return st, step
-        if use_self:
-            if n_pairs < 0 or _moved_beyond(x, x_ref, P - M, 0.5 * SELF_MARGIN):
-                n_pairs = self_contact_candidates_kernel(x, segs, reach, pairs)
-                x_ref[:] = x
-            self_contact_forces_kernel(x, v, segs, pairs[:n_pairs], node_radius, prm_n, F)
-        if method != IMPLICIT_EULER and not use_contact:
-            # no implicit contact pass between kick and drift: one fused pass over points
-            for b in range(M):
-                for a in range(3):
-                    L[b, a] += h * tau[b, a]
-                    hw[b, a] += h * wheel_tq_B[b, a]
-            if dynamic:
-                for a in range(3):
-                    tv[a] += h * FT[a] / t_mass
-                    tL[a] += h * tauT[a]
-            acc = _kick_drift(h, mass, F, x, v)
-            _advance_bodies(h, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W)
-            if not math.isfinite(acc) and _finite_check(x, v, stats):
-                return 1, step + 1
-            continue
+        if fused:
+            st_c = _contact_forces_first(
+                x, v, q, L, hw, tr, tv, tq, tL, inertia_B, attach_B, thrust_B, torque_B,
+                node_radius, t_inertia, normals, offsets, verts, edges, tol, bradius, box_B,
+                cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache, F, tau, FT, tauT, stats,
+                W, WM,
+            )  # fmt: skip
+            st = _tether_kick_pass(
+                h, mass, parent, l0, kk, dd, point_body, flags, x, v, v_prev, F, tau, stats, WM
+            )
+            if st_c != 0:
+                st = st_c
+            if st != 0:
+                v[:] = v_prev  # the state at the failing step
+                if st == 2:
+                    stats[4] = stats[1]
+                return st, step
+        else:
+            # (v_prev, the start-of-step velocity the friction root choice needs, is copied
+            # in the kick loop below: nothing before it changes v)
+            st = compute_forces(
+                x, v, q, L, hw, tr, tv, tq, tL,
+                mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B,
+                drag_factor, air_v, node_radius, tkind, t_inertia, normals, offsets, verts, edges,
+                tol, bradius, box_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache, False,
+                True, F, tau, FT, tauT, stats, W, WM,
+            )  # fmt: skip
+            if st != 0:
+                if st == 2:
+                    stats[4] = stats[1]
+                return st, step
+            if use_self:
+                if n_pairs < 0 or _moved_beyond(x, x_ref, P - M, 0.5 * SELF_MARGIN):
+                    n_pairs = self_contact_candidates_kernel(x, segs, reach, pairs)
+                    x_ref[:] = x
+                self_contact_forces_kernel(x, v, segs, pairs[:n_pairs], node_radius, prm_n, F)
+            if method != IMPLICIT_EULER and not use_contact:
+                # no implicit contact pass between kick and drift: one fused pass over points
+                for b in range(M):
+                    for a in range(3):
+                        L[b, a] += h * tau[b, a]
+                        hw[b, a] += h * wheel_tq_B[b, a]
+                if dynamic:
+                    for a in range(3):
+                        tv[a] += h * FT[a] / t_mass
+                        tL[a] += h * tauT[a]
+                acc = _kick_drift(h, mass, F, x, v)
+                _advance_bodies(h, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W)
+                if not math.isfinite(acc) and _finite_check(x, v, stats):
+                    return 1, step + 1
+                continue
         if method == IMPLICIT_EULER:
             tree_solve(
                 h, x, v, q, L, hw, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B,
@@ -255,7 +277,7 @@ def run_steps(
                 for a in range(3):
                     v_prev[i, a] = v[i, a]
                     v[i, a] += dv[i, a]
-        else:
+        elif not fused:
             for i in range(P):
                 im = h / mass[i]
                 for a in range(3):
@@ -360,6 +382,111 @@ def _tether_se_pass(h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B
     stats[0] = smax
     stats[1] = imax
     return (2 if strain_guard(stats) else 0), acc
+
+
+@njit(cache=True)
+def _contact_forces_first(
+    x, v, q, L, hw, tr, tv, tq, tL, inertia_B, attach_B, thrust_B, torque_B, node_radius,
+    t_inertia, normals, offsets, verts, edges, tol, bradius, box_B, cparams, flags, n_e, in_c,
+    n_em, in_cm, latch, ccache, F, tau, FT, tauT, stats, W, WM,
+):  # fmt: skip
+    """The non-tether part of ``compute_forces`` (update on, contact damping implicit): F,
+    tau, FT, tauT zeroed, thrust, the module attachment points (WM: A, vA, a_I, for the
+    tether pass) and the contact forces. Returns the contact guard status."""
+    N = x.shape[0] - q.shape[0]
+    M = q.shape[0]
+    F[:] = 0.0
+    tau[:] = 0.0
+    FT[:] = 0.0
+    tauT[:] = 0.0
+    R = W[0:3]
+    w_B = W[3]
+    w_I = W[4]
+    A = WM[0]
+    vA = WM[1]
+    a_I = WM[2]
+    for b in range(M):
+        body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+        for a in range(3):
+            a_I[b, a] = (
+                R[a, 0] * attach_B[b, 0] + R[a, 1] * attach_B[b, 1] + R[a, 2] * attach_B[b, 2]
+            )
+        A[b, 0] = x[N + b, 0] + a_I[b, 0]
+        A[b, 1] = x[N + b, 1] + a_I[b, 1]
+        A[b, 2] = x[N + b, 2] + a_I[b, 2]
+        vA[b, 0] = v[N + b, 0] + w_I[1] * a_I[b, 2] - w_I[2] * a_I[b, 1]
+        vA[b, 1] = v[N + b, 1] + w_I[2] * a_I[b, 0] - w_I[0] * a_I[b, 2]
+        vA[b, 2] = v[N + b, 2] + w_I[0] * a_I[b, 1] - w_I[1] * a_I[b, 0]
+        if flags[F_THRUST]:
+            for a in range(3):
+                F[N + b, a] += (
+                    R[a, 0] * thrust_B[b, 0] + R[a, 1] * thrust_B[b, 1] + R[a, 2] * thrust_B[b, 2]
+                )
+                tau[b, a] += (
+                    R[a, 0] * torque_B[b, 0] + R[a, 1] * torque_B[b, 1] + R[a, 2] * torque_B[b, 2]
+                )
+    RT = W[5:8]
+    quat_to_R(tq, RT)
+    wT_B = W[8]
+    wT_I = W[9]
+    W[11, :] = 0.0
+    body_rates(tq, tL, W[11], t_inertia, RT, wT_B, wT_I)
+    return contact_points(
+        x, v, N, M, tr, tv, RT, wT_I, node_radius, normals, offsets, verts, edges, tol, bradius,
+        box_B, q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache,
+        False, True, F, tau, FT, tauT, stats, W[10], W,
+    )  # fmt: skip
+
+
+@njit(cache=True, fastmath={"reassoc", "contract", "arcp"})
+def _tether_kick_pass(h, mass, parent, l0, kk, dd, point_body, flags, x, v, v_prev, F, tau,
+                      stats, WM):  # fmt: skip
+    """Tether forces (``segment_tension``, as in ``compute_forces``) added to F / tau, and the
+    explicit kick, in ONE pass over the segments, leaves first (as ``_tether_se_pass``):
+    point i is done once segment i is, so there v_prev[i] ← v[i], v[i] ← v[i] + h F[i]/m;
+    every tension reads start-of-step velocities. Positions are not moved (the implicit
+    contact pass follows). Returns 2 on the strain guard, else 0."""
+    P = x.shape[0]
+    A = WM[0]
+    vA = WM[1]
+    a_I = WM[2]
+    use_damp = flags[F_DAMPING]
+    use_el = flags[F_ELASTIC]
+    smax = stats[0]
+    imax = stats[1]
+    for i in range(P - 1, -1, -1):
+        if i > 0:
+            p = parent[i]
+            b = point_body[i]
+            if b >= 0:
+                cx, cy, cz = A[b, 0], A[b, 1], A[b, 2]
+                ux, uy, uz = vA[b, 0], vA[b, 1], vA[b, 2]
+            else:
+                cx, cy, cz = x[i, 0], x[i, 1], x[i, 2]
+                ux, uy, uz = v[i, 0], v[i, 1], v[i, 2]
+            _, _, _, _, pull, fx, fy, fz, smax, imax = segment_tension(
+                i, cx, cy, cz, ux, uy, uz, x[p, 0], x[p, 1], x[p, 2], v[p, 0], v[p, 1], v[p, 2],
+                l0[i], kk[i], dd[i], use_el, use_damp, smax, imax,
+            )  # fmt: skip
+            if pull:
+                F[p, 0] += fx
+                F[p, 1] += fy
+                F[p, 2] += fz
+                F[i, 0] -= fx
+                F[i, 1] -= fy
+                F[i, 2] -= fz
+                if b >= 0:
+                    tau[b, 0] -= a_I[b, 1] * fz - a_I[b, 2] * fy
+                    tau[b, 1] -= a_I[b, 2] * fx - a_I[b, 0] * fz
+                    tau[b, 2] -= a_I[b, 0] * fy - a_I[b, 1] * fx
+        im = h / mass[i]
+        for a in range(3):
+            va = v[i, a]
+            v_prev[i, a] = va
+            v[i, a] = va + im * F[i, a]
+    stats[0] = smax
+    stats[1] = imax
+    return 2 if strain_guard(stats) else 0
 
 
 @njit(cache=True)
