@@ -481,7 +481,8 @@ def contact_points(
     q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache, damped, update,
     F, tau, FT, tauT, stats, pT, W,
 ):  # fmt: skip
-    """Node spheres and module box corners against the target; forces into F/tau/FT/tauT.
+    """Node spheres, module box corners and the target features inside module boxes
+    (``_module_feature_forces``) against the target; forces into F/tau/FT/tauT.
 
     Broad phase: a point farther than the target's bounding sphere (plus its radius and
     the module half-diagonal) from the target centre skips the narrow phase.
@@ -605,26 +606,12 @@ def contact_points(
                 mz = RT[2, 0] * nx + RT[2, 1] * ny + RT[2, 2] * nz
                 row = N + 8 * b + j
                 ccache[row, 0], ccache[row, 1], ccache[row, 2], ccache[row, 3] = delta, mx, my, mz
-                # corner velocity relative to the target's material point there
-                ux = v[i, 0] + w_I[1] * oz - w_I[2] * oy - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
-                uy = v[i, 1] + w_I[2] * ox - w_I[0] * oz - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
-                uz = v[i, 2] + w_I[0] * oy - w_I[1] * ox - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
-                f[0], f[1], f[2] = _contact_force(
-                    dx, dy, dz, ux, uy, uz, delta, mx, my, mz,
-                    cparams[C_KM], cparams[C_DM], cparams, flags, damped,
+                approach = _module_point_force(
+                    i, b, ox, oy, oz, dx, dy, dz, delta, mx, my, mz, v, tv, w_I, wT_I, cparams,
+                    flags, damped, F, tau, FT, tauT, f,
                 )  # fmt: skip
-                for a in range(3):
-                    F[i, a] += f[a]
-                    FT[a] -= f[a]
-                tau[b, 0] += oy * f[2] - oz * f[1]
-                tau[b, 1] += oz * f[0] - ox * f[2]
-                tau[b, 2] += ox * f[1] - oy * f[0]
-                tauT[0] -= dy * f[2] - dz * f[1]
-                tauT[1] -= dz * f[0] - dx * f[2]
-                tauT[2] -= dx * f[1] - dy * f[0]
                 # micro-spine grippers engage on a corner contact approached slower than
                 # the gripper's limit: bond that corner to the target point under it
-                approach = -(ux * mx + uy * my + uz * mz)
                 if update and flags[F_GRIP] and latch[b, 0] == 0.0 and approach <= cparams[C_GV]:
                     latch[b, 0] = 1.0
                     for a in range(3):
@@ -641,6 +628,35 @@ def contact_points(
         grip_bonds(x, v, N, M, tr, tv, RT, wT_I, q, L, hw, inertia_B, cparams, latch, F, tau, FT,
                    tauT, W)  # fmt: skip
     return status
+
+
+@njit(cache=True, inline="always")
+def _module_point_force(
+    i, b, ox, oy, oz, dx, dy, dz, delta, mx, my, mz, v, tv, w_I, wT_I, cparams, flags, damped,
+    F, tau, FT, tauT, f,
+):  # fmt: skip
+    """Module contact at one point: lever o (I) from the module centre, d (I) from the
+    target centre, depth and normal m (I). The force (Hertz + damping + friction) on
+    module b at that point into F / tau, its reaction on the target into FT / tauT (same
+    point: momentum conserved). Returns the approach speed −u·m (m/s)."""
+    # the point's velocity relative to the target's material point there
+    ux = v[i, 0] + w_I[1] * oz - w_I[2] * oy - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
+    uy = v[i, 1] + w_I[2] * ox - w_I[0] * oz - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
+    uz = v[i, 2] + w_I[0] * oy - w_I[1] * ox - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
+    f[0], f[1], f[2] = _contact_force(
+        dx, dy, dz, ux, uy, uz, delta, mx, my, mz,
+        cparams[C_KM], cparams[C_DM], cparams, flags, damped,
+    )  # fmt: skip
+    for a in range(3):
+        F[i, a] += f[a]
+        FT[a] -= f[a]
+    tau[b, 0] += oy * f[2] - oz * f[1]
+    tau[b, 1] += oz * f[0] - ox * f[2]
+    tau[b, 2] += ox * f[1] - oy * f[0]
+    tauT[0] -= dy * f[2] - dz * f[1]
+    tauT[1] -= dz * f[0] - dx * f[2]
+    tauT[2] -= dx * f[1] - dy * f[0]
+    return -(ux * mx + uy * my + uz * mz)
 
 
 @njit(cache=True, inline="always")
@@ -708,22 +724,10 @@ def _module_feature_forces(
             if delta > cparams[C_MAXPEN]:
                 status = 3
                 stats[4] = i
-        ux = v[i, 0] + w_I[1] * oz - w_I[2] * oy - (tv[0] + wT_I[1] * dz - wT_I[2] * dy)
-        uy = v[i, 1] + w_I[2] * ox - w_I[0] * oz - (tv[1] + wT_I[2] * dx - wT_I[0] * dz)
-        uz = v[i, 2] + w_I[0] * oy - w_I[1] * ox - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
-        f[0], f[1], f[2] = _contact_force(
-            dx, dy, dz, ux, uy, uz, delta, mx, my, mz,
-            cparams[C_KM], cparams[C_DM], cparams, flags, damped,
+        _module_point_force(
+            i, b, ox, oy, oz, dx, dy, dz, delta, mx, my, mz, v, tv, w_I, wT_I, cparams, flags,
+            damped, F, tau, FT, tauT, f,
         )  # fmt: skip
-        for a in range(3):
-            F[i, a] += f[a]
-            FT[a] -= f[a]
-        tau[b, 0] += oy * f[2] - oz * f[1]
-        tau[b, 1] += oz * f[0] - ox * f[2]
-        tau[b, 2] += ox * f[1] - oy * f[0]
-        tauT[0] -= dy * f[2] - dz * f[1]
-        tauT[1] -= dz * f[0] - dx * f[2]
-        tauT[2] -= dx * f[1] - dy * f[0]
     for r in range(count, nf):
         rows[r, 0] = 0.0
     return status
