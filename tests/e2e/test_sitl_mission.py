@@ -119,6 +119,17 @@ def test_losing_a_module_during_approach() -> None:
     assert s["captured"]
 
 
+def test_wheel_stuck_while_pointing_the_mission_still_completes() -> None:
+    """Issue #5's fault rule where the wheels are in use (SEPARATION / APPROACH / CAPTURE
+    point with them; the latched phases hold with the wheels idle): module 1's x wheel
+    stuck from 5.5 s — every module still latches and inflates, none ends in SAFE."""
+    _, s = _fly("capture-spin", faults=(parse_fault("wheel-stuck=1:0@5.5"),))
+    assert s["faults"][0]["fault"].startswith("wheel-stuck=1:0")
+    assert s["captured"]
+    assert set(s["latched_modules"]) == {1, 2, 3} == set(s["inflated_modules"])
+    assert not s["safe_reasons"]
+
+
 def test_determinism_through_the_capture() -> None:
     """DESIGN.md Time: same scene + seed → identical summary and telemetry, through the
     coast, the hand-over and the first 0.8 s of the tethered capture (contacts, wrap,
