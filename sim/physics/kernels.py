@@ -327,6 +327,32 @@ def segment_tension(
     return rx, ry, rz, ln, pull, fx, fy, fz, smax, imax
 
 
+@njit(cache=True, inline="always")
+def module_attachment(b, N, x, v, q, L, hw, inertia_B, attach_B, R, w_B, w_I, A, vA, a_I):
+    """Module b's tether attachment: lever a_I[b] = R attach_B[b], point A[b] and its
+    velocity vA[b] (I). Leaves R, w_B, w_I holding module b's rotation and rates."""
+    body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+    for a in range(3):
+        a_I[b, a] = R[a, 0] * attach_B[b, 0] + R[a, 1] * attach_B[b, 1] + R[a, 2] * attach_B[b, 2]
+    A[b, 0] = x[N + b, 0] + a_I[b, 0]
+    A[b, 1] = x[N + b, 1] + a_I[b, 1]
+    A[b, 2] = x[N + b, 2] + a_I[b, 2]
+    vA[b, 0] = v[N + b, 0] + w_I[1] * a_I[b, 2] - w_I[2] * a_I[b, 1]
+    vA[b, 1] = v[N + b, 1] + w_I[2] * a_I[b, 0] - w_I[0] * a_I[b, 2]
+    vA[b, 2] = v[N + b, 2] + w_I[0] * a_I[b, 1] - w_I[1] * a_I[b, 0]
+
+
+@njit(cache=True, inline="always")
+def module_thrust(b, N, R, thrust_B, torque_B, F, tau):
+    """Module b's thruster force and torque (body frame inputs, rotated by R = R_IB) into
+    F[N + b] and tau[b]."""
+    for a in range(3):
+        F[N + b, a] += (
+            R[a, 0] * thrust_B[b, 0] + R[a, 1] * thrust_B[b, 1] + R[a, 2] * thrust_B[b, 2]
+        )
+        tau[b, a] += R[a, 0] * torque_B[b, 0] + R[a, 1] * torque_B[b, 1] + R[a, 2] * torque_B[b, 2]
+
+
 @njit(cache=True, fastmath=FAST)
 def compute_forces(
     x, v, q, L, hw, tr, tv, tq, tL,
@@ -359,25 +385,9 @@ def compute_forces(
     vA = WM[1]
     a_I = WM[2]
     for b in range(M):
-        body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
-        for a in range(3):
-            a_I[b, a] = (
-                R[a, 0] * attach_B[b, 0] + R[a, 1] * attach_B[b, 1] + R[a, 2] * attach_B[b, 2]
-            )
-        A[b, 0] = x[N + b, 0] + a_I[b, 0]
-        A[b, 1] = x[N + b, 1] + a_I[b, 1]
-        A[b, 2] = x[N + b, 2] + a_I[b, 2]
-        vA[b, 0] = v[N + b, 0] + w_I[1] * a_I[b, 2] - w_I[2] * a_I[b, 1]
-        vA[b, 1] = v[N + b, 1] + w_I[2] * a_I[b, 0] - w_I[0] * a_I[b, 2]
-        vA[b, 2] = v[N + b, 2] + w_I[0] * a_I[b, 1] - w_I[1] * a_I[b, 0]
+        module_attachment(b, N, x, v, q, L, hw, inertia_B, attach_B, R, w_B, w_I, A, vA, a_I)
         if flags[F_THRUST]:
-            for a in range(3):
-                F[N + b, a] += (
-                    R[a, 0] * thrust_B[b, 0] + R[a, 1] * thrust_B[b, 1] + R[a, 2] * thrust_B[b, 2]
-                )
-                tau[b, a] += (
-                    R[a, 0] * torque_B[b, 0] + R[a, 1] * torque_B[b, 1] + R[a, 2] * torque_B[b, 2]
-                )
+            module_thrust(b, N, R, thrust_B, torque_B, F, tau)
     # --- tether: pull-only Kelvin–Voigt segments (SPEC.md §3.1) and drag (§3.4)
     use_damp = flags[F_DAMPING]
     use_drag = flags[F_DRAG]

@@ -53,7 +53,9 @@ from sim.physics.kernels import (
     contact_depth,
     contact_implicit,
     contact_points,
+    module_attachment,
     module_features_T,
+    module_thrust,
     quat_integrate,
     quat_to_R,
     segment_tension,
@@ -329,18 +331,9 @@ def _tether_se_pass(h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B
     vA = WM[1]
     a_I = WM[2]
     for b in range(M):
-        body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
+        module_attachment(b, N, x, v, q, L, hw, inertia_B, attach_B, R, w_B, w_I, A, vA, a_I)
         for a in range(3):
-            a_I[b, a] = (
-                R[a, 0] * attach_B[b, 0] + R[a, 1] * attach_B[b, 1] + R[a, 2] * attach_B[b, 2]
-            )
             tau[b, a] = 0.0
-        A[b, 0] = x[N + b, 0] + a_I[b, 0]
-        A[b, 1] = x[N + b, 1] + a_I[b, 1]
-        A[b, 2] = x[N + b, 2] + a_I[b, 2]
-        vA[b, 0] = v[N + b, 0] + w_I[1] * a_I[b, 2] - w_I[2] * a_I[b, 1]
-        vA[b, 1] = v[N + b, 1] + w_I[2] * a_I[b, 0] - w_I[0] * a_I[b, 2]
-        vA[b, 2] = v[N + b, 2] + w_I[0] * a_I[b, 1] - w_I[1] * a_I[b, 0]
     use_damp = flags[F_DAMPING]
     use_el = flags[F_ELASTIC]
     smax = stats[0]
@@ -406,25 +399,9 @@ def _contact_forces_first(
     vA = WM[1]
     a_I = WM[2]
     for b in range(M):
-        body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
-        for a in range(3):
-            a_I[b, a] = (
-                R[a, 0] * attach_B[b, 0] + R[a, 1] * attach_B[b, 1] + R[a, 2] * attach_B[b, 2]
-            )
-        A[b, 0] = x[N + b, 0] + a_I[b, 0]
-        A[b, 1] = x[N + b, 1] + a_I[b, 1]
-        A[b, 2] = x[N + b, 2] + a_I[b, 2]
-        vA[b, 0] = v[N + b, 0] + w_I[1] * a_I[b, 2] - w_I[2] * a_I[b, 1]
-        vA[b, 1] = v[N + b, 1] + w_I[2] * a_I[b, 0] - w_I[0] * a_I[b, 2]
-        vA[b, 2] = v[N + b, 2] + w_I[0] * a_I[b, 1] - w_I[1] * a_I[b, 0]
+        module_attachment(b, N, x, v, q, L, hw, inertia_B, attach_B, R, w_B, w_I, A, vA, a_I)
         if flags[F_THRUST]:
-            for a in range(3):
-                F[N + b, a] += (
-                    R[a, 0] * thrust_B[b, 0] + R[a, 1] * thrust_B[b, 1] + R[a, 2] * thrust_B[b, 2]
-                )
-                tau[b, a] += (
-                    R[a, 0] * torque_B[b, 0] + R[a, 1] * torque_B[b, 1] + R[a, 2] * torque_B[b, 2]
-                )
+            module_thrust(b, N, R, thrust_B, torque_B, F, tau)
     RT = W[5:8]
     quat_to_R(tq, RT)
     wT_B = W[8]
