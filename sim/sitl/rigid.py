@@ -27,20 +27,14 @@ import numpy as np
 from numba import njit
 from scipy.spatial.transform import Rotation
 
+from sim.physics.kernels import quat_to_R
+
 
 @njit(cache=True)
 def _R(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = q[0], q[1], q[2], q[3]
+    """R_IT (3, 3) from q_IT (x, y, z, w): the plant's ``quat_to_R`` into a new array."""
     R = np.empty((3, 3))
-    R[0, 0] = 1.0 - 2.0 * (y * y + z * z)
-    R[0, 1] = 2.0 * (x * y - z * w)
-    R[0, 2] = 2.0 * (x * z + y * w)
-    R[1, 0] = 2.0 * (x * y + z * w)
-    R[1, 1] = 1.0 - 2.0 * (x * x + z * z)
-    R[1, 2] = 2.0 * (y * z - x * w)
-    R[2, 0] = 2.0 * (x * z - y * w)
-    R[2, 1] = 2.0 * (y * z + x * w)
-    R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+    quat_to_R(q, R)
     return R
 
 

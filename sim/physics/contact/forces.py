@@ -170,6 +170,17 @@ def saturation_speed(prm):
 
 
 @njit(cache=True)
+def _stribeck_slope_peak(p):
+    """max over x >= 0 of p x^(p-1) exp(-x^p) (p >= 1): at x^p = (p-1)/p, value
+    p ((p-1)/p)^((p-1)/p) e^(-(p-1)/p); 1 at x = 0 for p = 1. The Stribeck term's steepest
+    slope is (mu_s - mu_d) / v_s times this."""
+    if p == 1.0:
+        return 1.0
+    e = (p - 1.0) / p
+    return p * e**e * math.exp(-e)
+
+
+@njit(cache=True)
 def monotone_limit(prm):
     """Largest ``a`` (s) for which phi(s) = s + a g(s) - c is strictly increasing for every
     c: 1 / max_s(-mu'(s)), since -g' = -mu' tanh(k_t s) - mu k_t sech^2(k_t s) <= -mu'.
@@ -185,11 +196,7 @@ def monotone_limit(prm):
         return np.inf
     if prm.p < 1.0:
         return 0.0
-    if prm.p == 1.0:
-        peak = 1.0
-    else:
-        e = (prm.p - 1.0) / prm.p
-        peak = prm.p * e**e * math.exp(-e)
+    peak = _stribeck_slope_peak(prm.p)
     # 1e-12 relative margin: round-off in peak must not admit a barely non-monotone case
     return (1.0 - 1e-12) * prm.v_s / (drop * peak)
 
@@ -207,11 +214,7 @@ def increasing_limit(prm):
     drop = prm.mu_s - prm.mu_d
     if prm.mu_d <= 0.0 or prm.p < 1.0:
         return 0.0
-    if prm.p == 1.0:
-        peak = 1.0
-    else:
-        e = (prm.p - 1.0) / prm.p
-        peak = prm.p * e**e * math.exp(-e)
+    peak = _stribeck_slope_peak(prm.p)
     lo = 0.0
     hi = 10.0 / prm.k_t  # sech^2(10) = 8e-9: beyond, g' is no longer resolved in double
     for _ in range(60):
