@@ -60,7 +60,7 @@ from typing import Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from fsw.core.bus import Subscription
-from fsw.core.clock import Clock, SimulatedClock
+from fsw.core.clock import Clock
 from fsw.core.commands import Arg, CommandArgs, CommandError, NoArgs, command
 from fsw.core.component import Component, Services
 from fsw.core.events import EventSpec, Severity
@@ -536,6 +536,10 @@ class Scheduler(Component):
             self._late_max_ns = late
         if skipped:
             self.emit(self.FRAME_SLIP, frame=k, late_us=late / 1e3, skipped=skipped)
+        return self._finish_frame(k, tasks)
+
+    def _finish_frame(self, k: int, tasks: tuple[Task, ...]) -> int:
+        """Dispatch frame k's tasks and do its bookkeeping (``run_frame``'s tail)."""
         if tasks:  # a frame with no task due (most frames of slow groups) dispatches nothing
             self._dispatch(tasks)
         k1 = self._next_frame = k + 1
@@ -551,35 +555,22 @@ class Scheduler(Component):
 
         When the clock then reads exactly the frame's nominal start (the lock-step case)
         the frame is due with no slip and no lateness, so its bookkeeping is written at
-        once; otherwise this is ``run_frame()``. On a plain ``SimulatedClock`` the advance
-        is the assignment ``advance_to`` makes for a whole number of ns ahead of it."""
+        once; otherwise this is ``run_frame()``."""
         if self.epoch_ns is None:
             self.start()
         k = self._next_frame
         t = self.epoch_ns + k * self.period_ns  # type: ignore[operator]
         clock = self.clock
-        now = clock.now_ns()
-        if t > now:
-            if type(clock) is SimulatedClock:
-                clock._t = now = t  # ``advance_to(t)``: t is an int > now
-            else:
-                clock.advance_to(t)  # type: ignore[attr-defined]
-                now = clock.now_ns()
-        if now != t:
+        if t > clock.now_ns():
+            clock.advance_to(t)  # type: ignore[attr-defined]
+        if clock.now_ns() != t:
             return self.run_frame()
         # ``run_frame`` with now == nominal start of frame k: due == k (no slip), late 0
         # (``_late_max_ns`` >= 0 always), no FRAME_SLIP
-        tasks = self._table[k % self.major_frames]
         self.frame_index = k
         self.frame_t_ns = t
         self.late_ns = 0
-        if tasks:
-            self._dispatch(tasks)
-        k1 = self._next_frame = k + 1
-        self.frames_run += 1
-        if k1 % self._hk_frames == 0:
-            self.housekeeping()
-        return k
+        return self._finish_frame(k, self._table[k % self.major_frames])
 
     def _merged(self, first: int, due: int) -> tuple[Task, ...]:
         """Tasks of every group with a slot in frames first..due, each group once, in order."""
