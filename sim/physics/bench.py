@@ -14,8 +14,11 @@ its own random direction; the largest module-position difference at the horizon 
 double-precision round-off alone moves the answer. No integrator can be closer to the
 truth than that, so a goal below the floor is ill-posed and the result says so. Each
 row also carries ``error_at_m``: the error at earlier checkpoints (where the floor is
-still small), and ``latched``: how many modules ended latched (the outcome, compared with
-the reference's).
+still small), ``latched`` and ``latch_times_s`` (each module's first latched sample, every
+``LATCH_SAMPLE_S``), and ``same_outcome``: the same modules latched, each within
+``latch_tolerance_s`` of the reference (twice the reference's own latch-time change at
+twice its step). ``ok`` is the goal's verdict: ``bolas sim bench`` exits 1 when it is not
+met.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ from sim.scenes import load_scene
 
 FLOOR_EPS_M = 1e-14
 GOAL_ERROR_M = 1e-3
+LATCH_SAMPLE_S = 5e-4  # latch times are recorded at this resolution (s)
 
 PLAN = {
     "tether-snap": {
@@ -85,15 +89,22 @@ def _run(
     at: dict[float, np.ndarray] = {}
     done = 0
     stop = None
-    t0 = time.perf_counter()
+    every = max(1, round(LATCH_SAMPLE_S / model.dt_s))
+    latch_t = np.full(model.n_modules, np.nan)
+    wall = 0.0
     try:
         for t, mark in sorted(marks.items(), key=lambda item: item[1]):
-            run.step(model, state, mark - done)
-            done = mark
+            while done < mark:
+                n_chunk = min(every, mark - done)
+                t0 = time.perf_counter()
+                run.step(model, state, n_chunk)
+                wall += time.perf_counter() - t0
+                done += n_chunk
+                newly = np.isnan(latch_t) & (state.latch[:, 0] > 0)
+                latch_t[newly] = done * model.dt_s
             at[t] = state.x[model.n_nodes :].copy()
     except run.PhysicsGuardError as error:
         stop = str(error)
-    wall = time.perf_counter() - t0
     return {
         "wall_s": wall,
         "steps": n,
@@ -101,6 +112,7 @@ def _run(
         "modules": state.x[model.n_nodes :].copy(),
         "modules_at": at,
         "latched": int(state.latch[:, 0].sum()),
+        "latch_times_s": [None if np.isnan(t) else float(t) for t in latch_t],
         "energy_j": float(run.energy(model, state).sum()),
         "energy0_j": e0,
         "stopped": stop,
@@ -116,6 +128,32 @@ def _errors_at(r: dict[str, Any], ref: dict[str, Any], horizon: float) -> dict[s
     }
 
 
+def _outcome(r: dict[str, Any], ref: dict[str, Any], tol_s: float) -> dict[str, Any]:
+    o = same_outcome(r, ref, tol_s)
+    return {"same_outcome": o["same"], "latch_time_max_diff_s": o["latch_time_max_diff_s"]}
+
+
+def latch_tolerance_s(ref: dict[str, Any], ref2: dict[str, Any]) -> float:
+    """How far a latch time may be from the reference's and still be the same outcome:
+    twice the reference's own step sensitivity (its latch times against the same method
+    at twice its step), and at least two latch samples."""
+    diffs = [
+        abs(a - b)
+        for a, b in zip(ref["latch_times_s"], ref2["latch_times_s"], strict=True)
+        if a is not None and b is not None
+    ]
+    return max([2.0 * LATCH_SAMPLE_S, *(2.0 * d for d in diffs)])
+
+
+def same_outcome(r: dict[str, Any], ref: dict[str, Any], tol_s: float) -> dict[str, Any]:
+    """Same modules latched, each within ``tol_s`` of the reference's latch time."""
+    pairs = list(zip(r["latch_times_s"], ref["latch_times_s"], strict=True))
+    same_set = all((a is None) == (b is None) for a, b in pairs)
+    diffs = [abs(a - b) for a, b in pairs if a is not None and b is not None]
+    worst = max(diffs, default=0.0)
+    return {"same": bool(same_set and worst <= tol_s), "latch_time_max_diff_s": worst}
+
+
 def work_precision(out: Path | None = None, quick: bool = False) -> dict[str, Any]:
     """Rows of (scene, integrator, dt, wall, error) plus the reference and goal check."""
     rows: list[dict[str, Any]] = []
@@ -128,6 +166,7 @@ def work_precision(out: Path | None = None, quick: bool = False) -> dict[str, An
         ref2 = _run(scene, "symplectic_euler", 2 * ref_dt, horizon, checks)
         ref2_eps = _run(scene, "symplectic_euler", 2 * ref_dt, horizon, checks, FLOOR_EPS_M)
         floor = float(np.abs(ref2["modules"] - ref["modules"]).max())
+        tol_s = latch_tolerance_s(ref, ref2)
         chaos = float(np.abs(ref2_eps["modules"] - ref2["modules"]).max())
         refs[scene] = {
             "method": "symplectic_euler",
@@ -143,6 +182,8 @@ def work_precision(out: Path | None = None, quick: bool = False) -> dict[str, An
                 f"unperturbed start and every tether node moved by {FLOOR_EPS_M:g} m"
             ),
             "latched": ref["latched"],
+            "latch_times_s": ref["latch_times_s"],
+            "latch_tolerance_s": tol_s,
             "stopped": ref["stopped"],
         }
         for method, dts in plan["steps"].items():
@@ -158,7 +199,8 @@ def work_precision(out: Path | None = None, quick: bool = False) -> dict[str, An
                         error_m=float(np.abs(r["modules"] - ref["modules"]).max()),
                         error_at_m=_errors_at(r, ref, horizon),
                         latched=r["latched"],
-                        same_outcome=r["latched"] == ref["latched"],
+                        latch_times_s=r["latch_times_s"],
+                        **_outcome(r, ref, tol_s),
                         energy_error=abs(r["energy_j"] - ref["energy_j"]) / abs(r["energy0_j"]),
                         stopped=r["stopped"],
                     )
@@ -179,6 +221,7 @@ def work_precision(out: Path | None = None, quick: bool = False) -> dict[str, An
             (r for r in spin if r["same_outcome"]), key=lambda r: r["wall_s"], default=None
         ),
     }
+    result["ok"] = result["goal"]["met"]
     if out is not None:
         from sim.viz.plots import work_precision as plot
 

@@ -1,8 +1,9 @@
 """Stress sweep (``bolas sim stress``): each case runs stably with bounded energy or stops
 with a named cause — never a silent NaN.
 
-Cases: Young's modulus 1–200 GPa (tether-snap), impact speed 1–50 m/s (capture-spin),
-node count 31–1201 (tether-snap), and deep penetration (the study's soft K = 500 N/m^1.5
+Cases, each with the status it must end in (``verdict``): Young's modulus 1–200 GPa
+(tether-snap), impact speed 1–50 m/s (capture-spin), node count 31–1201 (tether-snap),
+and deep penetration (the study's soft K = 500 N/m^1.5
 for tether nodes and for the modules). Tether-only cases use the tree-implicit Euler at
 20 µs (its snap peaks stay within 1 % of the converged strain there; at 50 µs and above
 the peak strain of a snap is overestimated); capture cases the IMEX symplectic Euler.
@@ -17,11 +18,25 @@ from sim.physics.compile import StepLimitError, compile_scene
 from sim.scenes import load_scene
 
 
-def _case(name: str, scene: str, overrides: dict[str, Any], samples: int = 40) -> dict[str, Any]:
+def status_of(error: Any) -> str:
+    """``ok`` for a run that reached its horizon, ``stopped: <cause>`` for a guard stop."""
+    return "ok" if error is None else f"stopped: {error.cause}"
+
+
+def _case(
+    name: str, scene: str, overrides: dict[str, Any], expect: str = "ok", samples: int = 40
+) -> dict[str, Any]:
+    """One case; ``expect`` is the status it must end in (``ok`` or ``stopped: cause``)."""
     try:
         model, state = compile_scene(load_scene(scene, overrides))
     except StepLimitError as error:
-        return {"case": name, "status": "refused", "message": str(error)}
+        return {
+            "case": name,
+            "status": "refused",
+            "expected": expect,
+            "as_expected": expect == "refused",
+            "message": str(error),
+        }
     res = run.simulate(model, state, samples=samples, raise_on_guard=False)
     s = res.summary
     row = {
@@ -32,7 +47,9 @@ def _case(name: str, scene: str, overrides: dict[str, Any], samples: int = 40) -
         "horizon_s": model.horizon_s,
         "sim_s": s["sim_s"],
         "wall_s": s["wall_s"],
-        "status": "ok" if res.error is None else f"stopped: {res.error.cause}",
+        "status": status_of(res.error),
+        "expected": expect,
+        "as_expected": status_of(res.error) == expect,
         "energy_max_rel_growth": s["energy"]["max_rel_growth"],
         "max_strain": s["max_strain"],
         "max_penetration_m": s["max_penetration_m"],
@@ -81,6 +98,7 @@ def stress(horizon_s: float = 60.0, capture_horizon_s: float | None = None) -> d
             "deep penetration: tether nodes with K = 500",
             "capture-spin",
             {"horizon_s": cap_h, "contact": {"node_stiffness": 500.0}},
+            expect="stopped: penetration",
         )
     )
     rows.append(
@@ -93,15 +111,25 @@ def stress(horizon_s: float = 60.0, capture_horizon_s: float | None = None) -> d
                 "forces": {"grippers": False},  # a latch would hold the corner at first touch
                 "initial": {"hub_position_I_m": [1.775, -3.0, 1.025]},  # module 2 aimed at the face
             },
+            expect="stopped: penetration",
         )
     )
-    ok = all(r["status"] == "ok" or r["status"].startswith("stopped:") for r in rows)
+    return verdict(rows) | {"horizon_s": horizon_s, "capture_horizon_s": cap_h}
+
+
+def verdict(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Counts of ``ok`` / ``stopped`` / ``refused`` rows and the goal: every case ends as
+    it is expected to (a stable case reaches its horizon with bounded energy; a case built
+    to exceed a physical bound stops on that guard). ``ok`` False → ``bolas`` exits 1."""
+    counts = {"ok": 0, "stopped": 0, "refused": 0}
+    for r in rows:
+        counts[r["status"].split(":")[0]] += 1
+    unexpected = [r["case"] for r in rows if not r["as_expected"]]
     return {
-        "horizon_s": horizon_s,
-        "capture_horizon_s": cap_h,
         "rows": rows,
-        "all_stable_or_named": ok,
-        "ok": ok,
-        "note": "every case either completes with bounded energy (growth guard "
-        "integrator.guard_energy_growth) or stops with a named cause",
+        "counts": counts,
+        "unexpected": unexpected,
+        "ok": not unexpected,
+        "note": "a guard stop (status 'stopped: cause') is counted apart from 'ok'; the "
+        "sweep passes only when every case ends with its expected status",
     }
