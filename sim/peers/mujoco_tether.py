@@ -4,13 +4,22 @@ One body per point (121 nodes + 3 modules = 124 bodies), each on three slide joi
 (x, y, z: a point mass, no rotation), joined parent → child by spatial tendons with the
 segment's stiffness, damping and a dead-band spring length ``0 l0`` (zero force for
 0 ≤ length ≤ l0: exactly a pull-only spring). A module's tendon ends at a site offset by
-its attachment lever in the module's initial attitude (the modules do not rotate here).
-The target, when present, is a static box geom; only node/module–target contacts are
-enabled. Gravity off, semi-implicit Euler (MuJoCo's default ``Euler``).
+its attachment lever in the module's initial attitude (the modules do not rotate here);
+a module is a box of the scene's size in that attitude. The target, when present, is a
+free rigid body (the scene's mass and principal inertia, its pose and velocity) with a
+box geom; only node/module–target contacts are enabled. Gravity off, semi-implicit
+Euler (MuJoCo's default ``Euler``).
+
+Contact (``matched=True``, the default): the node and module geoms carry ``solref`` /
+``solimp`` fitted so that a static load gives the Hertz depth of the scene's K
+(``sim.peers.contact_match``), ``priority`` 1 so the pair takes them, and friction μd
+with ``condim`` 3. ``matched=False`` leaves MuJoCo's default soft contact (solref 0.02),
+far softer than the scene.
 
 Differences from our plant that remain: MuJoCo's tendon damping also acts while slack
 (ours is pull-only in total), modules have no attitude, contact is MuJoCo's soft
-constraint model rather than Hertz + Anderson friction.
+constraint model (Hertz-matched in statics) and pyramidal Coulomb friction rather than
+Hertz + Anderson friction.
 """
 
 from __future__ import annotations
@@ -20,36 +29,94 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from sim.peers.contact_match import MatchedContact, match
 
-def build_mjcf(model: Any, state: Any, dt: float, contact: bool = True) -> str:
+# static load ranges (N) over which the MuJoCo contact is fitted to Hertz: a node from a
+# light touch to a wrap over an edge under capture tension; a module from resting
+# contact to the 15 m/s impact
+NODE_LOADS_N = (0.1, 30.0)
+MODULE_LOADS_N = (10.0, 2.0e4)
+
+
+def matched_contacts(model: Any) -> tuple[MatchedContact, MatchedContact]:
+    """(node, module) MuJoCo contact parameters matched to the model's Hertz contact."""
+    kn, dn, km, dm, expo = (float(model.cparams[i]) for i in (0, 1, 2, 3, 4))
+    node_mass = float(np.median(model.mass[1 : model.n_nodes]))
+    module_mass = float(model.mass[model.n_nodes])
+    return (
+        match(kn, dn, node_mass, NODE_LOADS_N, expo),
+        match(km, dm, module_mass, MODULE_LOADS_N, expo),
+    )
+
+
+def _contact_attrs(c: MatchedContact | None, mu: float) -> str:
+    if c is None:
+        return ""
+    imp = " ".join(f"{v:.12g}" for v in c.solimp)
+    return (
+        f' priority="1" solref="{c.solref[0]:.12g} {c.solref[1]:.12g}" solimp="{imp}"'
+        f' friction="{mu:.9g} 0.005 0.0001" condim="3"'
+    )
+
+
+def _target_body(model: Any, state: Any, contact: bool) -> list[str]:
+    """The target as a free body (dynamic in the scene) or a static geom, at its pose."""
+    half = (model.vertices.max(axis=0) - model.vertices.min(axis=0)) / 2
+    quat = state.tq[[3, 0, 1, 2]]  # MuJoCo quaternions are scalar first
+    pose = (
+        f'pos="{state.tr[0]:.12g} {state.tr[1]:.12g} {state.tr[2]:.12g}" '
+        f'quat="{quat[0]:.12g} {quat[1]:.12g} {quat[2]:.12g} {quat[3]:.12g}"'
+    )
+    geom = (
+        f'<geom name="target" type="box" size="{half[0]:.9g} {half[1]:.9g} {half[2]:.9g}" '
+        f'contype="0" conaffinity="{1 if contact else 0}"'
+    )
+    if model.target_kind != 2:
+        return [f"    {geom} {pose}/>"]
+    inertia = " ".join(f"{v:.12g}" for v in model.target_inertia)
+    return [
+        f'    <body name="target" {pose}>',
+        '      <freejoint name="target"/>',
+        f'      <inertial pos="0 0 0" mass="{model.target_mass:.12g}" diaginertia="{inertia}"/>',
+        f'      {geom} mass="0"/>',
+        "    </body>",
+    ]
+
+
+def build_mjcf(
+    model: Any, state: Any, dt: float, contact: bool = True, matched: bool = True
+) -> str:
     """MJCF text of the tether of ``model`` at ``state`` (positions in the world frame)."""
     P, N = model.n_points, model.n_nodes
     lines = [
         '<mujoco model="bolas-tether">',
         f'  <option timestep="{dt:.10g}" gravity="0 0 0" integrator="Euler"/>',
-        '  <size memory="64M"/>',
+        '  <size memory="256M"/>',
         "  <worldbody>",
     ]
-    if model.target_kind != 0:
-        half = (model.vertices.max(axis=0) - model.vertices.min(axis=0)) / 2
-        quat = state.tq[[3, 0, 1, 2]]  # MuJoCo quaternions are scalar first
-        lines.append(
-            f'    <geom name="target" type="box" size="{half[0]:.9g} {half[1]:.9g} {half[2]:.9g}" '
-            f'pos="{state.tr[0]:.9g} {state.tr[1]:.9g} {state.tr[2]:.9g}" '
-            f'quat="{quat[0]:.9g} {quat[1]:.9g} {quat[2]:.9g} {quat[3]:.9g}" '
-            f'contype="0" conaffinity="{1 if contact else 0}"/>'
-        )
+    node_c = module_c = None
+    if model.target_kind != 0 and matched and contact:
+        node_c, module_c = matched_contacts(model)
+    mu = float(model.cparams[6])
     radius = model.node_radius
+    half_box = np.abs(model.box_B).max(axis=0) if model.n_modules else np.zeros(3)
     for i in range(P):
         x = state.x[i]
         ct = 1 if contact else 0
         lines.append(f'    <body name="p{i}" pos="{x[0]:.12g} {x[1]:.12g} {x[2]:.12g}">')
         for axis, name in (("1 0 0", "x"), ("0 1 0", "y"), ("0 0 1", "z")):
             lines.append(f'      <joint name="j{i}{name}" type="slide" axis="{axis}"/>')
-        size = radius if i < N else 0.05
+        if i < N:
+            shape = f'type="sphere" size="{radius:.9g}"{_contact_attrs(node_c, mu)}'
+        else:
+            qm = state.q[i - N][[3, 0, 1, 2]]
+            shape = (
+                f'type="box" size="{half_box[0]:.9g} {half_box[1]:.9g} {half_box[2]:.9g}" '
+                f'quat="{qm[0]:.12g} {qm[1]:.12g} {qm[2]:.12g} {qm[3]:.12g}"'
+                f"{_contact_attrs(module_c, mu)}"
+            )
         lines.append(
-            f'      <geom type="sphere" size="{size:.9g}" mass="{model.mass[i]:.12g}" '
-            f'contype="{ct}" conaffinity="0"/>'
+            f'      <geom {shape} mass="{model.mass[i]:.12g}" contype="{ct}" conaffinity="0"/>'
         )
         site = np.zeros(3)
         if i >= N:
@@ -58,6 +125,8 @@ def build_mjcf(model: Any, state: Any, dt: float, contact: bool = True) -> str:
             f'      <site name="s{i}" pos="{site[0]:.12g} {site[1]:.12g} {site[2]:.12g}"/>'
         )
         lines.append("    </body>")
+    if model.target_kind != 0:  # after the points: its free joint's DOFs come last
+        lines += _target_body(model, state, contact)
     lines.append("  </worldbody>")
     lines.append("  <tendon>")
     for i in range(1, P):
@@ -74,20 +143,29 @@ def build_mjcf(model: Any, state: Any, dt: float, contact: bool = True) -> str:
     return "\n".join(lines)
 
 
-def build(model: Any, state: Any, dt: float, contact: bool = True) -> tuple[Any, Any]:
-    """(MjModel, MjData) with the state's positions and velocities."""
+def build(
+    model: Any, state: Any, dt: float, contact: bool = True, matched: bool = True
+) -> tuple[Any, Any]:
+    """(MjModel, MjData) with the state's positions and velocities (a free target last:
+    its linear velocity and its body-frame angular velocity)."""
     import mujoco
 
-    m = mujoco.MjModel.from_xml_string(build_mjcf(model, state, dt, contact))
+    m = mujoco.MjModel.from_xml_string(build_mjcf(model, state, dt, contact, matched))
     d = mujoco.MjData(m)
-    d.qvel[:] = state.v.reshape(-1)
+    P = model.n_points
+    d.qvel[: 3 * P] = state.v.reshape(-1)
+    if model.target_kind == 2:
+        R = Rotation.from_quat(state.tq)
+        w_B = R.inv().apply(state.tL) / model.target_inertia
+        d.qvel[3 * P : 3 * P + 3] = state.tv
+        d.qvel[3 * P + 3 : 3 * P + 6] = w_B
     mujoco.mj_forward(m, d)
     return m, d
 
 
 def positions(d: Any, n_points: int, x0: np.ndarray) -> np.ndarray:
     """World positions (P, 3) of the points: initial body position + slide displacement."""
-    return x0 + d.qpos.reshape(n_points, 3)
+    return x0 + d.qpos[: 3 * n_points].reshape(n_points, 3)
 
 
 def warnings(d: Any) -> dict[str, int]:
