@@ -1,4 +1,18 @@
-"""``bolas bench peers``: our plant vs MuJoCo on the same tether, same scene and step."""
+"""``bolas bench peers``: our plant vs MuJoCo on the same tether, same scene and step.
+
+Timing (µs per step, best of ``REPEATS`` alternating runs from the same state, one core):
+capture-spin in two windows — the impact (from ``IMPACT_START_S``) and the wrapped phase
+(from the first 5 ms sample with ≥ ``WRAPPED_NODES`` nodes in contact) — and the
+tether-only snap. MuJoCo runs with its contact matched to the scene's Hertz contact
+(``sim.peers.contact_match``) and, for comparison, with its default soft contact; each
+row reports how many contacts MuJoCo carries. Goal: ours ≥ 20× per step in every window.
+
+Agreement: a taut spinning star (tether only, damping off: both engines step the same
+undamped ODE with semi-implicit Euler at the same step), checked only where every arm
+carries tension through the whole horizon. Tolerance from the step's error: for a
+first-order method the error at step h is about 2 |x(h) − x(h/2)| (Richardson); two
+such methods agree within the sum of their errors, taken as twice ours.
+"""
 
 from __future__ import annotations
 
@@ -14,6 +28,23 @@ from sim.physics.compile import compile_scene
 from sim.scenes import load_scene
 
 REPEATS = 5
+IMPACT_START_S = 0.08
+WRAPPED_NODES = 100
+WRAP_SEARCH_S = 1.5
+
+# the agreement scene: arms pre-stretched to the strain the spin holds, so every arm
+# stays taut; modules small (their attachment lever) so that rotation stays a detail
+TAUT_SPIN = {
+    "tether": {"damping_ratio": 0.0, "nodes_per_arm": 20},
+    "forces": {"tether_damping": False},
+    "modules": {"size_m": 0.02},
+    "initial": {
+        "perturbation_m_s": 0.0,
+        "radial_speed_m_s": 0.0,
+        "spin_rad_s": 3.0,
+        "extension": 1.0012,
+    },
+}
 
 
 def _time_ours(model: Any, state: Any, steps: int) -> float:
@@ -24,94 +55,146 @@ def _time_ours(model: Any, state: Any, steps: int) -> float:
     return 1e6 * (time.perf_counter() - t0) / steps
 
 
-def _time_mujoco(m: Any, d0: Any, steps: int) -> float:
+def _time_mujoco(m: Any, d0: Any, steps: int) -> tuple[float, int]:
+    """µs per step and the largest contact count seen at 10 checkpoints."""
     import mujoco
 
     d = mujoco.MjData(m)
     d.qpos[:] = d0.qpos
     d.qvel[:] = d0.qvel
+    most = 0
     t0 = time.perf_counter()
-    mujoco.mj_step(m, d, nstep=steps)
-    return 1e6 * (time.perf_counter() - t0) / steps
+    for _ in range(10):
+        mujoco.mj_step(m, d, nstep=max(1, steps // 10))
+        most = max(most, int(d.ncon))
+    return 1e6 * (time.perf_counter() - t0) / (10 * max(1, steps // 10)), most
 
 
-def _side_by_side(model: Any, state: Any, m: Any, d: Any, steps: int) -> tuple[float, float]:
+def _side_by_side(model: Any, state: Any, mjs: dict[str, Any], steps: int) -> dict[str, Any]:
     """Best of ``REPEATS`` alternating runs of each engine from the same state (the machine
     is shared: the minimum is the least disturbed measurement)."""
     run.warm_up(model, state)
-    ours, theirs = [], []
+    ours: list[float] = []
+    theirs: dict[str, list[float]] = {k: [] for k in mjs}
+    contacts: dict[str, int] = dict.fromkeys(mjs, 0)
     for _ in range(REPEATS):
         ours.append(_time_ours(model, state, steps))
-        theirs.append(_time_mujoco(m, d, steps))
-    return min(ours), min(theirs)
+        for key, (m, d) in mjs.items():
+            us, n = _time_mujoco(m, d, steps)
+            theirs[key].append(us)
+            contacts[key] = max(contacts[key], n)
+    row: dict[str, Any] = {"ours_us_per_step": min(ours)}
+    for key in mjs:
+        row[f"mujoco_{key}_us_per_step"] = min(theirs[key])
+        row[f"mujoco_{key}_contacts_max"] = contacts[key]
+        row[f"speedup_{key}"] = min(theirs[key]) / min(ours)
+        row[f"mujoco_{key}_warnings"] = {k: v for k, v in mj.warnings(mjs[key][1]).items() if v}
+    return row
 
 
-def compare(
-    steps: int = 20000, dt: float = 5e-6, agreement_horizon_s: float = 0.2
-) -> dict[str, Any]:
-    """µs per step of both engines on capture-spin (contact on) and tether-snap (no
-    contact), same step; agreement of the module positions on an undamped tether-only
-    snap (both semi-implicit Euler, same step)."""
-    import mujoco
+def _wrapped_start(model: Any, state: Any) -> float | None:
+    """Advance ``state`` in 5 ms chunks until ≥ WRAPPED_NODES nodes touch the target."""
+    chunk = round(5e-3 / model.dt_s)
+    while state.t_s < WRAP_SEARCH_S:
+        run.step(model, state, chunk)
+        if int(state.in_c.sum()) >= WRAPPED_NODES:
+            return float(state.t_s)
+    return None
 
-    timing = {}
-    for scene, start_s in (("capture-spin", 0.08), ("tether-snap", 0.0)):
-        model, state = compile_scene(
-            load_scene(scene, {"integrator": {"method": "symplectic_euler", "dt_s": dt}})
-        )
-        if start_s:  # time the capture phase: start both from our state at start_s
-            run.step(model, state, round(start_s / dt))
-        m, d = mj.build(model, state, dt, contact=model.target_kind != 0)
-        ours, theirs = _side_by_side(model, state, m, d, steps)
-        timing[scene] = {
-            "start_s": start_s,
-            "nodes_in_contact_at_start": int(state.in_c.sum()),
-            "steps": steps,
-            "dt_s": dt,
-            "ours_us_per_step": ours,
-            "mujoco_us_per_step": theirs,
-            "speedup": theirs / ours,
-            "mujoco_warnings": {k: v for k, v in mj.warnings(d).items() if v},
-            "mujoco_version": mujoco.__version__,
-        }
-    # agreement: undamped, unperturbed snap (modules do not rotate: same physics in both)
-    horizon = agreement_horizon_s
+
+def timing(steps: int, dt: float) -> dict[str, Any]:
+    """µs per step of both engines in the impact and wrapped windows and on the snap."""
+    out: dict[str, Any] = {}
+    spin = load_scene("capture-spin", {"integrator": {"method": "symplectic_euler", "dt_s": dt}})
+    model, state = compile_scene(spin)
+    run.step(model, state, round(IMPACT_START_S / dt))
+    windows = [("capture-spin impact", model, state.copy())]
+    if _wrapped_start(model, state) is not None:
+        windows.append(("capture-spin wrapped", model, state.copy()))
+    snap, snap_state = compile_scene(
+        load_scene("tether-snap", {"integrator": {"method": "symplectic_euler", "dt_s": dt}})
+    )
+    windows.append(("tether-snap", snap, snap_state))
+    for name, mdl, st in windows:
+        contact = mdl.target_kind != 0
+        mjs = {"matched": mj.build(mdl, st, dt, contact=contact, matched=True)}
+        if contact:
+            mjs["default"] = mj.build(mdl, st, dt, contact=contact, matched=False)
+        row = _side_by_side(mdl, st, mjs, steps)
+        row.update(start_s=st.t_s, nodes_in_contact_at_start=int(st.in_c.sum()), steps=steps)
+        out[name] = row
+    if len(windows) == 2:
+        out["capture-spin wrapped"] = {"missing": f"< {WRAPPED_NODES} nodes by {WRAP_SEARCH_S} s"}
+    return out
+
+
+def _ours_positions(overrides: dict[str, Any], dt: float, horizon: float) -> dict[str, Any]:
     model, state = compile_scene(
         load_scene(
             "tether-snap",
             {
+                **overrides,
                 "horizon_s": horizon,
-                "tether": {"damping_ratio": 0.0},
-                "forces": {"tether_damping": False},
-                "initial": {"perturbation_m_s": 0.0},
-                "integrator": {"method": "symplectic_euler", "dt_s": 2e-6},
+                "integrator": {"method": "symplectic_euler", "dt_s": dt},
             },
         )
     )
-    x0 = state.x.copy()
-    m, d = mj.build(model, state, 2e-6, contact=False)
-    n = round(horizon / 2e-6)
-    run.step(model, state, n)
-    mujoco.mj_step(m, d, nstep=n)
-    xm = mj.positions(d, model.n_points, x0)
-    N = model.n_nodes
-    diff = float(np.abs(xm[N:] - state.x[N:]).max())
-    travel = float(np.abs(state.x[N:] - x0[N:]).max())
+    x0_state = state.copy()
+    n = round(horizon / dt)
+    tmin = np.inf
+    for _ in range(20):
+        run.step(model, state, n // 20)
+        t = run.tensions(model, state)
+        tmin = min(tmin, min(t[model.arm_points(a)[1:]].min() for a in range(model.n_modules)))
+    return {"model": model, "start": x0_state, "x": state.x.copy(), "tension_min_n": tmin}
+
+
+def agreement(horizon_s: float = 0.25, dt: float = 2e-6, stiffness_scale: float = 1.0):
+    """Module and node positions of MuJoCo vs ours on the taut spinning star, and the
+    tolerance from our step's error. ``stiffness_scale`` multiplies MuJoCo's tendon
+    stiffness (a deliberately wrong peer model, for the test that the check can fail)."""
+    import mujoco
+
+    ours = _ours_positions(TAUT_SPIN, dt, horizon_s)
+    half = _ours_positions(TAUT_SPIN, dt / 2, horizon_s)
+    model, start = ours["model"], ours["start"]
+    m, d = mj.build(model, start, dt, contact=False)
+    m.tendon_stiffness[:] *= stiffness_scale
+    mujoco.mj_step(m, d, nstep=round(horizon_s / dt))
+    xm = mj.positions(m, d, model.n_points)
+    step_error = 2.0 * float(np.abs(ours["x"] - half["x"]).max())
+    diff = float(np.abs(xm - ours["x"]).max())
     return {
-        "timing": timing,
-        "agreement": {
-            "scene": "tether-snap, damping off, no perturbation",
-            "horizon_s": horizon,
-            "dt_s": 2e-6,
-            "max_module_position_difference_m": diff,
-            "module_travel_m": travel,
-            "relative": diff / travel,
-            "max_node_position_difference_m": float(np.abs(xm[:N] - state.x[:N]).max()),
-            "mujoco_warnings": {k: v for k, v in mj.warnings(d).items() if v},
-        },
+        "scene": "tether-snap, spinning at 3 rad/s, arms pre-stretched, damping off",
+        "horizon_s": horizon_s,
+        "dt_s": dt,
+        "tension_min_n": ours["tension_min_n"],
+        "taut_throughout": bool(ours["tension_min_n"] > 0.0),
+        "max_position_difference_m": diff,
+        "step_error_m": step_error,
+        "tolerance_m": 2.0 * step_error,
+        "agree": bool(diff <= 2.0 * step_error),
+        "travel_m": float(np.abs(ours["x"] - start.x).max()),
+        "mujoco_warnings": {k: v for k, v in mj.warnings(d).items() if v},
+    }
+
+
+def compare(steps: int = 20000, dt: float = 5e-6, agreement_horizon_s: float = 0.25):
+    """Timing windows + agreement + the 20× goal (``ok``: ``bolas`` exits 1 when unmet)."""
+    import mujoco
+
+    t = timing(steps, dt)
+    rows = [r for r in t.values() if "ours_us_per_step" in r]
+    met = len(rows) == len(t) and all(r["speedup_matched"] >= 20 for r in rows)
+    agree = agreement(agreement_horizon_s)
+    return {
+        "timing": t,
+        "agreement": agree,
         "goal": {
-            "target": "ours >= 20x MuJoCo per step",
-            "met": all(t["speedup"] >= 20 for t in timing.values()),
+            "target": "ours >= 20x MuJoCo (matched contact) per step in every window",
+            "met": met,
         },
+        "ok": bool(met and agree["agree"] and agree["taut_throughout"]),
+        "mujoco_version": mujoco.__version__,
         "note": "machine shared with other jobs (2 cores); ratios measured side by side",
     }

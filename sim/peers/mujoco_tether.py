@@ -4,10 +4,10 @@ One body per point (121 nodes + 3 modules = 124 bodies), each on three slide joi
 (x, y, z: a point mass, no rotation), joined parent → child by spatial tendons with the
 segment's stiffness, damping and a dead-band spring length ``0 l0`` (zero force for
 0 ≤ length ≤ l0: exactly a pull-only spring). A module's tendon ends at a site offset by
-its attachment lever in the module's initial attitude (the modules do not rotate here);
-a module is a box of the scene's size in that attitude. The target, when present, is a
-free rigid body (the scene's mass and principal inertia, its pose and velocity) with a
-box geom; only node/module–target contacts are enabled. Gravity off, semi-implicit
+its attachment lever in the module's body frame; a module also has a ball joint and the
+scene's inertia (it turns as ours does) and is a box of the scene's size. The target,
+when present, is a free rigid body (the scene's mass and principal inertia, its pose and
+velocity) with a box geom; only node/module–target contacts are enabled. Gravity off, semi-implicit
 Euler (MuJoCo's default ``Euler``).
 
 Contact (``matched=True``, the default): the node and module geoms carry ``solref`` /
@@ -17,7 +17,8 @@ with ``condim`` 3. ``matched=False`` leaves MuJoCo's default soft contact (solre
 far softer than the scene.
 
 Differences from our plant that remain: MuJoCo's tendon damping also acts while slack
-(ours is pull-only in total), modules have no attitude, contact is MuJoCo's soft
+(ours is pull-only in total), the modules' rotation is MuJoCo's Euler step of ω (ours
+steps the angular momentum), contact is MuJoCo's soft
 constraint model (Hertz-matched in statics) and pyramidal Coulomb friction rather than
 Hertz + Anderson friction.
 """
@@ -100,30 +101,43 @@ def build_mjcf(
     mu = float(model.cparams[6])
     radius = model.node_radius
     half_box = np.abs(model.box_B).max(axis=0) if model.n_modules else np.zeros(3)
+    ct = 1 if contact else 0
     for i in range(P):
         x = state.x[i]
-        ct = 1 if contact else 0
         lines.append(f'    <body name="p{i}" pos="{x[0]:.12g} {x[1]:.12g} {x[2]:.12g}">')
         for axis, name in (("1 0 0", "x"), ("0 1 0", "y"), ("0 0 1", "z")):
             lines.append(f'      <joint name="j{i}{name}" type="slide" axis="{axis}"/>')
+        site = np.zeros(3)
         if i < N:
             shape = f'type="sphere" size="{radius:.9g}"{_contact_attrs(node_c, mu)}'
-        else:
-            qm = state.q[i - N][[3, 0, 1, 2]]
+            mass = f'mass="{model.mass[i]:.12g}"'
+        else:  # slides in I above, then a child body in B (initial attitude) on a ball joint
+            b = i - N
+            qm = state.q[b][[3, 0, 1, 2]]
+            eps = 1e-9 * model.mass[i]  # MuJoCo wants mass on every moving body
+            lines.append(
+                f'      <inertial pos="0 0 0" mass="{model.mass[i] - eps:.15g}" '
+                'diaginertia="1e-12 1e-12 1e-12"/>'
+            )
+            lines.append(
+                f'      <body name="r{i}" quat="{qm[0]:.12g} {qm[1]:.12g} {qm[2]:.12g} '
+                f'{qm[3]:.12g}">'
+            )
+            lines.append(f'      <joint name="j{i}r" type="ball"/>')
+            inertia = " ".join(f"{v:.12g}" for v in model.inertia_B[b])
+            lines.append(f'      <inertial pos="0 0 0" mass="{eps:.12g}" diaginertia="{inertia}"/>')
             shape = (
-                f'type="box" size="{half_box[0]:.9g} {half_box[1]:.9g} {half_box[2]:.9g}" '
-                f'quat="{qm[0]:.12g} {qm[1]:.12g} {qm[2]:.12g} {qm[3]:.12g}"'
+                f'type="box" size="{half_box[0]:.9g} {half_box[1]:.9g} {half_box[2]:.9g}"'
                 f"{_contact_attrs(module_c, mu)}"
             )
-        lines.append(
-            f'      <geom {shape} mass="{model.mass[i]:.12g}" contype="{ct}" conaffinity="0"/>'
-        )
-        site = np.zeros(3)
-        if i >= N:
-            site = Rotation.from_quat(state.q[i - N]).apply(model.attach_B[i - N])
+            mass = 'mass="0"'
+            site = model.attach_B[b]
+        lines.append(f'      <geom {shape} {mass} contype="{ct}" conaffinity="0"/>')
         lines.append(
             f'      <site name="s{i}" pos="{site[0]:.12g} {site[1]:.12g} {site[2]:.12g}"/>'
         )
+        if i >= N:
+            lines.append("      </body>")
         lines.append("    </body>")
     if model.target_kind != 0:  # after the points: its free joint's DOFs come last
         lines += _target_body(model, state, contact)
@@ -152,20 +166,32 @@ def build(
 
     m = mujoco.MjModel.from_xml_string(build_mjcf(model, state, dt, contact, matched))
     d = mujoco.MjData(m)
-    P = model.n_points
-    d.qvel[: 3 * P] = state.v.reshape(-1)
+    N = model.n_nodes
+    for i in range(model.n_points):
+        for a, name in enumerate("xyz"):
+            d.qvel[m.jnt_dofadr[m.joint(f"j{i}{name}").id]] = state.v[i, a]
+        if i >= N:  # ball joint: body-frame angular velocity (wheels at rest)
+            b = i - N
+            R = Rotation.from_quat(state.q[b])
+            w_B = (R.inv().apply(state.L[b]) - state.hw[b]) / model.inertia_B[b]
+            adr = m.jnt_dofadr[m.joint(f"j{i}r").id]
+            d.qvel[adr : adr + 3] = w_B
     if model.target_kind == 2:
         R = Rotation.from_quat(state.tq)
-        w_B = R.inv().apply(state.tL) / model.target_inertia
-        d.qvel[3 * P : 3 * P + 3] = state.tv
-        d.qvel[3 * P + 3 : 3 * P + 6] = w_B
+        adr = m.jnt_dofadr[m.joint("target").id]
+        d.qvel[adr : adr + 3] = state.tv
+        d.qvel[adr + 3 : adr + 6] = R.inv().apply(state.tL) / model.target_inertia
     mujoco.mj_forward(m, d)
     return m, d
 
 
-def positions(d: Any, n_points: int, x0: np.ndarray) -> np.ndarray:
-    """World positions (P, 3) of the points: initial body position + slide displacement."""
-    return x0 + d.qpos[: 3 * n_points].reshape(n_points, 3)
+def positions(m: Any, d: Any, n_points: int) -> np.ndarray:
+    """World positions (P, 3) of the points (the bodies' origins) at ``d.qpos`` (after
+    ``mj_step`` ``d.xpos`` still holds the kinematics of the step's start: recomputed)."""
+    import mujoco
+
+    mujoco.mj_kinematics(m, d)
+    return np.array([d.xpos[m.body(f"p{i}").id] for i in range(n_points)])
 
 
 def warnings(d: Any) -> dict[str, int]:

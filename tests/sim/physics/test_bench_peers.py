@@ -1,4 +1,5 @@
-"""Benchmarks run end to end (short): work–precision rows, the MuJoCo peer agrees."""
+"""``bolas sim bench`` end to end (short), and its outcome comparison. (The MuJoCo peer's
+agreement and calibration tests are in ``tests/sim/peers``.)"""
 
 from __future__ import annotations
 
@@ -33,18 +34,21 @@ def test_work_precision_quick(tmp_path: Path) -> None:
             checks = PLAN[row["scene"]]["quick_checkpoints_s"]
             assert sorted(row["error_at_m"]) == [f"{t:g}" for t in checks]
             assert row["error_at_m"][f"{checks[0]:g}"] <= row["error_m"] + 1e-3
+            assert len(row["latch_times_s"]) == 3 and isinstance(row["same_outcome"], bool)
+    assert res["ok"] is res["goal"]["met"] is False  # quick: the goal is never met
 
 
-def test_mujoco_peer_agrees_on_tether_only_scene() -> None:
-    """Reference: MuJoCo 3+/4 (independent engine) — spatial tendons with dead-band
-    spring length 0..l0 are the same pull-only springs; on an undamped tether-only snap
-    the module positions agree to 1e-3 of their travel, with no MuJoCo warnings."""
-    pytest.importorskip("mujoco")
-    from sim.peers.compare import compare
+def test_same_outcome_compares_latch_times() -> None:
+    """Every capture-spin run latches all three modules, so counting latched modules can
+    never fail; latch times can: a module latching 3 ms later than the reference (whose
+    own step sensitivity is 0.4 ms) is a different outcome, one that never latched too."""
+    from sim.physics.bench import latch_tolerance_s, same_outcome
 
-    res = compare(steps=200, agreement_horizon_s=0.04)
-    agree = res["agreement"]
-    assert agree["relative"] < 1e-3
-    assert not agree["mujoco_warnings"]
-    for t in res["timing"].values():
-        assert t["ours_us_per_step"] > 0 and t["mujoco_us_per_step"] > 0
+    ref = {"latch_times_s": [0.30, 0.41, 0.52]}
+    ref2 = {"latch_times_s": [0.3004, 0.41, 0.5201]}
+    tol = latch_tolerance_s(ref, ref2)
+    assert tol == pytest.approx(1e-3)  # max(2 samples of 0.5 ms, 2 x 0.4 ms)
+    assert same_outcome({"latch_times_s": [0.3006, 0.4101, 0.52]}, ref, tol)["same"]
+    late = same_outcome({"latch_times_s": [0.30, 0.413, 0.52]}, ref, tol)
+    assert not late["same"] and late["latch_time_max_diff_s"] == pytest.approx(3e-3)
+    assert not same_outcome({"latch_times_s": [0.30, None, 0.52]}, ref, tol)["same"]
