@@ -1,0 +1,45 @@
+"""Ensembles on the real plant (reduced: K = 6, 0.25–0.30 s): two independently seeded
+ensembles of one model pass the §3.8 rule; a model with doubled node stiffness fails."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sim.accuracy.ensemble_stats import compare
+from sim.accuracy.members import EnsemblePlan, disperse, roundoff_floors, run_ensemble
+
+SE = {"integrator": {"method": "symplectic_euler", "dt_s": 5e-6}}
+PLAN = EnsemblePlan("capture-spin", SE, horizon_s=0.30, start_s=0.25, sample_s=1e-3)
+
+
+def test_dispersion_is_seeded_and_within_the_spec_bounds() -> None:
+    """SPEC §3.8: start velocity ±1 mm/s per axis, target rate ±0.05 °/s, module
+    attitude ±0.1°; the same seed gives the same member."""
+    a, rot_a = disperse(PLAN, 7)
+    b, rot_b = disperse(PLAN, 7)
+    assert a == b and np.array_equal(rot_a, rot_b)
+    dv = np.array(a["initial"]["velocity_I_m_s"]) - np.array([0.0, 15.0, 0.0])
+    dw = np.array(a["target"]["omega_T_deg_s"]) - np.array([1.0, 0.5, 0.2])
+    assert np.all(np.abs(dv) <= 1e-3) and np.all(np.abs(dw) <= 0.05)
+    assert np.all(np.abs(np.degrees(rot_a)) <= 0.1) and rot_a.shape == (3, 3)
+    assert disperse(PLAN, 8)[0] != a
+
+
+@pytest.mark.slow
+def test_same_model_passes_and_doubled_stiffness_fails() -> None:
+    """Reference: the same model, an independent ensemble (seeds 100–105 against 0–5).
+    The rule passes (round-off floors from twins started 1e-12 m apart); with the tether
+    nodes' Hertz stiffness doubled (2e6 N/m^1.5) the peak penetration (δ ∝ K^(−2/3))
+    and the rule fail."""
+    ref = run_ensemble(PLAN, list(range(6)))
+    same = run_ensemble(PLAN, list(range(100, 106)))
+    floors = roundoff_floors(PLAN, [0, 1])
+    ok = compare(same, ref, floors)
+    assert ok["pass"], ok["failed"]
+    assert same.seeds == tuple(range(100, 106))
+    stiff = EnsemblePlan(
+        "capture-spin", {**SE, "contact": {"node_stiffness": 2e6}}, 0.30, 0.25, 1e-3
+    )
+    wrong = compare(run_ensemble(stiff, list(range(100, 106))), ref, floors)
+    assert not wrong["pass"] and "peak_penetration_m" in wrong["failed"]
