@@ -64,7 +64,12 @@ def cmd_scenes(_args: argparse.Namespace) -> dict[str, Any]:
 def cmd_bench(args: argparse.Namespace) -> dict[str, Any]:
     from sim.physics.bench import work_precision
 
-    return work_precision(out=Path(args.out) if args.out else None, quick=args.quick)
+    return work_precision(
+        out=Path(args.out) if args.out else None,
+        quick=args.quick,
+        accuracy=args.accuracy,
+        members=args.members,
+    )
 
 
 def cmd_stress(args: argparse.Namespace) -> dict[str, Any]:
@@ -98,6 +103,12 @@ def register(top: Any, bench: Any) -> None:
     wp = sub.add_parser("bench", help="work–precision of the integrators")
     wp.add_argument("--out", default=None, help="folder for the work–precision plot")
     wp.add_argument("--quick", action="store_true", help="short horizons (for tests)")
+    wp.add_argument(
+        "--accuracy", action="store_true", help="add the SPEC §3.8 rows (slow: minutes)"
+    )
+    wp.add_argument(
+        "--members", type=int, default=0, help="ensemble members per configuration (>= 32)"
+    )
     wp.set_defaults(handler=cmd_bench)
 
     st = sub.add_parser("stress", help="stiffness, impact, node-count and penetration sweeps")

@@ -154,8 +154,12 @@ def same_outcome(r: dict[str, Any], ref: dict[str, Any], tol_s: float) -> dict[s
     return {"same": bool(same_set and worst <= tol_s), "latch_time_max_diff_s": worst}
 
 
-def work_precision(out: Path | None = None, quick: bool = False) -> dict[str, Any]:
-    """Rows of (scene, integrator, dt, wall, error) plus the reference and goal check."""
+def work_precision(
+    out: Path | None = None, quick: bool = False, accuracy: bool = False, members: int = 0
+) -> dict[str, Any]:
+    """Rows of (scene, integrator, dt, wall, error) plus the reference and goal check;
+    with ``accuracy`` also the SPEC §3.8 rows (``sim.accuracy.report``, ``members``
+    ensemble members per configuration when ≥ 2), whose verdict then joins ``ok``."""
     rows: list[dict[str, Any]] = []
     refs: dict[str, Any] = {}
     for scene, plan in PLAN.items():
@@ -222,6 +226,11 @@ def work_precision(out: Path | None = None, quick: bool = False) -> dict[str, An
         ),
     }
     result["ok"] = result["goal"]["met"]
+    if accuracy:
+        from sim.accuracy.report import accuracy as spec38
+
+        result["accuracy"] = spec38(members)
+        result["ok"] = bool(result["ok"] and result["accuracy"]["ok"])
     if out is not None:
         from sim.viz.plots import work_precision as plot
 
