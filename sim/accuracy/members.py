@@ -16,6 +16,7 @@ horizon, energy dissipated (E at ``start_s`` − E at the horizon, J); ``capture
 from __future__ import annotations
 
 from dataclasses import dataclass
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -115,13 +116,10 @@ class _Samples:
         self.tr.append(state.tr.copy())
         self.tq.append(state.tq.copy())
 
-    def arrays(self) -> Any:
-        class R:
-            pass
-
-        r = R()
-        r.t, r.x, r.tr, r.tq = (np.array(a) for a in (self.t, self.x, self.tr, self.tq))
-        return r
+    def arrays(self) -> SimpleNamespace:
+        return SimpleNamespace(
+            t=np.array(self.t), x=np.array(self.x), tr=np.array(self.tr), tq=np.array(self.tq)
+        )
 
 
 def run_member(plan: EnsemblePlan, seed: int, floor_seed: int | None = None) -> dict[str, Any]:

@@ -25,7 +25,7 @@ STEPS = {
     "implicit_euler": [2e-5, 1e-5, 5e-6],
 }
 THEORY_ORDER = {"symplectic_euler": 1.0, "implicit_euler": 1.0}
-REFERENCE = {"method": "implicit_euler", "dt0_s": 1e-5, "halvings": 5}
+REF_METHOD, REF_DT0_S, REF_HALVINGS = "implicit_euler", 1e-5, 5
 ENSEMBLE_REF = {"integrator": {"method": "symplectic_euler", "dt_s": 1e-6}}
 
 
@@ -64,8 +64,12 @@ def _energy(method: str, dt: float) -> dict[str, Any]:
 
 def accuracy(members: int = 0, t_s: float = short_horizon.HORIZON_S) -> dict[str, Any]:
     """All §3.8 rows and the verdict (see the module docstring)."""
-    ref = short_horizon.reference(SCENE, ASYMMETRIC, t_s=t_s, **REFERENCE)
-    mono_ref = short_horizon.reference(SCENE, MONOTONE, t_s=t_s, **REFERENCE)
+    ref = short_horizon.reference(
+        SCENE, ASYMMETRIC, REF_METHOD, REF_DT0_S, t_s, halvings=REF_HALVINGS
+    )
+    mono_ref = short_horizon.reference(
+        SCENE, MONOTONE, REF_METHOD, REF_DT0_S, t_s, halvings=REF_HALVINGS
+    )
     rows = _rows(ref, mono_ref, t_s)
     for row in rows:
         row["energy"] = _energy(row["integrator"], row["dt_s"])
