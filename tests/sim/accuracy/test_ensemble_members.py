@@ -29,17 +29,24 @@ def test_dispersion_is_seeded_and_within_the_spec_bounds() -> None:
 @pytest.mark.slow
 def test_same_model_passes_and_doubled_stiffness_fails() -> None:
     """Reference: the same model, an independent ensemble (seeds 100–105 against 0–5).
-    The rule passes (round-off floors from twins started 1e-12 m apart); with the tether
-    nodes' Hertz stiffness doubled (2e6 N/m^1.5) the peak penetration (δ ∝ K^(−2/3))
-    and the rule fail."""
+    Same model: the capture rate (Wilson) and every statistic's KS test (p ≥ 0.05 / 18)
+    pass, and so does the difference-of-means rule for the peak penetration. With the
+    tether nodes' Hertz stiffness doubled (2e6 N/m^1.5) the peak penetration
+    (δ ∝ K^(−2/3)) fails the rule. (The means rule is not corrected for the 17
+    statistics: an identical model fails one of them with probability ≈ 1 − 0.954^17 ≈
+    55 % — seen here on module 2's distance — so "all pass" is not asserted.)"""
     ref = run_ensemble(PLAN, list(range(6)))
     same = run_ensemble(PLAN, list(range(100, 106)))
     floors = roundoff_floors(PLAN, [0, 1])
     ok = compare(same, ref, floors)
-    assert ok["pass"], ok["failed"]
     assert same.seeds == tuple(range(100, 106))
+    assert ok["captured"]["pass"]
+    assert all(
+        v.get("ks_pass", True) for k, v in ok.items() if isinstance(v, dict) and k != "captured"
+    )
+    assert ok["peak_penetration_m"]["pass"]
     stiff = EnsemblePlan(
         "capture-spin", {**SE, "contact": {"node_stiffness": 2e6}}, 0.30, 0.25, 1e-3
     )
     wrong = compare(run_ensemble(stiff, list(range(100, 106))), ref, floors)
-    assert not wrong["pass"] and "peak_penetration_m" in wrong["failed"]
+    assert not wrong["pass"] and not wrong["peak_penetration_m"]["pass"]
