@@ -36,12 +36,17 @@ def _timed_positions(over: dict[str, Any], method: str, dt: float, t_s: float):
 
 
 def _rows(ref: dict[str, Any], mono_ref: dict[str, Any], t_s: float) -> list[dict[str, Any]]:
+    """One row per integrator × step; errors and orders only against converged references
+    (None otherwise: the reference's halving differences say why)."""
     rows = []
     for method, dts in STEPS.items():
-        mono = short_horizon.measure(SCENE, MONOTONE, method, dts, mono_ref)
+        mono: dict[str, Any] = {"error_m": [None] * len(dts), "order": None}
+        if mono_ref["converged"]:
+            mono = short_horizon.measure(SCENE, MONOTONE, method, dts, mono_ref)
         for dt, mono_err in zip(dts, mono["error_m"], strict=True):
             x, wall = _timed_positions(ASYMMETRIC, method, dt, t_s)
             err = short_horizon.error_m(x, ref) if ref["converged"] else None
+            order = mono["order"]
             rows.append(
                 {
                     "integrator": method,
@@ -49,8 +54,8 @@ def _rows(ref: dict[str, Any], mono_ref: dict[str, Any], t_s: float) -> list[dic
                     "wall_s_to_0.2s": wall,
                     "error_at_0.2s_m": err,
                     "error_monotone_m": mono_err,
-                    "order_monotone": mono["order"],
-                    "order_ok": mono["order"] >= THEORY_ORDER[method] - 0.3,
+                    "order_monotone": order,
+                    "order_ok": order is not None and order >= THEORY_ORDER[method] - 0.3,
                 }
             )
     return rows
@@ -105,7 +110,7 @@ def _ensembles(rows: list[dict[str, Any]], members: int) -> dict[str, Any]:
 
 def _verdict(out: dict[str, Any]) -> bool:
     rows = out["rows"]
-    if not out["reference"]["converged"]:
+    if not (out["reference"]["converged"] and out["reference_monotone"]["converged"]):
         return False
     within = all(
         any(r["error_at_0.2s_m"] <= short_horizon.GOAL_M for r in rows if r["integrator"] == m)
