@@ -77,12 +77,16 @@ def stress(horizon_s: float = 60.0, capture_horizon_s: float | None = None) -> d
                 },
             )
         )
+    # expected outcomes (benchmarks/physics.md, stress): the 1201-node snap resolves a strain
+    # peak above the break strain (0.132 > 0.12 at 2.05 s) and a 50 m/s impact breaks the
+    # tether at 0.037 s — named physical stops; a NaN or energy stop is never expected
     for n_total, per_arm in ((31, 10), (121, 40), (1201, 400)):
         rows.append(
             _case(
                 f"nodes = {n_total}",
                 "tether-snap",
                 {"horizon_s": horizon_s, "tether": {"nodes_per_arm": per_arm}, "integrator": be},
+                expect="stopped: strain" if n_total == 1201 and horizon_s > 2.05 else "ok",
             )
         )
     for speed in (1.0, 15.0, 50.0):
@@ -91,6 +95,7 @@ def stress(horizon_s: float = 60.0, capture_horizon_s: float | None = None) -> d
                 f"impact {speed:g} m/s",
                 "capture-spin",
                 {"horizon_s": cap_h, "initial": {"velocity_I_m_s": [0.0, speed, 0.0]}},
+                expect="stopped: strain" if speed == 50.0 and cap_h > 0.037 else "ok",
             )
         )
     rows.append(
@@ -98,7 +103,7 @@ def stress(horizon_s: float = 60.0, capture_horizon_s: float | None = None) -> d
             "deep penetration: tether nodes with K = 500",
             "capture-spin",
             {"horizon_s": cap_h, "contact": {"node_stiffness": 500.0}},
-            expect="stopped: penetration",
+            expect="stopped: penetration" if cap_h > 0.084 else "ok",  # 5 cm at 0.084 s
         )
     )
     rows.append(
@@ -111,8 +116,7 @@ def stress(horizon_s: float = 60.0, capture_horizon_s: float | None = None) -> d
                 "forces": {"grippers": False},  # a latch would hold the corner at first touch
                 "initial": {"hub_position_I_m": [1.775, -3.0, 1.025]},  # module 2 aimed at the face
             },
-            expect="stopped: penetration",
-        )
+        )  # completes: the corner sinks 88 mm, below the 0.3 m bound (physics.md)
     )
     return verdict(rows) | {"horizon_s": horizon_s, "capture_horizon_s": cap_h}
 
