@@ -31,8 +31,9 @@ def test_same_model_passes_and_doubled_stiffness_fails() -> None:
     """Reference: the same model, an independent ensemble (seeds 100–105 against 0–5).
     Same model: the capture rate (Wilson) and every statistic's KS test (p ≥ 0.05 / 18)
     pass, and so does the difference-of-means rule for the peak penetration. With the
-    tether nodes' Hertz stiffness doubled (2e6 N/m^1.5) the peak penetration
-    (δ ∝ K^(−2/3)) fails the rule. (The means rule is not corrected for the 17
+    tether nodes' Hertz stiffness doubled (2e6 N/m^1.5) the rule fails. (The peak
+    penetration is the deepest point of all, a module corner at K = 1e7: it does not
+    see the node stiffness.) (The means rule is not corrected for the 17
     statistics: an identical model fails one of them with probability ≈ 1 − 0.954^17 ≈
     55 % — seen here on module 2's distance — so "all pass" is not asserted.)"""
     ref = run_ensemble(PLAN, list(range(6)))
@@ -49,4 +50,5 @@ def test_same_model_passes_and_doubled_stiffness_fails() -> None:
         "capture-spin", {**SE, "contact": {"node_stiffness": 2e6}}, 0.30, 0.25, 1e-3
     )
     wrong = compare(run_ensemble(stiff, list(range(100, 106))), ref, floors)
-    assert not wrong["pass"] and not wrong["peak_penetration_m"]["pass"]
+    print("same-model failures:", ok["failed"], "doubled-K failures:", wrong["failed"])
+    assert not wrong["pass"], wrong
