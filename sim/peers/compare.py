@@ -34,7 +34,7 @@ WRAP_SEARCH_S = 1.5
 
 # the agreement scene: arms pre-stretched to the strain the spin holds, so every arm
 # stays taut; modules small (their attachment lever) so that rotation stays a detail
-TAUT_SPIN = {
+TAUT_SPIN: dict[str, Any] = {
     "tether": {"damping_ratio": 0.0, "nodes_per_arm": 20},
     "forces": {"tether_damping": False},
     "modules": {"size_m": 0.02},

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from sim.accuracy import short_horizon as sh
+from sim.accuracy.plant import merge
 from sim.peers.compare import TAUT_SPIN
 
 T_S = 0.05
@@ -33,6 +34,6 @@ def test_taut_star_symplectic_euler_against_richardson_implicit_euler() -> None:
     res = sh.measure("tether-snap", TAUT_SPIN, "symplectic_euler", [1e-5, 5e-6, 2.5e-6], ref)
     assert max(res["error_m"]) <= sh.GOAL_M
     assert res["order"] >= 0.7, res
-    stiff = {**TAUT_SPIN, "tether": {**TAUT_SPIN["tether"], "youngs_modulus_pa": 100e9}}
+    stiff = merge(TAUT_SPIN, {"tether": {"youngs_modulus_pa": 100e9}})
     x = sh.positions_at("tether-snap", stiff, "symplectic_euler", 2e-6, T_S)
     assert sh.error_m(x, ref) > sh.GOAL_M
