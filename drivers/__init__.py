@@ -1,6 +1,6 @@
 """Device drivers: each device's wire protocol over a ``hal`` transport.
 
-``drivers.framing``   COBS + CRC-16 serial framing and its resynchronising stream decoder;
+``drivers.framing``   COBS + length + CRC-32C serial framing, resynchronising stream decoder;
 ``drivers.kiss``      KISS (with optional SMACK CRC) framing, reused by the ground segment;
 ``drivers.transfer``  multi-frame transfers (chunks, sequence numbers, CRC-32);
 ``drivers.can``       the DBC file and its cantools codec (counter + CRC-8 per frame);

@@ -1,10 +1,14 @@
-"""Serial framing: COBS byte stuffing with a CRC-16 and a 0x00 delimiter.
+"""Serial framing: COBS byte stuffing, a length field, a CRC-32C and a 0x00 delimiter.
 
-On the wire one frame is ``0x00 || COBS(payload || CRC16(payload)) || 0x00``:
+On the wire one frame is ``0x00 || COBS(LEN || payload || CRC) || 0x00``:
 
-- CRC-16/CCITT-FALSE (crcmod predefined ``"crc-ccitt-false"``: polynomial 0x1021, initial
-  value 0xFFFF, not reflected, no final XOR; check value 0x29B1 for ``b"123456789"``),
-  appended big-endian;
+- ``LEN``: the payload length, 2 bytes big-endian;
+- ``CRC``: CRC-32C over ``LEN || payload`` (crcmod predefined ``"crc-32c"``: Castagnoli
+  polynomial 0x1EDC6F41 reflected, initial value and final XOR 0xFFFFFFFF; check value
+  0xE3069283 for ``b"123456789"``), appended big-endian. The length is protected by the
+  CRC and checked against the bytes received, so a frame that lost or gained bytes (a
+  flipped delimiter merging it with noise, a lost tail) never decodes: a CRC alone accepts
+  ``M || CRC(M) || k`` for a fixed ``k`` (its residue), the length check does not;
 - COBS (the ``cobs`` package) removes every 0x00 from the stuffed bytes, so 0x00 only
   ever appears as the frame delimiter and a receiver resynchronises on the next one;
 - the leading 0x00 ends whatever line noise came before, so the frame after a burst of
@@ -26,21 +30,23 @@ from drivers.errors import CrcError, FrameError
 #: Largest payload (bytes, CRC excluded) a frame may carry.
 MAX_PAYLOAD = 1024
 DELIMITER = b"\x00"
-CRC16 = crcmod.predefined.mkPredefinedCrcFun("crc-ccitt-false")
+CRC32C = crcmod.predefined.mkPredefinedCrcFun("crc-32c")
+#: bytes a frame adds around its payload before stuffing: length (2) + CRC (4)
+OVERHEAD = 6
 
 
 def max_encoded_length(max_payload: int = MAX_PAYLOAD) -> int:
     """Longest COBS body (delimiter excluded) of a frame with ``max_payload`` bytes."""
-    raw = max_payload + 2
+    raw = max_payload + OVERHEAD
     return raw + raw // 254 + 1
 
 
 def encode_frame(payload: bytes, max_payload: int = MAX_PAYLOAD) -> bytes:
-    """``payload`` framed for the wire (both delimiters included)."""
-    if not 1 <= len(payload) <= max_payload:
-        raise FrameError(f"payload length {len(payload)} outside 1..{max_payload} bytes")
-    raw = bytes(payload) + CRC16(payload).to_bytes(2, "big")
-    return DELIMITER + cobs.encode(raw) + DELIMITER
+    """``payload`` (0..``max_payload`` bytes) framed for the wire (both delimiters)."""
+    if not 0 <= len(payload) <= max_payload:
+        raise FrameError(f"payload length {len(payload)} outside 0..{max_payload} bytes")
+    head = len(payload).to_bytes(2, "big") + bytes(payload)
+    return DELIMITER + cobs.encode(head + CRC32C(head).to_bytes(4, "big")) + DELIMITER
 
 
 def decode_frame(body: bytes, max_payload: int = MAX_PAYLOAD) -> bytes:
@@ -51,14 +57,15 @@ def decode_frame(body: bytes, max_payload: int = MAX_PAYLOAD) -> bytes:
         raw = cobs.decode(bytes(body))
     except cobs.DecodeError as error:
         raise FrameError(f"COBS decode failed: {error}") from None
-    if len(raw) < 3:
-        raise FrameError(f"frame of {len(raw)} bytes is shorter than payload + CRC (3)")
-    payload, crc = raw[:-2], int.from_bytes(raw[-2:], "big")
-    if CRC16(payload) != crc:
-        raise CrcError(
-            f"CRC-16 mismatch: frame says 0x{crc:04x}, payload gives 0x{CRC16(payload):04x}"
-        )
-    return payload
+    if len(raw) < OVERHEAD:
+        raise FrameError(f"frame of {len(raw)} bytes is shorter than length + CRC ({OVERHEAD})")
+    head, crc = raw[:-4], int.from_bytes(raw[-4:], "big")
+    if CRC32C(head) != crc:
+        raise CrcError(f"CRC-32C mismatch: frame says 0x{crc:08x}, data gives 0x{CRC32C(head):08x}")
+    length = int.from_bytes(head[:2], "big")
+    if length != len(head) - 2 or length > max_payload:
+        raise FrameError(f"length field {length} but {len(head) - 2} payload bytes received")
+    return head[2:]
 
 
 @dataclass(slots=True)

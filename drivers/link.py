@@ -115,7 +115,7 @@ class SerialReply:
 
 
 class SerialLink:
-    """Request/response over a ``ByteStream`` with COBS + CRC-16 framing.
+    """Request/response over a ``ByteStream`` with COBS + length + CRC-32C framing.
 
     Payload layout (both directions): ``kind`` (1 byte), ``seq`` (1 byte), body. A
     reply carries the ``seq`` of its request.

@@ -2,7 +2,7 @@
 
 CCSDS Space Packets with ECSS PUS-C secondary headers (built and parsed with
 ``spacepackets`` 0.32.0), SDLS-style authentication of telecommands, PUS service
-payloads, CDS time codes and KISS framing with the SMACK CRC-16 of ``drivers.kiss``. Imports only
+payloads, CDS time codes and KISS framing with the CRC-32C of ``drivers.kiss``. Imports only
 ``hal`` and external libraries, so both the flight software and the ground use it.
 
 Modules: :mod:`.packets` (TC/TM layout), :mod:`.pus` (services 1, 3, 5, 8, 11, 17),

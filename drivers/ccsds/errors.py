@@ -17,7 +17,7 @@ class DecodeReason(enum.Enum):
     TRUNCATED = "truncated"  #: fewer bytes than a header or a length field announces
     TRAILING_BYTES = "trailing_bytes"  #: more bytes than the packet length field announces
     BAD_FRAME = "bad_frame"  #: KISS framing broken (bad escape, bad command byte, empty)
-    BAD_FRAME_CRC = "bad_frame_crc"  #: link-layer frame check (KISS SMACK CRC-16/ARC) failed
+    BAD_FRAME_CRC = "bad_frame_crc"  #: link-layer frame check (KISS CRC-32C + length) failed
     BAD_PACKET_CRC = "bad_packet_crc"  #: PUS packet error control (CRC-16/CCITT-FALSE) failed
     BAD_HEADER = "bad_header"  #: CCSDS primary header fields not what this mission uses
     BAD_SECONDARY_HEADER = "bad_secondary_header"  #: PUS-C secondary header invalid

@@ -1,9 +1,10 @@
 """KISS framing with a CRC for CCSDS packets over the UHF radio — via ``drivers.kiss``.
 
-One CCSDS packet per KISS data frame, with the SMACK CRC-16 (CRC-16/ARC over command byte
-and data, low byte first), exactly as the UHF radio driver (``drivers.devices.radio``)
-writes and reads them: ``drivers/kiss.py`` is the one definition of this wire format;
-this module only adapts it to the packet layer's typed errors and counters.
+One CCSDS packet per KISS data frame, with the length-checked CRC-32C of ``drivers.kiss``
+(command byte with the SMACK flag, data length, data, CRC-32C), exactly as the UHF radio
+driver (``drivers.devices.radio``) writes and reads them: ``drivers/kiss.py`` is the one
+definition of this wire format; this module only adapts it to the packet layer's typed
+errors and counters.
 
 :class:`KissDeframer` reads a byte stream in chunks of any size and yields each frame's
 packet, or a :class:`~drivers.ccsds.errors.DecodeError` for a broken frame (bad escape,
@@ -22,14 +23,8 @@ FEND = kiss.FEND
 FESC = kiss.FESC
 TFEND = kiss.TFEND
 TFESC = kiss.TFESC
-FCS_LEN = 2
 #: longest escaped frame body the deframer buffers before dropping it (bytes)
-MAX_FRAME_LEN = 2 * kiss.MAX_FRAME
-
-
-def fcs(data: bytes) -> bytes:
-    """The SMACK CRC-16/ARC of ``data`` (command byte + packet), low byte first."""
-    return kiss.CRC16_ARC(bytes(data)).to_bytes(2, "little")
+MAX_FRAME_LEN = kiss.MAX_BODY
 
 
 def encode_frame(packet: bytes, port: int = 0) -> bytes:
@@ -74,43 +69,27 @@ class KissDeframer:
 
     Bytes before the first FEND are discarded (resynchronisation); back-to-back FENDs
     are idle fill, not frames. A frame body longer than :data:`MAX_FRAME_LEN` is dropped
-    as BAD_FRAME.
+    as BAD_FRAME and the FEND that ends it opens the next frame
+    (:class:`drivers.kiss.FendSplitter`, shared with the radio driver's decoder).
     """
 
     def __init__(self) -> None:
-        self._buf = bytearray()
-        self._in_frame = False
+        self._split = kiss.FendSplitter(MAX_FRAME_LEN)
         self.counters = DecodeCounters()
 
     def feed(self, chunk: bytes) -> Iterator[bytes | DecodeError]:
-        parts = bytes(chunk).split(bytes((FEND,)))
-        for i, part in enumerate(parts):
-            closed = i < len(parts) - 1  # a FEND follows this part
-            if self._in_frame:
-                self._buf += part
-                if len(self._buf) > MAX_FRAME_LEN:
-                    error = DecodeError(
-                        DecodeReason.BAD_FRAME, "frame longer than the maximum", bytes(self._buf)
-                    )
-                    self._buf.clear()
-                    self._in_frame = False
-                    self.counters.count(error)
-                    yield error
-                    if closed:
-                        self._in_frame = True
-                    continue
-            if not closed:
+        for body in self._split.feed(chunk):
+            if body is None:
+                error = DecodeError(DecodeReason.BAD_FRAME, "frame longer than the maximum")
+                self.counters.count(error)
+                yield error
                 continue
-            if self._in_frame and self._buf:
-                body = bytes(self._buf)
-                self._buf.clear()
-                try:
-                    _, packet = decode_frame_body(body)
-                except DecodeError as error:
-                    error.raw = body
-                    self.counters.count(error)
-                    yield error
-                else:
-                    self.counters.ok += 1
-                    yield packet
-            self._in_frame = True
+            try:
+                _, packet = decode_frame_body(body)
+            except DecodeError as error:
+                error.raw = body
+                self.counters.count(error)
+                yield error
+            else:
+                self.counters.ok += 1
+                yield packet

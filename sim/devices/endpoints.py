@@ -3,7 +3,7 @@
 Three endpoints, one per wire format, all reusing ``drivers``' encoders so both ends of
 every wire share one definition:
 
-- ``CobsEndpoint``: COBS + CRC-16 frames (vision board);
+- ``CobsEndpoint``: COBS + length + CRC-32C frames (vision board);
 - ``KissEndpoint``: KISS + SMACK frames (UHF radio), also pushes unsolicited packets;
 - ``CanEndpoint``: DBC messages of one device node.
 

@@ -1,4 +1,4 @@
-"""COBS + CRC-16 framing and its stream decoder."""
+"""COBS + length + CRC-32C framing and its stream decoder."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
 from drivers.errors import CrcError, FrameError, ProtocolError
-from drivers.framing import CRC16, MAX_PAYLOAD, StreamDecoder, decode_frame, encode_frame
+from drivers.framing import CRC32C, MAX_PAYLOAD, StreamDecoder, decode_frame, encode_frame
 
 payloads = st.binary(min_size=1, max_size=300)
 SETTINGS = settings(max_examples=80, derandomize=True, deadline=None)
@@ -22,29 +22,30 @@ def _is_valid_frame(body: bytes) -> bool:
     return True
 
 
-def test_crc_is_ccitt_false_check_value() -> None:
-    """CRC-16/CCITT-FALSE check value for b"123456789" is 0x29B1 (CRC catalogue)."""
-    assert CRC16(b"123456789") == 0x29B1
+def test_crc_is_crc32c_check_value() -> None:
+    """CRC-32C (Castagnoli) check value for b"123456789" is 0xE3069283 (CRC catalogue)."""
+    assert CRC32C(b"123456789") == 0xE3069283
 
 
 def test_frame_layout_matches_cobs_reference() -> None:
-    """A frame is 0x00 + COBS(payload + CRC big-endian) + 0x00 (cobs package as reference)."""
+    """A frame is 0x00 + COBS(len16 + payload + CRC-32C(len16 + payload), big-endian) +
+    0x00 (cobs package as reference)."""
     payload = b"\x00\x11\x00"
+    head = b"\x00\x03" + payload
     frame = encode_frame(payload)
-    assert frame == b"\x00" + cobs.encode(payload + CRC16(payload).to_bytes(2, "big")) + b"\x00"
+    assert frame == b"\x00" + cobs.encode(head + CRC32C(head).to_bytes(4, "big")) + b"\x00"
     assert frame.count(0) == 2
+    assert decode_frame(encode_frame(b"")[1:-1]) == b""
 
 
 def test_bad_payload_length_is_rejected() -> None:
-    """Empty and oversize payloads are refused with the length named."""
-    with pytest.raises(FrameError, match="payload length 0"):
-        encode_frame(b"")
+    """Oversize payloads are refused with the length named."""
     with pytest.raises(FrameError, match=str(MAX_PAYLOAD + 1)):
         encode_frame(bytes(MAX_PAYLOAD + 1))
 
 
 def test_single_bit_flip_is_a_crc_or_frame_error() -> None:
-    """Every single-bit flip of a frame body is detected (CRC-16 detects all 1-bit errors)."""
+    """Every single-bit flip of a frame body is detected (CRC-32C detects all 1-bit errors)."""
     body = encode_frame(b"attitude")[1:-1]
     for bit in range(8 * len(body)):
         bad = bytearray(body)
@@ -74,7 +75,7 @@ def test_roundtrip_with_arbitrary_read_boundaries(sent: list[bytes], data: st.Da
 def test_garbage_never_raises_and_stream_recovers(garbage: bytes, sent: list[bytes]) -> None:
     """Random bytes before good frames: no exception, no payload that was not sent, and every
     good frame after the garbage decodes. (Garbage that itself happens to hold a frame with a
-    valid CRC-16 — odds 2^-16 per candidate — is excluded: a CRC cannot reject it.)"""
+    valid CRC-32C and length — odds 2^-32 per candidate — is excluded: a CRC cannot reject it.)"""
     assume(not any(_is_valid_frame(c) for c in garbage.split(b"\x00")[:-1] if c))
     dec = StreamDecoder()
     out = dec.feed(garbage) + dec.feed(b"".join(encode_frame(p) for p in sent))

@@ -1,4 +1,4 @@
-"""KISS framing with the SMACK CRC."""
+"""KISS framing with the length-checked CRC-32C (SMACK flag)."""
 
 from __future__ import annotations
 
@@ -19,13 +19,14 @@ def test_escaping_follows_the_kiss_spec() -> None:
     assert frame == bytes([0xC0, 0x00, 0xDB, 0xDC, 0xDB, 0xDD, 0xC0])
 
 
-def test_smack_crc_is_crc16_arc_low_byte_first() -> None:
-    """SMACK: command bit 7 set, CRC-16/ARC (check 0xBB3D) over command + data, LSB first."""
-    assert kiss.CRC16_ARC(b"123456789") == 0xBB3D
+def test_crc_frame_layout_is_flag_length_data_crc32c() -> None:
+    """Command bit 7 set, LEN (2 B big-endian), data, CRC-32C (check 0xE3069283) over
+    command + LEN + data, big-endian."""
+    assert kiss.CRC32C(b"123456789") == 0xE3069283
     frame = kiss.encode(b"hi", crc=True)
     raw = kiss.unescape(frame[1:-1])
-    assert raw[0] == 0x80
-    assert raw[-2:] == kiss.CRC16_ARC(raw[:-2]).to_bytes(2, "little")
+    assert raw[:3] == b"\x80\x00\x02" and raw[3:5] == b"hi"
+    assert raw[-4:] == kiss.CRC32C(raw[:-4]).to_bytes(4, "big")
 
 
 def test_bad_command_or_port_is_rejected() -> None:

@@ -12,7 +12,7 @@ from spacepackets.ecss.tm import PusTm
 
 from drivers.ccsds import pus
 from drivers.ccsds.errors import DecodeError, DecodeReason
-from drivers.ccsds.framing import FEND, FESC, KissDeframer, decode_frame, encode_frame, fcs
+from drivers.ccsds.framing import FEND, FESC, KissDeframer, decode_frame, encode_frame
 from drivers.ccsds.packets import build_plain_tc, build_tc, build_tm, parse_tc, parse_tm
 
 KEY = bytes(range(32))
@@ -117,13 +117,12 @@ def test_kiss_round_trip_and_no_fend_inside(packet, port):
 
 
 def test_kiss_escapes_and_fcs_reference():
-    """KISS escapes C0 → DB DC and DB → DB DD; SMACK's CRC-16/ARC of '123456789' is 0xBB3D;
+    """KISS escapes C0 → DB DC and DB → DB DD (after the flag and the 2-byte length);
     the frame is byte-identical to what the UHF radio driver writes (drivers.kiss)."""
     from drivers import kiss
 
-    assert fcs(b"123456789") == bytes((0x3D, 0xBB))
     frame = encode_frame(bytes((FEND, FESC)))
-    assert frame[1] == 0x80 and frame[2:6] == bytes((FESC, 0xDC, FESC, 0xDD))
+    assert frame[1:4] == bytes((0x80, 0, 2)) and frame[4:8] == bytes((FESC, 0xDC, FESC, 0xDD))
     assert frame == kiss.encode(bytes((FEND, FESC)), kiss.KissCommand.DATA, crc=True)
     assert kiss.KissDecoder(require_crc=True).feed(frame)[0].data == bytes((FEND, FESC))
 
