@@ -33,11 +33,13 @@ from __future__ import annotations
 
 from collections import Counter
 from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
 from typing import Any
 
 from drivers.ccsds import pus
 from drivers.ccsds.auth import Accepted, TelecommandAcceptor
 from drivers.ccsds.errors import DecodeError
+from drivers.ccsds.link_state import LinkStateStore
 from drivers.ccsds.packets import (
     MAX_APID,
     TM_SOURCE_DATA_OFFSET,
@@ -50,7 +52,14 @@ from drivers.ccsds.schedule import TimeBasedSchedule
 from drivers.ccsds.source import TelemetrySource
 from hal.devices.radio import UhfRadio
 from hal.health import CommandResult, Fault
-from hal.packet_link import CrosslinkMessage, LinkInbox, LinkRejection, Sample, Telecommand
+from hal.packet_link import (
+    CrosslinkMessage,
+    LinkInbox,
+    LinkNotice,
+    LinkRejection,
+    Sample,
+    Telecommand,
+)
 
 #: TM[3,25] structure id of crosslink (swarm) messages
 CROSSLINK_SID = 0xC0
@@ -58,12 +67,52 @@ CROSSLINK_SID = 0xC0
 MAX_PACKET = 1024
 
 
+@dataclass(frozen=True, slots=True)
+class LinkSecurity:
+    """Where the anti-replay state persists (``state_path``; None: memory only) and the
+    opcodes of the link's own resync and re-key commands (``drivers.ccsds.auth``)."""
+
+    state_path: str | None = None
+    resync_opcode: int | None = None
+    rekey_opcode: int | None = None
+    #: TM[1,2] rejection reports per second on the downlink (token bucket) and the burst
+    rejection_reports_per_s: float = 1.0
+    rejection_burst: int = 4
+
+
+class TokenBucket:
+    """``rate_per_s`` tokens a second, at most ``burst`` banked; ``take(now_s)`` spends one
+    if there is one. Time from the caller's clock, so the budget is exact in SITL."""
+
+    __slots__ = ("_last", "_tokens", "burst", "rate_per_s")
+
+    def __init__(self, rate_per_s: float, burst: int) -> None:
+        if not rate_per_s > 0 or burst < 1:
+            raise ValueError(f"rate {rate_per_s}/s, burst {burst}: expected > 0 and >= 1")
+        self.rate_per_s, self.burst = rate_per_s, burst
+        self._tokens = float(burst)
+        self._last: float | None = None
+
+    def take(self, now_s: float) -> bool:
+        if self._last is not None and now_s > self._last:
+            self._tokens = min(self.burst, self._tokens + (now_s - self._last) * self.rate_per_s)
+        if self._last is None or now_s > self._last:
+            self._last = now_s
+        if self._tokens >= 1.0:
+            self._tokens -= 1.0
+            return True
+        return False
+
+
 class RadioPacketLink:
     """The module's packet link (see module docstring).
 
     ``radio``: a ``hal.devices.UhfRadio`` (the UHF radio driver); ``module``: this module's
     id; ``key``: its HMAC key; ``critical_opcodes``: opcodes that need an arm first;
-    ``peers``: module ids whose crosslink is accepted (default: any other module APID).
+    ``peers``: module ids whose crosslink is accepted (default: any other module APID);
+    ``security``: state persistence, link command opcodes and the TM[1,2] budget
+    (:class:`LinkSecurity`; rejection reports beyond the budget are counted in
+    ``rejection_reports_suppressed``, never sent).
     """
 
     def __init__(
@@ -74,14 +123,23 @@ class RadioPacketLink:
         critical_opcodes: Iterable[int] = (),
         arm_window_s: float = 30.0,
         peers: Iterable[int] | None = None,
+        security: LinkSecurity | None = None,
     ) -> None:
         self.radio = radio
         self.module = module
+        sec = security or LinkSecurity()
         self.acceptor = TelecommandAcceptor(
-            module, key, frozenset(critical_opcodes), arm_window_s=arm_window_s
+            module,
+            key,
+            frozenset(critical_opcodes),
+            arm_window_s=arm_window_s,
+            store=None if sec.state_path is None else LinkStateStore(sec.state_path),
+            resync_opcode=sec.resync_opcode,
+            rekey_opcode=sec.rekey_opcode,
         )
         self.source = TelemetrySource(module)
         self.schedule = TimeBasedSchedule()
+        self._reports = TokenBucket(sec.rejection_reports_per_s, sec.rejection_burst)
         self._apid = module_apid(module)
         self._peer_apids = (
             None if peers is None else {module_apid(p): p for p in peers if p != module}
@@ -99,6 +157,10 @@ class RadioPacketLink:
                 self._telecommand(data, now_s, inbox)
             else:
                 self._telemetry(data, now_s, inbox)
+        notices = self.acceptor.notices
+        if notices:
+            inbox.notices.extend(LinkNotice(kind, detail, now_s) for kind, detail in notices)
+            notices.clear()
         if len(self.schedule):
             for released in self.schedule.due(now_s):
                 cmd = released.command
@@ -111,12 +173,18 @@ class RadioPacketLink:
 
     def _telecommand(self, data: bytes, now_s: float, inbox: LinkInbox) -> None:
         result = self.acceptor.accept(data, now_s)
-        report = self.source.acceptance(now_s, result)
+        accepted = isinstance(result, Accepted)
+        within_budget = accepted or self._reports.take(now_s)
+        report = self.source.acceptance(now_s, result) if within_budget else None
         if report is not None:
             self._send(report)
         if not isinstance(result, Accepted):
             self._counts[f"rejected_{result.reason.value}"] += 1
-            inbox.rejections.append(LinkRejection(result.reason.value, result.detail, now_s))
+            if not within_budget:
+                self._counts["rejection_reports_suppressed"] += 1
+            inbox.rejections.append(
+                LinkRejection(result.reason.value, result.detail, now_s, within_budget)
+            )
             return
         cmd = result.command
         self._counts["tc_accepted"] += 1

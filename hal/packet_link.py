@@ -40,11 +40,13 @@ class Telecommand:
 @dataclass(frozen=True, slots=True)
 class LinkRejection:
     """A telecommand the link refused: ``reason`` (e.g. "bad_tag", "not_armed"),
-    ``detail`` for the operator, ``t_s`` when."""
+    ``detail`` for the operator, ``t_s`` when; ``reported``: within the link's rejection
+    budget (reported on the downlink; beyond it a rejection is only counted)."""
 
     reason: str
     detail: str
     t_s: float
+    reported: bool = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -58,6 +60,17 @@ class CrosslinkMessage:
     samples: tuple[Sample, ...]
 
 
+@dataclass(frozen=True, slots=True)
+class LinkNotice:
+    """A security-relevant change of the link for an event: ``kind`` (e.g.
+    "resync_required", "rekeyed", "sequence_warning", "state_restored"), plain ``detail``
+    values, ``t_s`` when."""
+
+    kind: str
+    detail: dict[str, Any]
+    t_s: float
+
+
 @dataclass(slots=True)
 class LinkInbox:
     """What one ``poll`` brought in, oldest first."""
@@ -65,6 +78,7 @@ class LinkInbox:
     commands: list[Telecommand] = field(default_factory=list)
     rejections: list[LinkRejection] = field(default_factory=list)
     crosslink: list[CrosslinkMessage] = field(default_factory=list)
+    notices: list[LinkNotice] = field(default_factory=list)
 
 
 class PacketLink(Protocol):

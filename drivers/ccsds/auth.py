@@ -14,6 +14,19 @@
   arm (TC[8,200]) for the same opcode and the same arguments (8-byte SHA-256 digest),
   and only within ``arm_window_s`` of the arm, measured on the caller's clock; an arm is
   used once. Critical commands may not be placed in a time-based schedule.
+* **Persistence** (``store``, :mod:`drivers.ccsds.link_state`): the window's highest
+  number and the key epoch are written durably *before* a command is handed out as
+  :class:`Accepted`, so no restart or power loss re-opens the window; a boot restores them
+  with every number up to the highest marked seen. A boot that finds no valid record is
+  *locked*: it refuses every command (RESYNC_REQUIRED) except the resynchronisation
+  command (``resync_opcode``) carrying this boot's random nonce, which the module reports
+  in an event; that command sets the window to its own sequence number. An arm never
+  survives a boot.
+* **Keys**: weak keys are refused (:func:`check_key_strength`); the critical re-key
+  command (``rekey_opcode``) carries the new key wrapped under the current one
+  (:func:`wrap_key`); accepting it switches keys, starts the new key's window empty and
+  increments the key epoch, durably. Sequence numbers from :data:`SEQUENCE_WARN_AT` on
+  raise a notice (re-key long before 2^64 - 1).
 
 Every rejection is a :class:`Rejected` with a :class:`RejectReason`, counted in
 :attr:`TelecommandAcceptor.counters`; a rejected command has no effect on anything (the
@@ -26,10 +39,13 @@ from __future__ import annotations
 import enum
 import hashlib
 import hmac
+import secrets
 from collections import Counter
 from dataclasses import dataclass, field
+from typing import Any
 
 from drivers.ccsds.errors import DecodeError, DecodeReason
+from drivers.ccsds.link_state import LinkState, LinkStateStore
 from drivers.ccsds.packets import TAG_LEN, TcPacket, module_apid, parse_tc
 from drivers.ccsds.pus import (
     ArmRequest,
@@ -40,9 +56,73 @@ from drivers.ccsds.pus import (
     decode_tc_payload,
 )
 
-MIN_KEY_LEN = 16
+MIN_KEY_LEN = 32
+#: fewest distinct byte values a key must have (a random 32-byte key has ~26 or more)
+MIN_DISTINCT_BYTES = 8
 DEFAULT_WINDOW = 64
 DEFAULT_ARM_WINDOW_S = 30.0
+#: sequence numbers from here on raise a ``sequence_warning`` notice (half the space)
+SEQUENCE_WARN_AT = 2**63
+_WRAP_SALT_LEN = 16
+_WRAP_CHECK_LEN = 8
+
+
+def check_key_strength(key: bytes, source: str = "key") -> bytes:
+    """``key`` if it is acceptable, else ValueError naming ``source`` and the weakness:
+    shorter than 32 bytes, fewer than 8 distinct byte values (all-zero, repeated bytes)
+    or a repetition of a pattern of 16 bytes or less."""
+    key = bytes(key)
+    if len(key) < MIN_KEY_LEN:
+        raise ValueError(f"{source}: key of {len(key)} B is shorter than {MIN_KEY_LEN} B")
+    if len(set(key)) < MIN_DISTINCT_BYTES:
+        raise ValueError(
+            f"{source}: key has only {len(set(key))} distinct byte values "
+            f"(all-zero or repeated bytes); need >= {MIN_DISTINCT_BYTES}"
+        )
+    for period in range(1, 17):
+        if all(key[i] == key[i % period] for i in range(len(key))):
+            raise ValueError(f"{source}: key repeats a {period}-byte pattern")
+    return key
+
+
+def _wrap_stream(old_key: bytes, salt: bytes) -> bytes:
+    return hmac.new(bytes(old_key), b"bolas-rekey" + salt, hashlib.sha256).digest()
+
+
+def _wrap_check(new_key: bytes) -> bytes:
+    return hmac.new(bytes(new_key), b"bolas-rekey-check", hashlib.sha256).digest()[:_WRAP_CHECK_LEN]
+
+
+def wrap_key(old_key: bytes, new_key: bytes, salt: bytes | None = None) -> str:
+    """The re-key command's argument (hex): a random salt, ``new_key`` XOR
+    HMAC-SHA256(old_key, "bolas-rekey" || salt), and an 8-byte check HMAC(new_key, …).
+    The command itself is authenticated under ``old_key``; the new key never goes in
+    clear on the link."""
+    new_key = check_key_strength(new_key, "new key")
+    if len(new_key) != 32:
+        raise ValueError(f"new key of {len(new_key)} B: the re-key command carries 32 B")
+    salt = secrets.token_bytes(_WRAP_SALT_LEN) if salt is None else salt
+    stream = _wrap_stream(old_key, salt)
+    wrapped = bytes(a ^ b for a, b in zip(new_key, stream, strict=True))
+    return (salt + wrapped + _wrap_check(new_key)).hex()
+
+
+def unwrap_key(old_key: bytes, text: str) -> bytes:
+    """Inverse of :func:`wrap_key`; ValueError if the text or the key it holds is bad."""
+    try:
+        raw = bytes.fromhex(text)
+    except (TypeError, ValueError):
+        raise ValueError("re-key argument is not hex") from None
+    if len(raw) != _WRAP_SALT_LEN + 32 + _WRAP_CHECK_LEN:
+        raise ValueError(f"re-key argument of {len(raw)} B, expected 56 B")
+    salt, wrapped, check = raw[:16], raw[16:48], raw[48:]
+    new_key = bytes(a ^ b for a, b in zip(wrapped, _wrap_stream(old_key, salt), strict=True))
+    if not hmac.compare_digest(_wrap_check(new_key), check):
+        raise ValueError("re-key check value does not verify (wrapped under another key?)")
+    return check_key_strength(new_key, "new key")
+
+
+MAX_SEQ = 2**64 - 1
 
 
 def compute_tag(key: bytes, data: bytes, tag_len: int = TAG_LEN) -> bytes:
@@ -65,6 +145,8 @@ class RejectReason(enum.Enum):
     NOT_ARMED = "not_armed"  #: critical command without a matching arm
     ARM_EXPIRED = "arm_expired"  #: critical command after the arm window closed
     CRITICAL_IN_SCHEDULE = "critical_in_schedule"  #: critical opcode in a TC[11,4]
+    RESYNC_REQUIRED = "resync_required"  #: link state lost: only the resync is taken
+    STATE_NOT_SAVED = "state_not_saved"  #: the anti-replay state could not be stored
 
 
 #: PUS TM[1,2] failure code of each rejection (stable: append only)
@@ -96,12 +178,13 @@ class ReplayWindow:
     ``_seen`` says ``highest - k`` has been accepted.
     """
 
-    def __init__(self, size: int = DEFAULT_WINDOW, highest: int = -1) -> None:
+    def __init__(self, size: int = DEFAULT_WINDOW, highest: int = -1, all_seen: bool = False):
         if not 1 <= size <= 4096:
             raise ValueError(f"window size={size} must be 1..4096")
         self.size = size
         self.highest = highest
-        self._seen = 1 if highest >= 0 else 0
+        full = (1 << size) - 1
+        self._seen = 0 if highest < 0 else full if all_seen else 1
 
     def check(self, seq: int) -> RejectReason | None:
         """``None`` if ``seq`` would be accepted, else REPLAYED or STALE. Changes nothing."""
@@ -118,7 +201,10 @@ class ReplayWindow:
         """Mark ``seq`` accepted (call only after :meth:`check` returned ``None``)."""
         if seq > self.highest:
             shift = seq - self.highest
-            self._seen = ((self._seen << shift) | 1) & ((1 << self.size) - 1)
+            if shift >= self.size:  # a jump past the window: nothing in it was seen
+                self._seen = 1
+            else:
+                self._seen = ((self._seen << shift) | 1) & ((1 << self.size) - 1)
             self.highest = seq
         else:
             self._seen |= 1 << (self.highest - seq)
@@ -135,9 +221,13 @@ class _Arm:
 class TelecommandAcceptor:
     """The module's gate for telecommands: ``accept(raw, now_s)`` → Accepted | Rejected.
 
-    ``module``: this module's number; ``key``: its HMAC key (>= 16 B);
-    ``critical_opcodes``: opcodes that need arm-then-execute; ``now_s`` in ``accept`` is
-    the caller's clock (flight clock on board, simulated time in SITL).
+    ``module``: this module's number; ``key``: its provisioned HMAC key (epoch 0; a key
+    of a later epoch comes from ``store``); ``critical_opcodes``: opcodes that need
+    arm-then-execute; ``now_s`` in ``accept`` is the caller's clock (flight clock on
+    board, simulated time in SITL). ``store``: where the anti-replay state persists (None:
+    memory only, every boot starts fresh — simulations); ``resync_opcode`` /
+    ``rekey_opcode``: the link commands of the module docstring. :attr:`notices` collects
+    what the flight side should report as events (drained by the caller).
     """
 
     module: int
@@ -146,20 +236,68 @@ class TelecommandAcceptor:
     window: int = DEFAULT_WINDOW
     arm_window_s: float = DEFAULT_ARM_WINDOW_S
     tag_len: int = TAG_LEN
+    store: LinkStateStore | None = None
+    resync_opcode: int | None = None
+    rekey_opcode: int | None = None
     counters: Counter[RejectReason] = field(default_factory=Counter)
     accepted: int = 0
+    key_epoch: int = 0
+    #: (kind, details) for the flight side's events, oldest first
+    notices: list[tuple[str, dict[str, Any]]] = field(default_factory=list)
     _replay: ReplayWindow = field(init=False)
     _armed: _Arm | None = field(init=False, default=None)
     _apid: int = field(init=False)
+    _nonce: int | None = field(init=False, default=None)
+    _warned: bool = field(init=False, default=False)
 
     def __post_init__(self) -> None:
         self._apid = module_apid(self.module)
-        if len(self.key) < MIN_KEY_LEN:
-            raise ValueError(f"key for module {self.module} is {len(self.key)} B, need >= 16")
+        self.key = check_key_strength(self.key, f"key for module {self.module}")
         if not self.arm_window_s > 0:
             raise ValueError(f"arm_window_s={self.arm_window_s} must be > 0")
         self.critical_opcodes = frozenset(self.critical_opcodes)
         self._replay = ReplayWindow(self.window)
+        if self.store is not None:
+            self._restore(self.store)
+
+    def _restore(self, store: LinkStateStore) -> None:
+        state = store.load()
+        if state is not None and state.key is not None:
+            try:
+                check_key_strength(state.key, "stored key")
+            except ValueError as error:
+                store.problems = [str(error)]
+                state = None
+        if state is None:
+            self._lock(store.problems)
+            return
+        if state.key is not None:
+            self.key = state.key
+        self.key_epoch = state.key_epoch
+        self._replay = ReplayWindow(self.window, state.highest, all_seen=True)
+        self.notices.append(
+            ("state_restored", {"key_epoch": self.key_epoch, "highest": state.highest})
+        )
+
+    def _lock(self, problems: list[str]) -> None:
+        self._nonce = secrets.randbits(63)
+        self.notices.append(
+            (
+                "resync_required",
+                {"nonce": self._nonce, "key_epoch": self.key_epoch,
+                 "why": "; ".join(problems)[:160]},
+            )
+        )  # fmt: skip
+
+    @property
+    def locked(self) -> bool:
+        """True while the link waits for the resynchronisation command."""
+        return self._nonce is not None
+
+    @property
+    def resync_nonce(self) -> int | None:
+        """This boot's resynchronisation nonce while locked (reported in an event)."""
+        return self._nonce
 
     @property
     def highest_sequence(self) -> int:
@@ -195,17 +333,22 @@ class TelecommandAcceptor:
         expected = compute_tag(self.key, packet.signed, self.tag_len)
         if not hmac.compare_digest(expected, packet.mac):
             return self._reject(RejectReason.BAD_TAG, "MAC does not verify", packet)
-        assert packet.sequence_number is not None
-        stale = self._replay.check(packet.sequence_number)
+        seq = packet.sequence_number
+        assert seq is not None
+        if self._nonce is not None:
+            return self._resync(packet, seq)
+        stale = self._replay.check(seq)
         if stale is not None:
             return self._reject(
                 stale,
-                f"sequence {packet.sequence_number}, highest {self._replay.highest}, "
-                f"window {self._replay.size}",
+                f"sequence {seq}, highest {self._replay.highest}, window {self._replay.size}",
                 packet,
             )
         # Authentic and fresh: from here on the sequence number is used up.
-        self._replay.commit(packet.sequence_number)
+        self._replay.commit(seq)
+        if seq >= SEQUENCE_WARN_AT and not self._warned:
+            self._warned = True
+            self.notices.append(("sequence_warning", {"sequence": seq, "limit": MAX_SEQ}))
         try:
             command = decode_tc_payload(packet.service, packet.subtype, packet.payload)
         except DecodeError as error:
@@ -218,8 +361,68 @@ class TelecommandAcceptor:
         verdict = self._two_step(command, now_s)
         if verdict is not None:
             return self._reject(verdict[0], verdict[1], packet)
+        if isinstance(command, FunctionCall) and command.opcode == self.rekey_opcode:
+            return self._rekey(packet, command)
+        state = LinkState(self.key_epoch, self._replay.highest, self._epoch_key)
+        return self._persisted(packet, command, state)
+
+    @property
+    def _epoch_key(self) -> bytes | None:
+        return self.key if self.key_epoch > 0 else None
+
+    def _persisted(
+        self, packet: TcPacket, command: TcPayload, state: LinkState
+    ) -> Accepted | Rejected:
+        """Store ``state`` durably, then hand the command out (refused if it cannot be
+        stored: executing it would let a restart accept it again)."""
+        if self.store is not None:
+            try:
+                self.store.save(state)
+            except OSError as error:
+                return self._reject(
+                    RejectReason.STATE_NOT_SAVED, f"link state not stored: {error}", packet
+                )
         self.accepted += 1
         return Accepted(packet, command)
+
+    def _resync(self, packet: TcPacket, seq: int) -> Accepted | Rejected:
+        """While locked: only the resync command with this boot's nonce is taken."""
+        try:
+            command = decode_tc_payload(packet.service, packet.subtype, packet.payload)
+        except DecodeError:
+            command = None
+        nonce = None
+        if isinstance(command, FunctionCall) and command.opcode == self.resync_opcode:
+            nonce = command.args[0][1] if command.args else None
+        if nonce != self._nonce or command is None:
+            return self._reject(
+                RejectReason.RESYNC_REQUIRED,
+                f"link state lost: send the resync command with nonce {self._nonce}",
+                packet,
+            )
+        result = self._persisted(packet, command, LinkState(self.key_epoch, seq, self._epoch_key))
+        if isinstance(result, Accepted):
+            self._nonce = None
+            self._replay = ReplayWindow(self.window, seq, all_seen=True)
+            self.notices.append(("resynced", {"sequence": seq, "key_epoch": self.key_epoch}))
+        return result
+
+    def _rekey(self, packet: TcPacket, command: FunctionCall) -> Accepted | Rejected:
+        """The (armed, authenticated) re-key: unwrap, store, switch, new empty window."""
+        text = command.args[0][1] if command.args else None
+        try:
+            new_key = unwrap_key(self.key, text if isinstance(text, str) else "")
+        except ValueError as error:
+            return self._reject(RejectReason.BAD_PAYLOAD, str(error), packet)
+        if new_key == self.key:
+            return self._reject(RejectReason.BAD_PAYLOAD, "new key equals the current key", packet)
+        epoch = self.key_epoch + 1
+        result = self._persisted(packet, command, LinkState(epoch, -1, new_key))
+        if isinstance(result, Accepted):
+            self.key, self.key_epoch, self._warned = new_key, epoch, False
+            self._replay = ReplayWindow(self.window)
+            self.notices.append(("rekeyed", {"key_epoch": epoch}))
+        return result
 
     def _two_step(self, command: TcPayload, now_s: float) -> tuple[RejectReason, str] | None:
         if isinstance(command, ArmRequest):

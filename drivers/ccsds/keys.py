@@ -21,7 +21,7 @@ import stat
 from collections.abc import Mapping
 from pathlib import Path
 
-from drivers.ccsds.auth import MIN_KEY_LEN
+from drivers.ccsds.auth import check_key_strength
 
 KEY_LEN = 32
 
@@ -32,15 +32,14 @@ def generate_key() -> bytes:
 
 
 def parse_key_hex(text: str, source: str) -> bytes:
-    """Key bytes from hex text; ``ValueError`` naming ``source`` if invalid or short."""
+    """Key bytes from hex text; ``ValueError`` naming ``source`` if invalid or weak
+    (``drivers.ccsds.auth.check_key_strength``: < 32 B, all-zero, repeated bytes)."""
     cleaned = text.strip()
     try:
         key = bytes.fromhex(cleaned)
     except ValueError:
         raise ValueError(f"{source}: key is not hex") from None
-    if len(key) < MIN_KEY_LEN:
-        raise ValueError(f"{source}: key of {len(key)} B is shorter than {MIN_KEY_LEN} B")
-    return key
+    return check_key_strength(key, source)
 
 
 def _inside_git_tree(path: Path) -> Path | None:

@@ -3,7 +3,8 @@
 Layout (``deploy/flight.example.toml``)::
 
     [core]             fsw.core.executive.CoreConfig (module_id, scheduler rate groups, …)
-    [keys]             key_file = "/run/credentials/…/module_1.key"
+    [keys]             key_file = "/run/credentials/…/module_1.key",
+                       state_file = "/var/lib/bolas/link_state" (anti-replay state)
     [serial.<name>]    url, baudrate                 (a pyserial port)
     [can.<name>]       drivers.transports.can_bus.CanBusConfig
     [link]             drivers.link.LinkPolicy (timeout_s, retries, not_responding_after,
@@ -42,6 +43,11 @@ class SerialPortConfig(_Strict):
 
 class KeysConfig(_Strict):
     key_file: str | None = Field(default=None, description="HMAC key file (0600, outside git)")
+    state_file: str | None = Field(
+        default=None,
+        description="anti-replay state (two slot files <state_file>.0/.1 on persistent "
+        "storage); unset: memory only, every boot starts fresh (simulations only)",
+    )
 
 
 class LinkConfig(_Strict):

@@ -27,7 +27,7 @@ from drivers.devices import (
     VisionDriver,
 )
 from drivers.link import LinkPolicy
-from drivers.packet_link import RadioPacketLink
+from drivers.packet_link import LinkSecurity, RadioPacketLink
 from drivers.payload_devices import GripperDriver, TetherSensorDriver
 from fsw.apps import (
     COMPONENTS,
@@ -40,6 +40,7 @@ from fsw.apps import (
     Swarm,
 )
 from fsw.apps import Mapping as MappingApp
+from fsw.apps.comms import link_opcodes
 from fsw.core.clock import Clock, SimulatedClock
 from fsw.core.component import Component, global_id
 from fsw.core.executive import CORE_COMPONENTS, FlightCore
@@ -275,7 +276,10 @@ def build_module(
         dev["tether"] = TetherSensorDriver(opened["tether"], node, now_s, policy)
 
     module_id = config.core.module_id
-    link = RadioPacketLink(dev["radio"], module_id, _key(config, key), critical_opcodes())
+    security = LinkSecurity(config.keys.state_file, *link_opcodes())
+    link = RadioPacketLink(
+        dev["radio"], module_id, _key(config, key), critical_opcodes(), security=security
+    )
     core = FlightCore(config.core, clock)
     swarm = Swarm(core, link)
     mapping = MappingApp(core, dev["vision"], link)

@@ -53,7 +53,7 @@ def test_keygen_send_and_the_module_accepts_it(tmp_path, capsys, monkeypatch):
 def test_send_refuses_bad_input_with_exit_2(tmp_path, capsys, monkeypatch):
     dict_path = tmp_path / "d.json"
     dict_path.write_text(json.dumps(DICTIONARY))
-    monkeypatch.setenv("BOLAS_KEY_1", "11" * 32)
+    monkeypatch.setenv("BOLAS_KEY_1", bytes(range(17, 49)).hex())
     monkeypatch.setenv("BOLAS_GROUND_STATE", str(tmp_path / "seq.json"))
     base = ["ground", "send", "1", "--dictionary", str(dict_path), "--dry-run"]
     code, _, err = _run(capsys, *base[:3], "adcs.SET_GAIN", "kp=99", "axis=0", *base[3:])

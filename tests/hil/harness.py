@@ -23,7 +23,7 @@ from typing import Any
 ROOT = Path(__file__).resolve().parents[2]
 CONFIGS = ROOT / "sim" / "bench" / "configs"
 BOLAS = str(Path(sys.executable).parent / "bolas")
-KEY_HEX = "5a" * 32
+KEY_HEX = bytes(range(90, 122)).hex()
 _counter = itertools.count()
 
 

@@ -86,8 +86,8 @@ def test_uplinked_telecommand_runs_and_is_reported() -> None:
 
 def test_inflate_is_critical_at_the_link() -> None:
     """disposal.INFLATE needs a TC[8,200] arm at the acceptor (on top of disposal.ARM)."""
-    (op,) = critical_opcodes()
-    assert any(o == op and n == "disposal.INFLATE" for o, n, _ in _table())
+    names = {n for o, n, _ in _table() if o in critical_opcodes()}
+    assert "disposal.INFLATE" in names and "comms.REKEY" in names
 
 
 def _table():
