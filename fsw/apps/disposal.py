@@ -6,16 +6,21 @@ the window has closed (the arm expires: ``ARM_EXPIRED`` and the valve is disarme
 refused. After opening, the inflatable's pressure must reach ``MIN_PRESSURE_PA`` within
 ``VERIFY_TIMEOUT_S`` (``INFLATED``) or ``INFLATION_FAILED`` is raised. Either way the
 radio beacon is switched on (period ``BEACON_PERIOD_S``) so the module can be tracked.
-With ``AUTO`` set, entering DISPOSAL issues ARM then, ``AUTO_DELAY_S`` later, INFLATE —
-both through ``core.command``, so they are verified and logged like ground commands
-(the ground may also send them; ``INFLATE`` is a critical command at the link too).
+Inflating is irreversible, so ``INFLATE`` is critical: it runs only with the operator's
+two-step arm at the link, or through the declared autonomy rule ``AUTO_INFLATE``
+(:data:`Disposal.AUTONOMY`, exported in the dictionary): when the mission sequence itself
+enters DISPOSAL (not a ground ``modes.SET_MODE``), ARM then, ``AUTO_DELAY_S`` later,
+INFLATE — both through ``core.command``, verified and logged like ground commands. The
+rule is on at boot and switched only by the critical ``SET_AUTO_INFLATE`` (a parameter
+could be changed by a non-critical command).
 """
 
 from __future__ import annotations
 
 import math
+from typing import ClassVar
 
-from fsw.core.commands import CommandError, NoArgs, command
+from fsw.core.commands import Arg, AutonomyRule, CommandArgs, CommandError, NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventSpec, Severity
 from fsw.core.executive import FlightCore
@@ -26,12 +31,24 @@ from hal.devices.valve import InflatableValve, ValveState
 from hal.packet_link import PacketLink
 
 
+class AutonomyArgs(CommandArgs):
+    enabled: bool = Arg(description="switch the AUTO_INFLATE rule on or off")
+
+
 class Disposal(Component):
     """The drag device (see module docstring)."""
 
     NAME = "disposal"
     ID = 0x26
     DESCRIPTION = "arm-and-inflate of the drag device, pressure check, beacon"
+    AUTONOMY: ClassVar[dict[str, AutonomyRule]] = {
+        "AUTO_INFLATE": AutonomyRule(
+            ("disposal.INFLATE",),
+            "disposal.SET_AUTO_INFLATE",
+            "when the mission sequence (not a ground command) enters DISPOSAL: ARM, then "
+            "INFLATE after AUTO_DELAY_S",
+        )
+    }
 
     ARM_WINDOW_S = ParameterSpec(1, 30.0, ge=0.1, le=3600.0, units="s")
     MIN_PRESSURE_PA = ParameterSpec(
@@ -39,7 +56,6 @@ class Disposal(Component):
     )
     VERIFY_TIMEOUT_S = ParameterSpec(3, 180.0, ge=0.1, le=3600.0, units="s")
     BEACON_PERIOD_S = ParameterSpec(4, 10.0, ge=1.0, le=3600.0, units="s")
-    AUTO = ParameterSpec(5, True, description="arm and inflate on entering DISPOSAL")
     AUTO_DELAY_S = ParameterSpec(6, 2.0, ge=0.0, le=600.0, units="s")
     PERIOD_S = ParameterSpec(7, 1.0, ge=0.0, le=60.0, units="s")
 
@@ -56,6 +72,9 @@ class Disposal(Component):
     INFLATION_FAILED = EventSpec(5, Severity.ERROR, "inflation not verified: {pressure_pa} Pa")
     BEACON = EventSpec(6, Severity.INFO, "beacon on every {period_s:.0f} s")
     REFUSED = EventSpec(7, Severity.WARNING, "inflate refused: {reason}")
+    AUTONOMY_SET = EventSpec(8, Severity.WARNING, "autonomy rule AUTO_INFLATE enabled={enabled}")
+
+    AUTO_INFLATE = TelemetrySpec(6, TlmType.BOOL, "", "autonomy rule AUTO_INFLATE on")
 
     def __init__(
         self, core: FlightCore, valve: InflatableValve | None, link: PacketLink | None = None
@@ -72,6 +91,22 @@ class Disposal(Component):
         self.pressure_pa = math.nan
         self._auto_armed_at: float | None = None
         self._last = -math.inf
+        self.auto_inflate = True
+        #: DISPOSAL was entered by the mission sequence (the rule may fire), not commanded
+        self._autonomous_entry = False
+        core.modes.on_change(self._mode_changed)
+
+    def _mode_changed(self, old: Mode, new: Mode) -> None:
+        if new is Mode.DISPOSAL:
+            self._autonomous_entry = not self.core.modes.last_change_commanded
+
+    @command(4, AutonomyArgs, critical=True)
+    def set_auto_inflate(self, args: AutonomyArgs) -> str:
+        """Switch the AUTO_INFLATE autonomy rule on or off (critical: two-step arm)."""
+        self.auto_inflate = bool(args.enabled)
+        self.set_tlm(self.AUTO_INFLATE, self.auto_inflate)
+        self.emit(self.AUTONOMY_SET, enabled=self.auto_inflate)
+        return f"AUTO_INFLATE {'on' if self.auto_inflate else 'off'}"
 
     def _now(self) -> float:
         return self.clock.now_ns() * 1e-9
@@ -149,12 +184,12 @@ class Disposal(Component):
         now = self._now()
         self._expire()
         in_disposal = self.core.modes.mode is Mode.DISPOSAL
-        if in_disposal and self.param(self.AUTO) and not self.inflated:
+        if in_disposal and self.auto_inflate and self._autonomous_entry and not self.inflated:
             if self._auto_armed_at is None:
                 self._auto_armed_at = now
                 self.core.command(f"{self.name}.ARM")
             elif now - self._auto_armed_at >= self.param(self.AUTO_DELAY_S) and not (
-                self.core.command(f"{self.name}.INFLATE").ok
+                self.core.command(f"{self.name}.INFLATE", authority="autonomy:AUTO_INFLATE").ok
             ):
                 self._auto_armed_at = None  # try the two steps again
         if not (self.inflated or in_disposal) or now - self._last < self.param(self.PERIOD_S):

@@ -91,6 +91,18 @@ class CommandResponse:
         return self.status is Verification.COMPLETED
 
 
+@dataclass(frozen=True, slots=True)
+class AutonomyRule:
+    """An on-board rule allowed to run critical (irreversible) ``commands`` of its
+    component without the operator's arm; ``enable_command`` (itself critical) switches
+    it on or off; ``description`` says when it fires. Declared in a component's
+    ``AUTONOMY`` table and exported in the dictionary."""
+
+    commands: tuple[str, ...]
+    enable_command: str
+    description: str
+
+
 class CommandError(Exception):
     """Raised by a handler to fail a command with an operator-readable message."""
 

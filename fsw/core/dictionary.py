@@ -62,6 +62,7 @@ class Dictionary:
         tlm: list[dict[str, Any]] = []
         evts: list[dict[str, Any]] = []
         prms: list[dict[str, Any]] = []
+        autonomy: list[dict[str, Any]] = []
         for name, cid, cls in sorted(self._entries, key=lambda e: e[1]):
             comps.append({"name": name, "id": cid, "description": cls.DESCRIPTION})
             for cspec in cls.COMMANDS.values():
@@ -73,6 +74,16 @@ class Dictionary:
                         "description": cspec.description,
                         "critical": cspec.critical,
                         "args": arg_table(cspec.args),
+                    }
+                )
+            for rule_name, rule in getattr(cls, "AUTONOMY", {}).items():
+                autonomy.append(
+                    {
+                        "name": f"{name}.{rule_name}",
+                        "component": name,
+                        "commands": list(rule.commands),
+                        "enable_command": rule.enable_command,
+                        "description": rule.description,
                     }
                 )
             for attr, tspec in cls.TELEMETRY.items():
@@ -119,6 +130,7 @@ class Dictionary:
             "telemetry": sorted(tlm, key=lambda c: c["id"]),
             "events": sorted(evts, key=lambda c: c["id"]),
             "parameters": sorted(prms, key=lambda c: c["id"]),
+            "autonomy": sorted(autonomy, key=lambda c: c["name"]),
         }
         canonical = json.dumps(body, sort_keys=True, separators=(",", ":"), default=str)
         return {"format": 1, "crc32": f"0x{crc32(canonical.encode()):08x}", **body}

@@ -90,13 +90,24 @@ class CommandDispatcher(Component):
         entry = self.lookup(command)
         return entry, validate_args(entry.name, entry.spec.args, args)
 
-    def dispatch(self, command: int | str, args: Any = None) -> CommandResponse:
-        """Validate, execute and verify one command; never raises for a bad command."""
+    def dispatch(
+        self, command: int | str, args: Any = None, authority: str | None = None
+    ) -> CommandResponse:
+        """Validate, execute and verify one command; never raises for a bad command.
+
+        A critical command (irreversible: it needs the operator's two-step arm) runs only
+        with an ``authority``: ``"link"`` (the link's acceptor verified the arm) or
+        ``"autonomy:<RULE>"`` for a rule the command's component declares in its
+        ``AUTONOMY`` table (exported in the dictionary). Anything else — a stored
+        sequence, an FDIR actionpoint, an app — is refused at acceptance.
+        """
         opcode = command if isinstance(command, int) else -1
         name = str(command) if not isinstance(command, int) else f"0x{command:04x}"
         try:
             known = self.lookup(command)
             opcode, name = known.opcode, known.name
+            if known.spec.critical:
+                self._authorise(known, authority)
             entry, model = self.validate(command, args)
         except ValueError as error:
             self.rejected += 1
@@ -115,6 +126,23 @@ class CommandDispatcher(Component):
         message = "" if message is None else str(message)
         self.emit(self.COMPLETED, command=entry.name, message=message or "ok")
         return CommandResponse(entry.opcode, entry.name, _C, (_A, _S, _C), message)
+
+    @staticmethod
+    def _authorise(entry: _Entry, authority: str | None) -> None:
+        """ValueError unless ``authority`` may run the critical command ``entry``."""
+        if authority == "link":
+            return
+        owner = getattr(entry.handler, "__self__", None)
+        rules = getattr(owner, "AUTONOMY", {})
+        if authority is not None and authority.startswith("autonomy:"):
+            rule = authority.removeprefix("autonomy:")
+            if rule in rules and entry.name in rules[rule].commands:
+                return
+            raise ValueError(f"{entry.name} is critical; {rule!r} is no declared autonomy rule")
+        raise ValueError(
+            f"{entry.name} is critical: only through the operator's two-step arm over the "
+            "link or a declared autonomy rule"
+        )
 
     def _failed(self, entry: _Entry, reason: str) -> CommandResponse:
         self.failed += 1

@@ -115,9 +115,12 @@ class FlightCore:
         self.scheduler.start()
         return result
 
-    def command(self, command: int | str, args: Any = None) -> CommandResponse:
-        """Dispatch one command (ground, sequencer and FDIR all come through here)."""
-        return self.dispatcher.dispatch(command, args)
+    def command(
+        self, command: int | str, args: Any = None, authority: str | None = None
+    ) -> CommandResponse:
+        """Dispatch one command (ground, sequencer and FDIR all come through here);
+        ``authority`` for critical ones (``CommandDispatcher.dispatch``)."""
+        return self.dispatcher.dispatch(command, args, authority)
 
     def run_frame(self) -> int:
         return self.scheduler.run_frame()

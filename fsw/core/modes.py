@@ -123,6 +123,7 @@ class ModeManager(Component):
         self.safe_from: Mode | None = None
         self.changes = 0
         self.rejections = 0
+        self.last_change_commanded = False
         self._listeners: list[Callable[[Mode, Mode], None]] = []
         self.set_tlm(self.MODE, self.mode.value)
 
@@ -130,8 +131,10 @@ class ModeManager(Component):
         """Call ``listener(old, new)`` after every mode change."""
         self._listeners.append(listener)
 
-    def request(self, target: Mode | str, reason: str = "command") -> bool:
-        """Change mode if the table allows it; False (and an event) if not."""
+    def request(self, target: Mode | str, reason: str = "command", commanded: bool = False) -> bool:
+        """Change mode if the table allows it; False (and an event) if not. ``commanded``:
+        asked for by a ground command (``last_change_commanded``: autonomy rules that
+        must fire only in the mission's own sequence read it)."""
         try:
             target = Mode(target)
         except ValueError:
@@ -144,6 +147,7 @@ class ModeManager(Component):
         if target is self.mode:
             return True
         old = self.mode
+        self.last_change_commanded = commanded
         if target is Mode.SAFE:
             self.safe_from = old
             self.emit(self.ENTERED_SAFE, old=old.value, reason=reason)
@@ -164,7 +168,7 @@ class ModeManager(Component):
     @command(1, SetModeArgs)
     def set_mode(self, args: SetModeArgs) -> str:
         """Request a mode change (checked against the transition table)."""
-        if not self.request(args.mode, "command"):
+        if not self.request(args.mode, "command", commanded=True):
             raise CommandError(check_transition(self.mode, args.mode, self.safe_from) or "")
         return f"mode {self.mode.value}"
 

@@ -18,7 +18,7 @@ def make() -> tuple[FlightCore, Disposal, FakeValve, FakeLink]:
 def test_inflate_without_arm_is_refused_and_the_valve_stays_shut() -> None:
     """Step 2 without step 1: command fails, REFUSED event, valve never opened."""
     core, _disp, valve, _ = make()
-    r = core.command("disposal.INFLATE")
+    r = core.command("disposal.INFLATE", authority="link")
     assert not r.ok and "not armed" in r.message
     assert "open" not in valve.calls and valve.state is ValveState.CLOSED
     assert "disposal.REFUSED" in core.events.names()
@@ -30,7 +30,7 @@ def test_arm_then_inflate_within_window_opens_then_verifies_and_beacons() -> Non
     core, disp, valve, link = make()
     assert core.command("disposal.ARM").ok
     core.clock.advance(5_000_000_000)
-    assert core.command("disposal.INFLATE").ok
+    assert core.command("disposal.INFLATE", authority="link").ok
     assert valve.state is ValveState.OPEN
     valve.pressure_pa = 0.01
     core.clock.advance(1_000_000_000)
@@ -52,7 +52,7 @@ def test_arm_expires() -> None:
     disp.step()
     assert "disposal.ARM_EXPIRED" in core.events.names()
     assert valve.state is ValveState.CLOSED and "disarm" in valve.calls
-    assert not core.command("disposal.INFLATE").ok
+    assert not core.command("disposal.INFLATE", authority="link").ok
     assert "open" not in valve.calls
 
 
@@ -66,3 +66,34 @@ def test_automatic_two_steps_on_entering_disposal() -> None:
     assert valve.calls[:2] == ["arm", "open"]
     names = core.events.names()
     assert names.index("disposal.ARMED_EVT") < names.index("disposal.VALVE_OPENED")
+
+
+def test_commanded_entry_into_disposal_never_inflates() -> None:
+    """Ground modes.SET_MODE steps to DISPOSAL (non-critical commands) do not fire the
+    AUTO_INFLATE rule: the valve stays shut (the back door of the security review)."""
+    from fsw.core.modes import SEQUENCE
+
+    core, disp, valve, _ = make()
+    for m in SEQUENCE[1 : SEQUENCE.index(Mode.DISPOSAL) + 1]:
+        assert core.command("modes.SET_MODE", {"mode": m.value}).ok
+    for _ in range(10):
+        disp.step()
+        core.clock.advance(1_000_000_000)
+    assert core.modes.mode is Mode.DISPOSAL and "open" not in valve.calls
+
+
+def test_the_rule_is_switched_only_by_its_critical_command() -> None:
+    """SET_AUTO_INFLATE without authority (a sequence, FDIR, an app) is refused; over the
+    link (armed) it switches the rule off, and the mission's own DISPOSAL entry then
+    leaves the valve shut."""
+    core, disp, valve, _ = make()
+    r = core.command("disposal.SET_AUTO_INFLATE", {"enabled": False})
+    assert not r.ok and "critical" in r.message and disp.auto_inflate
+    bogus = core.command("disposal.INFLATE", authority="autonomy:NOT_A_RULE")
+    assert not bogus.ok and "no declared autonomy rule" in bogus.message
+    assert core.command("disposal.SET_AUTO_INFLATE", {"enabled": False}, authority="link").ok
+    force_mode(core, Mode.DISPOSAL)
+    for _ in range(6):
+        disp.step()
+        core.clock.advance(1_000_000_000)
+    assert "open" not in valve.calls
