@@ -117,3 +117,13 @@ class PacketLink(Protocol):
     def counters(self) -> dict[str, int]:
         """Link counters: packets sent, received, rejected by reason, crosslink in/out."""
         ...
+
+
+class StateStore(Protocol):
+    """Small persistent state that survives restarts and power loss (written atomically;
+    ``drivers.ccsds.link_state.JsonSlotStore``): ``load()`` the last saved mapping or
+    None (never raises for bad content), ``save(data)`` durably or OSError."""
+
+    def load(self) -> dict[str, Any] | None: ...
+
+    def save(self, data: dict[str, Any]) -> None: ...

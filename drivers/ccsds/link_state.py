@@ -27,6 +27,7 @@ import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import crcmod.predefined
 
@@ -53,6 +54,27 @@ def _record(state: LinkState, counter: int) -> bytes:
     }
     text = json.dumps(body, sort_keys=True, separators=(",", ":"))
     return json.dumps({"body": body, "crc": _CRC32C(text.encode())}).encode()
+
+
+def _raw_record(data: dict[str, Any], counter: int) -> bytes:
+    body = {"counter": counter, "data": data}
+    text = json.dumps(body, sort_keys=True, separators=(",", ":"))
+    return json.dumps({"body": body, "crc": _CRC32C(text.encode())}).encode()
+
+
+def _parse_raw(raw: bytes) -> tuple[int, dict[str, Any]]:
+    try:
+        outer = json.loads(raw)
+        body = outer["body"]
+        text = json.dumps(body, sort_keys=True, separators=(",", ":"))
+        if _CRC32C(text.encode()) != outer["crc"]:
+            raise ValueError("CRC-32C mismatch")
+        counter, data = body["counter"], body["data"]
+    except (KeyError, TypeError, UnicodeDecodeError, json.JSONDecodeError) as error:
+        raise ValueError(f"not a state record ({type(error).__name__}: {error})") from None
+    if type(counter) is not int or counter < 0 or not isinstance(data, dict):
+        raise ValueError(f"counter {counter!r} / data of type {type(data).__name__}")
+    return counter, data
 
 
 def _parse(raw: bytes) -> tuple[int, LinkState]:
@@ -86,6 +108,25 @@ def _parse(raw: bytes) -> tuple[int, LinkState]:
     return counter, LinkState(epoch, highest, key)
 
 
+class JsonSlotStore:
+    """Any small JSON object (a mapping) in the same two-slot, atomic, CRC-checked layout:
+    ``load()`` → the newest valid mapping or None (never raises for bad content),
+    ``save(data)`` durably (OSError if the storage refuses). Implements
+    ``hal.packet_link.StateStore`` (the swarm's per-sender crosslink window)."""
+
+    def __init__(self, path: str | os.PathLike[str]) -> None:
+        self._store = LinkStateStore(path)
+        self.problems = self._store.problems
+
+    def load(self) -> dict[str, Any] | None:
+        found = self._store.load_raw()
+        self.problems = self._store.problems
+        return found
+
+    def save(self, data: dict[str, Any]) -> None:
+        self._store.save_raw(dict(data))
+
+
 class LinkStateStore:
     """The two-slot store at ``path`` (see module docstring)."""
 
@@ -100,7 +141,14 @@ class LinkStateStore:
 
     def load(self) -> LinkState | None:
         """The newest valid record, or None (reasons in :attr:`problems`)."""
-        best: tuple[int, LinkState] | None = None
+        return self._newest(_parse)
+
+    def load_raw(self) -> dict[str, Any] | None:
+        """The newest valid record of :meth:`save_raw`, or None."""
+        return self._newest(_parse_raw)
+
+    def _newest(self, parse: Any) -> Any:
+        best: tuple[int, Any] | None = None
         self.problems = []
         for i in (0, 1):
             slot = self._slot(i)
@@ -113,12 +161,12 @@ class LinkStateStore:
                 self.problems.append(f"{slot}: unreadable ({error.strerror})")
                 continue
             try:
-                counter, state = _parse(raw)
+                counter, value = parse(raw)
             except ValueError as error:
                 self.problems.append(f"{slot}: {error}")
                 continue
             if best is None or counter > best[0]:
-                best = (counter, state)
+                best = (counter, value)
         if best is None:
             return None
         self._counter = best[0]
@@ -128,13 +176,20 @@ class LinkStateStore:
     def save(self, state: LinkState) -> None:
         """Write ``state`` durably (OSError if the storage refuses: nothing is lost, the
         previous record stays whole)."""
+        self._write(lambda counter: _record(state, counter))
+
+    def save_raw(self, data: dict[str, Any]) -> None:
+        """Write any JSON mapping durably (same slots and guarantees as :meth:`save`)."""
+        self._write(lambda counter: _raw_record(data, counter))
+
+    def _write(self, record: Any) -> None:
         counter = self._counter + 1
         slot = self._slot(counter % 2)
         tmp = slot.with_name(slot.name + ".tmp")
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
         try:
-            os.write(fd, _record(state, counter))
+            os.write(fd, record(counter))
             os.fsync(fd)
         finally:
             os.close(fd)

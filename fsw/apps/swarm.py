@@ -10,12 +10,26 @@ the mission sequence — so the swarm moves together, the loss of a module delay
 transition by at most ``TIMEOUT_S``, and there is no master. Before ``STARTUP_S`` has
 passed since boot nothing is agreed (every live peer has been heard by then).
 The rule uses only received messages and the clock, so it is deterministic.
+
+Crosslink authentication (:class:`CrosslinkSecurity`, the swarm key every module holds):
+each heartbeat carries a crosslink sequence number ``XL_SEQ`` (the sender's boot epoch,
+persisted and incremented at every boot, in the high 32 bits; a per-boot counter in the
+low 32) and ``XL_TAG``, HMAC-SHA256 under the swarm key over the sender's module id, the
+sequence number and the heartbeat's content, truncated to 16 bytes. A heartbeat without a
+valid tag (an impostor), or with a sequence number not above the highest accepted from
+that sender (a replay, across restarts of either end: the per-sender highest is
+persisted), is dropped and counted (``XL_REJECTED``, event ``CROSSLINK_REJECTED`` at most
+once a second) and changes nothing. Without a swarm key (unit tests, a lone module) the
+crosslink is unauthenticated and the boot says so in an event.
 """
 
 from __future__ import annotations
 
+import contextlib
+import hashlib
+import hmac
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from fsw.apps.comms import CROSSLINK_TOPIC
 from fsw.core.commands import NoArgs, command
@@ -25,7 +39,7 @@ from fsw.core.executive import FlightCore
 from fsw.core.modes import SEQUENCE, Mode
 from fsw.core.parameters import ParameterSpec
 from fsw.core.telemetry import TelemetrySpec, TlmType
-from hal.packet_link import CrosslinkMessage, PacketLink
+from hal.packet_link import CrosslinkMessage, PacketLink, StateStore
 
 #: wire code of each mode (index in this tuple) and "no proposal"
 MODE_CODES: tuple[Mode, ...] = tuple(Mode)
@@ -42,6 +56,54 @@ class Peer:
     heard_t_s: float
     seq: int
     alive: bool = True
+
+
+XL_TAG_LEN = 16
+
+
+@dataclass
+class CrosslinkSecurity:
+    """The swarm key (>= 32 bytes) and where the crosslink's sequence state persists
+    (``store``: own boot epoch and each sender's highest accepted number; None: memory)."""
+
+    key: bytes
+    store: StateStore | None = None
+    highest: dict[int, int] = field(default_factory=dict)
+    epoch: int = 0
+
+    def __post_init__(self) -> None:
+        if len(self.key) < 32 or len(set(self.key)) < 8:
+            raise ValueError("swarm key: need >= 32 bytes with >= 8 distinct values")
+        data = self.store.load() if self.store is not None else None
+        if isinstance(data, dict):
+            try:
+                self.epoch = int(data.get("epoch", 0)) % 2**32
+                self.highest = {int(k): int(v) for k, v in dict(data.get("highest", {})).items()}
+            except (TypeError, ValueError):
+                self.epoch, self.highest = 0, {}
+        self.epoch = (self.epoch + 1) % 2**32
+        self._save()
+
+    def _save(self) -> None:
+        if self.store is None:
+            return
+        data = {"epoch": self.epoch, "highest": {str(k): v for k, v in self.highest.items()}}
+        with contextlib.suppress(OSError):  # memory still refuses replays; next save retries
+            self.store.save(data)
+
+    def tag(self, source: int, seq: int, content: tuple[int, int, int]) -> str:
+        text = f"bolas-xl|{source}|{seq}|{content[0]}|{content[1]}|{content[2]}".encode()
+        return hmac.new(self.key, text, hashlib.sha256).digest()[:XL_TAG_LEN].hex()
+
+    def check(self, source: int, seq: int, tag: str, content: tuple[int, int, int]) -> str | None:
+        """None if authentic and fresh (and then recorded), else why not."""
+        if not hmac.compare_digest(self.tag(source, seq, content), str(tag)):
+            return "tag does not verify"
+        if seq <= self.highest.get(source, -1):
+            return f"sequence {seq} not above {self.highest.get(source)}: replay"
+        self.highest[source] = seq
+        self._save()
+        return None
 
 
 def _rank(mode: Mode) -> int:
@@ -66,16 +128,30 @@ class Swarm(Component):
     PEERS_ALIVE = TelemetrySpec(4, TlmType.U64, "", "peers heard within the timeout")
     AGREED = TelemetrySpec(5, TlmType.STR, "", "last phase the swarm agreed on")
     HEARTBEATS_RX = TelemetrySpec(6, TlmType.U64, "", "heartbeats received")
+    XL_SEQ = TelemetrySpec(7, TlmType.U64, "", "heartbeat: crosslink sequence (epoch<<32|n)")
+    XL_TAG = TelemetrySpec(8, TlmType.STR, "", "heartbeat: HMAC tag under the swarm key")
+    XL_REJECTED = TelemetrySpec(9, TlmType.U64, "", "crosslink messages rejected")
 
     PEER_LOST = EventSpec(1, Severity.WARNING, "module {module} silent for {age:.1f} s: dropped")
     PEER_BACK = EventSpec(2, Severity.INFO, "module {module} heard again")
     AGREEMENT = EventSpec(3, Severity.INFO, "swarm agrees on {phase} (peers {peers})")
     BAD_HEARTBEAT = EventSpec(4, Severity.WARNING, "bad heartbeat from module {module}: {why}")
+    CROSSLINK_REJECTED = EventSpec(
+        5, Severity.WARNING, "crosslink from module {module} rejected ({count} so far): {why}"
+    )
+    CROSSLINK_UNAUTHENTICATED = EventSpec(
+        6, Severity.WARNING, "no swarm key: crosslink heartbeats are not authenticated"
+    )
 
-    def __init__(self, core: FlightCore, link: PacketLink | None) -> None:
+    def __init__(
+        self, core: FlightCore, link: PacketLink | None, security: CrosslinkSecurity | None = None
+    ) -> None:
         super().__init__(core.services)
         self.core = core
         self.link = link
+        self.security = security
+        self.xl_rejected = 0
+        self._last_reject_event = -math.inf
         self.module = core.config.module_id
         self.peers: dict[int, Peer] = {}
         self.proposal: Mode | None = None
@@ -88,6 +164,7 @@ class Swarm(Component):
         self._inbox = core.bus.subscribe(core.bus.topic(CROSSLINK_TOPIC, CrosslinkMessage), 64)
         g = self.gid
         self._ids = (g(self.PHASE), g(self.READY_FOR), g(self.HB_SEQ))
+        self._xl_ids = (g(self.XL_SEQ), g(self.XL_TAG))
 
     # ---------------------------------------------------------------- API for the sequencer
     def propose(self, target: Mode | None) -> None:
@@ -129,6 +206,8 @@ class Swarm(Component):
         if msg.source == self.module:
             return
         values = {cid: v for cid, _, v in msg.samples}
+        if self.security is not None and not self._authentic(msg.source, values):
+            return
         try:
             code, ready, seq = (int(values[i]) for i in self._ids)
             if not 0 <= code < len(MODE_CODES):
@@ -150,15 +229,40 @@ class Swarm(Component):
         peer.phase, peer.ready_for, peer.heard_t_s, peer.seq = phase, ready_for, msg.t_s, seq
         peer.alive = True
 
-    def heartbeat_samples(self) -> list[tuple[int, str, int]]:
-        """The heartbeat's content."""
+    def _authentic(self, source: int, values: dict[int, object]) -> bool:
+        """Tag and freshness of a heartbeat; a failure is counted and reported."""
+        assert self.security is not None
+        try:
+            content = tuple(int(values[i]) for i in self._ids)  # type: ignore[call-overload]
+            xl_seq = int(values[self._xl_ids[0]])  # type: ignore[call-overload]
+            why = self.security.check(source, xl_seq, str(values[self._xl_ids[1]]), content)
+        except (KeyError, TypeError, ValueError, OverflowError):
+            why = "no crosslink sequence or tag"
+        if why is None:
+            return True
+        self.xl_rejected += 1
+        self.set_tlm(self.XL_REJECTED, self.xl_rejected)
+        now = self.clock.now_ns() * 1e-9
+        if now - self._last_reject_event >= 1.0:
+            self._last_reject_event = now
+            self.emit(self.CROSSLINK_REJECTED, module=source, count=self.xl_rejected, why=why)
+        return False
+
+    def heartbeat_samples(self) -> list[tuple[int, str, int | str]]:
+        """The heartbeat's content (with sequence and tag when there is a swarm key)."""
         mode = self.core.modes.mode
         ready = NO_PROPOSAL if self.proposal is None else MODE_CODES.index(self.proposal)
-        return [
-            (self._ids[0], "u8", MODE_CODES.index(mode)),
-            (self._ids[1], "u8", ready),
-            (self._ids[2], "u32", self.seq),
+        content = (MODE_CODES.index(mode), ready, self.seq)
+        out: list[tuple[int, str, int | str]] = [
+            (self._ids[0], "u8", content[0]),
+            (self._ids[1], "u8", content[1]),
+            (self._ids[2], "u32", content[2]),
         ]
+        if self.security is not None:
+            xl_seq = (self.security.epoch << 32) | self.seq
+            tag = self.security.tag(self.module, xl_seq, content)
+            out += [(self._xl_ids[0], "u64", xl_seq), (self._xl_ids[1], "str", tag)]
+        return out
 
     # ---------------------------------------------------------------- the task
     def step(self) -> None:
@@ -166,6 +270,8 @@ class Swarm(Component):
         now = self.clock.now_ns() * 1e-9
         if self._boot_s is None:
             self._boot_s = now
+            if self.security is None:
+                self.emit(self.CROSSLINK_UNAUTHENTICATED)
         for msg in self._inbox.drain():
             self.receive(msg)
         timeout = self.param(self.TIMEOUT_S)

@@ -43,6 +43,9 @@ class SerialPortConfig(_Strict):
 
 class KeysConfig(_Strict):
     key_file: str | None = Field(default=None, description="HMAC key file (0600, outside git)")
+    swarm_key_file: str | None = Field(
+        default=None, description="crosslink (swarm) HMAC key file, the same on every module"
+    )
     state_file: str | None = Field(
         default=None,
         description="anti-replay state (two slot files <state_file>.0/.1 on persistent "

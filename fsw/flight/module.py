@@ -41,6 +41,7 @@ from fsw.apps import (
 )
 from fsw.apps import Mapping as MappingApp
 from fsw.apps.comms import link_opcodes
+from fsw.apps.swarm import CrosslinkSecurity
 from fsw.core.clock import Clock, SimulatedClock
 from fsw.core.component import Component, global_id
 from fsw.core.executive import CORE_COMPONENTS, FlightCore
@@ -218,12 +219,27 @@ def _key(config: FlightConfig, key: bytes | None) -> bytes:
     return load_key(config.core.module_id, key_file=config.keys.key_file)
 
 
+def _swarm_security(config: FlightConfig, swarm_key: bytes | None) -> CrosslinkSecurity | None:
+    """The crosslink's key (given, or ``[keys] swarm_key_file``) and persisted window."""
+    from drivers.ccsds.keys import read_key_file
+    from drivers.ccsds.link_state import JsonSlotStore
+
+    k = config.keys
+    if swarm_key is None and k.swarm_key_file is not None:
+        swarm_key = read_key_file(k.swarm_key_file)
+    if swarm_key is None:
+        return None
+    store = None if k.state_file is None else JsonSlotStore(f"{k.state_file}.swarm")
+    return CrosslinkSecurity(swarm_key, store)
+
+
 def build_module(
     config: FlightConfig,
     transports: Mapping[str, Any] | None = None,
     clock: Clock | None = None,
     key: bytes | None = None,
     start: bool = True,
+    swarm_key: bytes | None = None,
 ) -> FlightModule:
     """Build one module: drivers on ``transports`` (or opened from ``config``), the packet
     link (``key``: HMAC key, default from ``config.keys`` / the environment), FlightCore
@@ -281,7 +297,7 @@ def build_module(
         dev["radio"], module_id, _key(config, key), critical_opcodes(), security=security
     )
     core = FlightCore(config.core, clock)
-    swarm = Swarm(core, link)
+    swarm = Swarm(core, link, _swarm_security(config, swarm_key))
     mapping = MappingApp(core, dev["vision"], link)
     apps: dict[str, Component] = {
         "comms": Comms(core, link),

@@ -152,6 +152,7 @@ def make_module(
     payload: dict[str, Any] | None = None,
     params: dict[str, Any] | None = None,
     use_flight: bool = True,
+    swarm_key: bytes | None = None,
 ) -> FlightHandle:
     """Module ``module_id`` on ``rig`` (see the module docstring). ``payload``: host-side
     endpoints of the gripper and load pin (``sim.sitl.payload``); ``params``: flight
@@ -168,7 +169,7 @@ def make_module(
         })  # fmt: skip
         config = base.model_copy(update={"devices": devices})
         transports = {**rig_transports(rig), **(payload or {})}
-        fm = build(config, transports=transports, clock=clock, key=key)
+        fm = build(config, transports=transports, clock=clock, key=key, swarm_key=swarm_key)
         for name, value in (params or {}).items():
             fm.core.parameters.set(name, value)
         return FlightHandle(module_id, fm.core, clock, "fsw.flight", fm)

@@ -8,7 +8,8 @@ downlink; uplink frames are deframed back into packets and handed to the module'
 emulator as received over the air (its driver then passes them to the flight software).
 
 Keys: each module's 32-byte link key is derived from the run's seed (SHA-256 of
-``"bolas-sitl/<seed>/<module>"``): an in-memory simulation key, never written anywhere.
+``"bolas-sitl/<seed>/<module>"``; module 0: the swarm's crosslink key): an in-memory
+simulation key, never written anywhere.
 """
 
 from __future__ import annotations

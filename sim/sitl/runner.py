@@ -155,7 +155,7 @@ class SitlRun:
             mid = k + 1
             self.modules.append(make_module(
                 mid, rig, sitl_key(config.seed, mid), payload[k], self.flight_params,
-                use_flight=config.flight == "auto",
+                use_flight=config.flight == "auto", swarm_key=sitl_key(config.seed, 0),
             ))  # fmt: skip
         outages = [(f.t_s, float(f.until_s)) for f in config.faults
                    if f.kind == "radio-outage" and f.until_s is not None]  # fmt: skip
