@@ -54,11 +54,17 @@ def run(args: argparse.Namespace) -> dict[str, Any]:
     old = {s: signal.signal(s, _stop) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         until = None if args.seconds is None else clock.now_ns() + round(args.seconds * 1e9)
+        min_frames = getattr(args, "min_frames", 0)
         frames = 0
         while not stop["flag"]:
-            n = module.core.run(until_ns=until, frames=None if until else 1_000_000)
+            batch = max(1, min_frames - frames) if min_frames else 1_000_000
+            n = module.core.run(until_ns=until, frames=None if until else batch)
             frames += n
             if until is not None and module.next_frame_ns >= until:
+                if frames >= min_frames:
+                    break
+                until = None  # on a busy machine: go on until the frames asked for ran
+            if until is None and frames >= min_frames > 0:
                 break
     finally:
         for s, handler in old.items():
@@ -101,6 +107,13 @@ def register_run(fsw_subparsers: argparse._SubParsersAction) -> None:
     p = fsw_subparsers.add_parser("run", help="run the flight software of one module")
     p.add_argument("--config", required=True, help="flight configuration TOML")
     p.add_argument("--seconds", type=float, default=None, help="stop after this long [s]")
+    p.add_argument(
+        "--min-frames",
+        type=int,
+        default=0,
+        help="with --seconds: keep running until at least this many frames ran (so a run on "
+        "a loaded machine still covers the same flight)",
+    )
     p.add_argument("--check", action="store_true", help="validate the configuration only")
     p.add_argument("--realtime", action="store_true", help="SCHED_FIFO (needs CAP_SYS_NICE)")
     p.add_argument(

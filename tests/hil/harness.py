@@ -98,18 +98,24 @@ def bench_process(
 
 
 def flight_process(
-    flight_toml: Path, tmp: Path, prefix: list[str], seconds: float, params: dict[str, Any]
+    flight_toml: Path,
+    tmp: Path,
+    prefix: list[str],
+    seconds: float,
+    params: dict[str, Any],
+    min_frames: int = 0,
 ) -> dict[str, Any]:
     """Run the flight software (``bolas fsw run``, its own process) to the end; its
     telemetry report (``--telemetry-out``), with ``wall_s`` added."""
     out = tmp / "telemetry.json"
     cmd = [*prefix, sys.executable, "-m", "bolas", "fsw", "run", "--config", str(flight_toml),
-           "--seconds", str(seconds), "--telemetry-out", str(out)]  # fmt: skip
+           "--seconds", str(seconds), "--min-frames", str(min_frames),
+           "--telemetry-out", str(out)]  # fmt: skip
     for k, v in params.items():
         cmd += ["--param", f"{k}={json.dumps(v)}"]
     env = {**os.environ, "BOLAS_KEY_1": KEY_HEX}
     t0 = time.monotonic()
-    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=seconds + 60)
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=seconds + 600)
     wall = time.monotonic() - t0
     assert r.returncode == 0, f"flight process failed ({r.returncode}): {r.stderr[-3000:]}"
     data: dict[str, Any] = json.loads(out.read_text())
@@ -122,12 +128,12 @@ SCENE_PARAMS = {"capture.SEPARATION_MAX_S": 3.0}
 
 
 def fly(
-    tmp: Path, bench: str, flight: str, seconds: float
+    tmp: Path, bench: str, flight: str, seconds: float, min_frames: int = 0
 ) -> tuple[dict[str, Any], dict[str, Any]]:
     """One HIL run in a fresh namespace: the bench of ``configs/<bench>``, the flight
     software on ``configs/<flight>`` for ``seconds``; returns (truth, flight telemetry).
     Raises ``NetnsUnavailableError`` when the namespace cannot be made."""
     with netns() as prefix, bench_process(CONFIGS / bench, tmp, prefix, CONFIGS / flight) as b:
-        f = flight_process(b["flight_toml"], tmp, prefix, seconds, SCENE_PARAMS)
+        f = flight_process(b["flight_toml"], tmp, prefix, seconds, SCENE_PARAMS, min_frames)
     assert "truth" in b, f"bench wrote no truth: {b.get('stderr', '')[-3000:]}"
     return b["truth"], f

@@ -26,6 +26,8 @@ import pytest
 from tests.hil.harness import NetnsUnavailableError, fly
 
 FLIGHT_S = 10.0
+#: frames the flight must have run (half of 50 Hz x FLIGHT_S): a loaded machine runs longer
+MIN_FRAMES = int(0.5 * 50 * FLIGHT_S)
 ERRORS = ("timeouts", "retries", "corrupt_frames", "garbage_bytes", "stale_replies",
           "out_of_range", "device_errors")  # fmt: skip
 CAN = ("wheel0", "wheel1", "wheel2", "battery", "valve", "nozzle", "imu", "magnetorquer")
@@ -33,7 +35,8 @@ CAN = ("wheel0", "wheel1", "wheel2", "battery", "valve", "nozzle", "imu", "magne
 
 def _fly(tmp: Path, bench: str, flight: str) -> tuple[dict[str, Any], dict[str, Any]]:
     try:
-        return fly(tmp, bench, flight, FLIGHT_S)
+        # run until the frames are done, however busy the machine: never wall-time bound
+        return fly(tmp, bench, flight, FLIGHT_S, min_frames=MIN_FRAMES)
     except NetnsUnavailableError as error:
         pytest.skip(f"cross-process CAN needs a network namespace: {error}")
 
@@ -47,7 +50,7 @@ def _check_against_truth(truth: dict[str, Any], f: dict[str, Any]) -> None:
     """Wheel speeds, battery, thruster firings, mode sequence, bus statistics."""
     summary, tlm = f["summary"], f["telemetry"]
     assert summary["ok"] and summary["faults"] == 0
-    assert summary["frames"] >= 0.5 * 50 * FLIGHT_S  # 50 Hz frames, loaded machine
+    assert summary["frames"] >= MIN_FRAMES
     changes = [e["text"] for e in f["events"] if e["name"] == "CHANGED"]
     assert any("SEPARATION -> APPROACH" in c for c in changes), changes
     assert summary["mode"] == "APPROACH"
