@@ -212,6 +212,11 @@ class ParameterStore:
             values = json.loads(body[_HEADER.size :].decode("utf-8"))
         except (UnicodeDecodeError, json.JSONDecodeError) as error:
             raise ParameterFileError(f"payload is not UTF-8 JSON: {error}") from None
+        except (ValueError, RecursionError, MemoryError) as error:  # hostile but CRC-valid
+            text = str(error)[:80]
+            raise ParameterFileError(
+                f"payload cannot be read ({type(error).__name__}: {text})"
+            ) from None
         if not isinstance(values, dict):
             raise ParameterFileError(f"payload is a {type(values).__name__}: expected an object")
         checked = {}
@@ -267,6 +272,9 @@ class ParameterStore:
         except ParameterFileError as error:
             self.reset()
             return LoadResult(False, f"{path}: {error}")
+        except Exception as error:  # the boot goes on with defaults whatever the file holds
+            self.reset()
+            return LoadResult(False, f"{path}: unreadable ({type(error).__name__}: {error})")
         self.reset()
         self._values.update(values)
         return LoadResult(True, f"loaded {len(values)} parameters from {path}", missing)

@@ -205,3 +205,27 @@ def test_component_param_follows_every_change(tmp_path: Path) -> None:
     view = store.live_values()
     with pytest.raises(TypeError):
         view["gains.KP"] = 3.0  # type: ignore[index]
+
+
+@pytest.mark.parametrize(
+    "payload",
+    [
+        b"[" * 100_000 + b"]" * 100_000,  # nesting deeper than the JSON parser's recursion
+        b'{"gains.SAMPLES": ' + b"9" * 5000 + b"}",  # an integer past Python's digit limit
+        b'{"gains.KP": 1e999}',  # inf
+        b'{"gains.KP": NaN}',
+        b'{"gains.KP": {"a": [1, 2]}}',
+    ],
+    ids=["deep-nesting", "huge-int", "inf", "nan", "object-value"],
+)
+def test_hostile_payload_with_a_valid_crc_never_stops_the_boot(tmp_path: Path, payload) -> None:
+    """A parameter file whose CRC is right but whose content is hostile: load() restores
+    the defaults and says why (the boot goes on, ParameterService turns it into an
+    event); it never raises."""
+    _, store = _store()
+    store.set("gains.KP", 3.0)
+    path = tmp_path / "p.bin"
+    path.write_bytes(_framed(payload))
+    result = store.load(path)
+    assert not result.ok and str(path) in result.reason
+    assert store.get("gains.KP") == 0.5  # defaults
