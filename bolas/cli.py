@@ -21,9 +21,12 @@ message naming the field and the value.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import json
 import math
+import os
+import sqlite3
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
@@ -176,18 +179,49 @@ def main(argv: Sequence[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
-    except (ValueError, FileNotFoundError) as error:
-        print(f"bolas: error: {error}", file=sys.stderr)
+    except (ValueError, OSError, RecursionError, sqlite3.DatabaseError) as error:
+        if isinstance(error, BrokenPipeError):
+            return _closed_pipe()
+        print(f"bolas: error: {_describe(error, argv)}", file=sys.stderr)
         return 2
     if result is None:
         return 0
     data = _to_jsonable(result)
-    if getattr(args, "json", False):
-        json.dump(data, sys.stdout, indent=2)
-        sys.stdout.write("\n")
-    else:
-        print(render_text(data))
+    try:
+        if getattr(args, "json", False):
+            json.dump(data, sys.stdout, indent=2)
+            sys.stdout.write("\n")
+        else:
+            print(render_text(data))
+        sys.stdout.flush()
+    except BrokenPipeError:
+        return _closed_pipe()
     return 1 if isinstance(data, dict) and data.get("ok") is False else 0
+
+
+def _describe(error: BaseException, argv: Sequence[str] | None) -> str:
+    """The message for a bad input: the file and the reason for OS errors; for errors
+    that lost track of their file (not UTF-8, not a database, nested too deeply) the
+    files named on the command line; else the error's own text (field and value)."""
+    if isinstance(error, OSError) and error.filename is not None:
+        return f"{error.filename!s}: {error.strerror or error}"
+    files = [a for a in (sys.argv[1:] if argv is None else argv) if os.path.isfile(a)]
+    where = ", ".join(files) or "input"
+    if isinstance(error, RecursionError):
+        return f"{where}: nested too deeply to read"
+    if isinstance(error, sqlite3.DatabaseError):
+        return f"{where}: not a readable Bolas archive ({error})"
+    if isinstance(error, UnicodeDecodeError):
+        return f"{where}: not UTF-8 text ({error.reason} at byte {error.start})"
+    return str(error)
+
+
+def _closed_pipe() -> int:
+    """The reader went away (``bolas … | head``): stop quietly, no traceback."""
+    with contextlib.suppress(OSError):
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    return 1
 
 
 if __name__ == "__main__":
