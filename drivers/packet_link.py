@@ -23,8 +23,8 @@ by that reason (``rx_own_or_idle``, ``rx_other_telemetry``) without its CRC chec
 nothing of it is used; ``rx_undecodable`` counts the packets that needed a full parse and
 failed it (and packets too short or not claiming a PUS TM header at all).
 
-Crosslink packets are not authenticated (each module holds only its own key,
-ground/README.md); the swarm logic treats them as advisory and validates their content.
+Crosslink packets are authenticated by the swarm app (``fsw.apps.swarm``: an HMAC tag
+under the swarm key and a per-sender sequence number inside the heartbeat), not here.
 Send path: TM packets of this module's APID, one per radio packet (the radio driver
 KISS-frames them with the SMACK CRC, ``drivers.kiss``).
 """
