@@ -40,11 +40,13 @@ class Telecommand:
 @dataclass(frozen=True, slots=True)
 class LinkRejection:
     """A telecommand the link refused: ``reason`` (e.g. "bad_tag", "not_armed"),
-    ``detail`` for the operator, ``t_s`` when."""
+    ``detail`` for the operator, ``t_s`` when; ``reported``: within the link's rejection
+    budget (reported on the downlink; beyond it a rejection is only counted)."""
 
     reason: str
     detail: str
     t_s: float
+    reported: bool = True
 
 
 @dataclass(frozen=True, slots=True)
@@ -58,6 +60,17 @@ class CrosslinkMessage:
     samples: tuple[Sample, ...]
 
 
+@dataclass(frozen=True, slots=True)
+class LinkNotice:
+    """A security-relevant change of the link for an event: ``kind`` (e.g.
+    "resync_required", "rekeyed", "sequence_warning", "state_restored"), plain ``detail``
+    values, ``t_s`` when."""
+
+    kind: str
+    detail: dict[str, Any]
+    t_s: float
+
+
 @dataclass(slots=True)
 class LinkInbox:
     """What one ``poll`` brought in, oldest first."""
@@ -65,6 +78,7 @@ class LinkInbox:
     commands: list[Telecommand] = field(default_factory=list)
     rejections: list[LinkRejection] = field(default_factory=list)
     crosslink: list[CrosslinkMessage] = field(default_factory=list)
+    notices: list[LinkNotice] = field(default_factory=list)
 
 
 class PacketLink(Protocol):
@@ -103,3 +117,13 @@ class PacketLink(Protocol):
     def counters(self) -> dict[str, int]:
         """Link counters: packets sent, received, rejected by reason, crosslink in/out."""
         ...
+
+
+class StateStore(Protocol):
+    """Small persistent state that survives restarts and power loss (written atomically;
+    ``drivers.ccsds.link_state.JsonSlotStore``): ``load()`` the last saved mapping or
+    None (never raises for bad content), ``save(data)`` durably or OSError."""
+
+    def load(self) -> dict[str, Any] | None: ...
+
+    def save(self, data: dict[str, Any]) -> None: ...
