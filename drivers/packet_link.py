@@ -26,7 +26,8 @@ failed it (and packets too short or not claiming a PUS TM header at all).
 Crosslink packets are not authenticated (each module holds only its own key,
 ground/README.md); the swarm logic treats them as advisory and validates their content.
 Send path: TM packets of this module's APID, one per radio packet (the radio driver
-KISS-frames them with the SMACK CRC, ``drivers.kiss``).
+KISS-frames them with the SMACK CRC, ``drivers.kiss``); the radio's beacon as a beacon
+space packet of its own APID (``drivers.ccsds.beacon``).
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from typing import Any
 
 from drivers.ccsds import pus
 from drivers.ccsds.auth import Accepted, TelecommandAcceptor
+from drivers.ccsds.beacon import build_beacon
 from drivers.ccsds.errors import DecodeError
 from drivers.ccsds.packets import (
     MAX_APID,
@@ -169,8 +171,7 @@ class RadioPacketLink:
         except DecodeError:
             self._counts["rx_undecodable"] += 1
             return
-        assert isinstance(report, pus.HousekeepingReport)
-        if report.structure_id != CROSSLINK_SID:
+        if not isinstance(report, pus.HousekeepingReport) or report.structure_id != CROSSLINK_SID:
             self._counts["rx_other_telemetry"] += 1
             return
         self._counts["crosslink_rx"] += 1
@@ -195,8 +196,14 @@ class RadioPacketLink:
     def send_housekeeping(
         self, t_s: float, samples: Sequence[Sample], structure_id: int = 0
     ) -> CommandResult:
-        """TM[3,25]."""
+        """TM[3,25] of a tagged structure (crosslink, map parts)."""
         return self._send(self.source.housekeeping(t_s, samples, structure_id))
+
+    def send_structure(
+        self, t_s: float, structure_id: int, valid_mask: int, values: Sequence[tuple[str, Any]]
+    ) -> CommandResult:
+        """TM[3,25] of a declared structure (``pus.encode_structure``)."""
+        return self._send(self.source.structure(t_s, structure_id, valid_mask, values))
 
     def send_event(
         self, t_s: float, event_id: int, args: Sequence[tuple[str, Any]], severity: int
@@ -229,8 +236,14 @@ class RadioPacketLink:
         return self.send_housekeeping(t_s, samples, CROSSLINK_SID)
 
     def set_beacon(self, enabled: bool, period_s: float, payload: bytes) -> CommandResult:
-        """Radio beacon mode."""
-        return self.radio.set_beacon(enabled, period_s, payload)
+        """Radio beacon mode: the radio repeats ``payload`` (printable ASCII) wrapped in a
+        beacon space packet of this module's beacon APID (``drivers.ccsds.beacon``), so the
+        downlink stays a stream of space packets."""
+        try:
+            packet = build_beacon(self.module, payload)
+        except ValueError as error:
+            return CommandResult(False, 0.0, Fault.REJECTED, str(error))
+        return self.radio.set_beacon(enabled, period_s, packet)
 
     def counters(self) -> dict[str, int]:
         """Link counters (and the acceptor's per-reason counts)."""

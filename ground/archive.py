@@ -331,6 +331,18 @@ class Archive:
         self.maybe_commit()
         return packet_id
 
+    def record_beacon(self, frame_id: int, module: int, apid: int, rx_t_s: float, text: str) -> int:
+        """Store one beacon packet (``drivers.ccsds.beacon``) as a packet row: service and
+        subtype 0, on-board time = receive time (a beacon carries none), no gap tracking
+        (the radio repeats the same packet, count 0)."""
+        cur = self.db.execute(
+            "INSERT INTO packets (frame_id, module, apid, seq_count, service, subtype, t_s, "
+            "rx_t_s, late, decoded) VALUES (?, ?, ?, 0, 0, 0, ?, ?, 0, ?)",
+            (frame_id, module, apid, rx_t_s, rx_t_s, _json({"kind": "beacon", "text": text})),
+        )
+        self.maybe_commit()
+        return int(cur.lastrowid)  # type: ignore[arg-type]
+
     # ------------------------------------------------------------ reading
     def count(self, table: str, module: int | None = None) -> int:
         if table not in ("frames", "packets", "samples", "events", "gaps"):

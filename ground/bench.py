@@ -53,8 +53,8 @@ def run(n: int = 2000, repeats: int = 5, channels: int = 20) -> dict[str, Any]:
     signed = frames[0][:-18]
     hmac_us = _median_us(lambda: hmac.new(key, signed, hashlib.sha256).digest(), n, repeats)
 
-    samples = [(1000 + i, "f64", 1.0 + i) for i in range(channels)]
-    hk = pus.encode_housekeeping(0, samples)
+    values = [("f64", 1.0 + i) for i in range(channels)]
+    hk = pus.encode_structure(3, 2**channels - 1, values)
     tm = build_tm(1, 0, 3, 25, 12.5, hk)
     tm_build_us = _median_us(lambda: build_tm(1, 0, 3, 25, 12.5, hk), n, repeats)
     parse_us = _median_us(lambda: pus.decode_tm_payload(parse_tm(tm)), n, repeats)
@@ -63,11 +63,11 @@ def run(n: int = 2000, repeats: int = 5, channels: int = 20) -> dict[str, Any]:
     deframe_us = _median_us(lambda: list(KissDeframer().feed(frame)), n, repeats)
 
     dictionary = Dictionary.from_data(
-        {"telemetry": [{"name": f"c.x{i}", "id": 1000 + i, "type": "f64"} for i in range(channels)]}
+        {"telemetry": [{"name": f"c.x{i}", "id": 768 + i, "type": "f64"} for i in range(channels)]}
     )
     station = GroundStation(dictionary, {}, Archive())
     src = TelemetrySource(1)
-    stream = [encode_frame(src.housekeeping(float(i), samples)) for i in range(n)]
+    stream = [encode_frame(src.structure(float(i), 3, 2**channels - 1, values)) for i in range(n)]
     t0 = time.perf_counter()
     for i, f in enumerate(stream):
         station.receive(1, float(i), f)

@@ -116,7 +116,18 @@ class EventDef(_Model):
     severity: str = "INFO"
     format: str = ""
     fields: list[str] | None = None
+    #: wire type of each field, in order (PUS-5 parameters; ``fsw.core.housekeeping``)
+    arg_types: list[str] | None = None
     description: str = ""
+
+    @field_validator("arg_types", mode="before")
+    @classmethod
+    def _arg_types(cls, v: Any) -> Any:
+        if v is None:
+            return None
+        if not isinstance(v, list):
+            raise ValueError(f"arg_types {v!r} is not a list")
+        return [canonical_type(t) for t in v]
 
     @field_validator("severity", mode="before")
     @classmethod
@@ -143,6 +154,43 @@ class ParameterDef(_Model):
     description: str = ""
 
     _check_type = field_validator("type", mode="before")(lambda cls, v: _type(v))
+
+
+class StructureDef(_Model):
+    """A PUS-3 housekeeping structure: its SID and its parameters in order, with their
+    wire types (one per channel)."""
+
+    sid: int = Field(ge=0, lt=0xC0)
+    component: str = ""
+    parameters: list[str]
+    types: list[str]
+
+    _check_types = field_validator("types", mode="before")(
+        lambda cls, v: [canonical_type(t) for t in v] if isinstance(v, list) else v
+    )
+
+
+def _wire_of(channel: ChannelDef) -> str:
+    """The one wire type of a channel (a record goes as its JSON text)."""
+    return "str" if channel.type == "record" else channel.type
+
+
+def derive_structures(telemetry: Sequence[ChannelDef]) -> list[StructureDef]:
+    """Structures as the flight builds them when a dictionary lists none: one per
+    component (SID = id // 256), channels ordered by id."""
+    by_sid: dict[int, list[ChannelDef]] = {}
+    for chan in sorted(telemetry, key=lambda c: c.id):
+        by_sid.setdefault(chan.id >> 8, []).append(chan)
+    return [
+        StructureDef(
+            sid=sid,
+            component=chans[0].name.split(".")[0],
+            parameters=[c.name for c in chans],
+            types=[_wire_of(c) for c in chans],
+        )
+        for sid, chans in sorted(by_sid.items())
+        if sid < 0xC0
+    ]
 
 
 @dataclass(frozen=True, slots=True)
@@ -222,6 +270,7 @@ class Dictionary:
         events: Sequence[EventDef] = (),
         parameters: Sequence[ParameterDef] = (),
         source: str = "",
+        structures: Sequence[StructureDef] | None = None,
     ) -> None:
         self.commands = {c.name: c for c in commands}
         self.telemetry = {c.name: c for c in telemetry}
@@ -246,6 +295,35 @@ class Dictionary:
                 if k in seen:
                     raise ValueError(f"dictionary: duplicate {what} {k!r} ({seen[k]}, {item.name})")
                 seen[k] = item.name
+        self.structures = {
+            s.sid: s for s in (derive_structures(telemetry) if structures is None else structures)
+        }
+        self._check_structures(source)
+
+    def _check_structures(self, source: str) -> None:
+        """Every structure parameter is a channel, sent in the channel's one wire type."""
+        for sdef in self.structures.values():
+            if len(sdef.parameters) != len(sdef.types):
+                raise ValueError(
+                    f"dictionary {source}: structure {sdef.sid}: {len(sdef.parameters)} "
+                    f"parameters but {len(sdef.types)} types"
+                )
+            for name, wire in zip(sdef.parameters, sdef.types, strict=True):
+                chan = self.telemetry.get(name)
+                if chan is None:
+                    raise ValueError(
+                        f"dictionary {source}: structure {sdef.sid} names {name!r}, "
+                        "which is no telemetry channel"
+                    )
+                if _wire_of(chan) != wire:
+                    raise ValueError(
+                        f"dictionary {source}: structure {sdef.sid} sends {name} as {wire}, "
+                        f"declared {chan.type}"
+                    )
+
+    def structure(self, sid: int) -> StructureDef | None:
+        """The housekeeping structure with id ``sid`` (None if not declared)."""
+        return self.structures.get(sid)
 
     # ------------------------------------------------------------ loading
     @classmethod
@@ -273,8 +351,25 @@ class Dictionary:
                         f"{loc}: {first['msg']}"
                     ) from None
             built[key] = items
+        structures = None
+        if raw.get("housekeeping") is not None:
+            structures = []
+            for i, entry in enumerate(_section(raw, "housekeeping")):
+                try:
+                    structures.append(StructureDef.model_validate(entry))
+                except ValidationError as error:
+                    first = error.errors()[0]
+                    loc = ".".join(str(x) for x in first["loc"])
+                    raise ValueError(
+                        f"dictionary {source}: housekeeping[{i}] {loc}: {first['msg']}"
+                    ) from None
         return cls(
-            built["commands"], built["telemetry"], built["events"], built["parameters"], source
+            built["commands"],
+            built["telemetry"],
+            built["events"],
+            built["parameters"],
+            source,
+            structures,
         )
 
     @classmethod
@@ -392,8 +487,9 @@ class Dictionary:
                     root = field_name.split(".")[0].split("[")[0]
                     if root not in fields:
                         fields.append(root)
+        fmt = ev.format.replace("!r}", "}") if ev.arg_types is not None else ev.format
         try:
-            text = ev.format.format(**dict(zip(fields, args, strict=False)))
+            text = fmt.format(**dict(zip(fields, args, strict=False)))
         except (KeyError, IndexError, ValueError, TypeError, AttributeError):
             text = f"{ev.format} {list(args)}"
         return ev.name, ev.severity, text

@@ -6,14 +6,14 @@ as PUS TC[8,1] (or the TC[8,200] arm of a critical command, TC[17,1] ping, TC[11
 schedule), authenticated with the module's key and the next sequence number from a
 :class:`SequenceStore`, and KISS-framed. Downlink: byte chunks from a module's link are
 deframed, every frame is archived raw, and good packets are decoded (names and units
-from the dictionary) and archived with their samples and events. The archive commits in
+from the dictionary) and archived with their samples and events; beacon packets
+(``drivers.ccsds.beacon``) are archived as beacons. The archive commits in
 batches (:mod:`ground.archive`, "Durability"); :meth:`GroundStation.flush` /
 :meth:`GroundStation.close` commit the rest — call one before reading the file elsewhere.
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
 from collections.abc import Mapping, Sequence
@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from drivers.ccsds import pus
+from drivers.ccsds.beacon import Beacon, beacon_apid, parse_beacon, peek_beacon
 from drivers.ccsds.errors import DecodeCounters, DecodeError, DecodeReason
 from drivers.ccsds.framing import KissDeframer, encode_frame
 from drivers.ccsds.packets import (
@@ -192,7 +193,9 @@ class GroundStation:
         return self._build(module, 11, pus.SCHEDULE_INSERT, payload, "schedule", None, [])
 
     # ------------------------------------------------------------------ downlink
-    def receive(self, module: int, rx_t_s: float, data: bytes) -> list[Received | DecodeError]:
+    def receive(
+        self, module: int, rx_t_s: float, data: bytes
+    ) -> list[Received | Beacon | DecodeError]:
         """Feed bytes from ``module``'s link; archive every frame; return what decoded."""
         deframer = self._deframers.get(module)
         if deframer is None:
@@ -200,7 +203,7 @@ class GroundStation:
         counters = self.counters.get(module)
         if counters is None:
             counters = self.counters[module] = DecodeCounters()
-        out: list[Received | DecodeError] = []
+        out: list[Received | Beacon | DecodeError] = []
         for item in deframer.feed(data):
             if isinstance(item, DecodeError):
                 counters.count(item)
@@ -219,9 +222,28 @@ class GroundStation:
         """Commit and close the archive."""
         self.archive.close()
 
+    def _beacon(
+        self, module: int, rx_t_s: float, packet: bytes, counters: DecodeCounters
+    ) -> Beacon | DecodeError:
+        try:
+            beacon = parse_beacon(packet)
+        except DecodeError as error:
+            counters.count(error)
+            self.archive.record_frame(rx_t_s, module, packet, error.reason.value, error.detail)
+            error.raw = packet
+            return error
+        counters.ok += 1
+        frame_id = self.archive.record_frame(rx_t_s, module, packet, "ok", "beacon")
+        self.archive.record_beacon(
+            frame_id, module, beacon_apid(beacon.module), rx_t_s, beacon.text
+        )
+        return beacon
+
     def _packet(
         self, module: int, rx_t_s: float, packet: bytes, counters: DecodeCounters
-    ) -> Received | DecodeError:
+    ) -> Received | Beacon | DecodeError:
+        if peek_beacon(packet):
+            return self._beacon(module, rx_t_s, packet, counters)
         try:
             tm = parse_tm(packet)
         except DecodeError as error:
@@ -252,24 +274,23 @@ class GroundStation:
         samples: list[tuple[str, int, Any, str]],
         events: list[tuple[int, str, str, str, list[Any]]],
     ) -> dict[str, Any]:
-        if isinstance(payload, pus.HousekeepingReport):
+        if isinstance(payload, pus.StructureReport):
+            return self._structure(payload, samples)
+        if isinstance(payload, pus.HousekeepingReport):  # tagged: crosslink, map parts
             rows: list[dict[str, Any]] = []
-            meta = self.dictionary.sample_meta  # what ``decode_sample`` names, memoised
             for channel_id, wire_type, value in payload.samples:
-                try:
-                    name, units, record = meta(channel_id, wire_type)
-                except ValueError as error:
-                    name, units = f"mismatch.{channel_id}", ""
-                    rows.append({"error": str(error)})
-                else:
-                    if record and isinstance(value, str):  # as ``decode_sample``
-                        with contextlib.suppress(json.JSONDecodeError):
-                            value = json.loads(value)
-                samples.append((name, channel_id, value, units))
-                rows.append({"channel": name, "id": channel_id, "value": value, "units": units})
-            return {"kind": "housekeeping", "structure_id": payload.structure_id, "samples": rows}
+                chan = self.dictionary.channel_by_id(channel_id)
+                name = chan.name if chan is not None else f"unknown.{channel_id}"
+                rows.append({"channel": name, "id": channel_id, "type": wire_type, "value": value})
+            return {"kind": "tagged", "structure_id": payload.structure_id, "samples": rows}
         if isinstance(payload, pus.EventReport):
-            args = [v for _, v in payload.args]
+            ev = self.dictionary.event_by_id(payload.event_id)
+            if ev is None or ev.arg_types is None:
+                what = "not in the dictionary" if ev is None else "declared without arg_types"
+                raise DecodeError(
+                    DecodeReason.BAD_PAYLOAD, f"event id {payload.event_id} is {what}"
+                )
+            args = pus.decode_event_args(payload, ev.arg_types)
             name, severity, text = self.dictionary.event_text(payload.event_id, args)
             severity = severity or payload.severity.name
             events.append((payload.event_id, name, severity, text, args))
@@ -285,6 +306,32 @@ class GroundStation:
                 "failure_data": [v for _, v in payload.failure_data],
             }
         return {"kind": "ping_reply"}
+
+    def _structure(
+        self, report: pus.StructureReport, samples: list[tuple[str, int, Any, str]]
+    ) -> dict[str, Any]:
+        """Samples of a declared structure: one per parameter whose validity bit is set."""
+        sdef = self.dictionary.structure(report.structure_id)
+        if sdef is None:
+            raise DecodeError(
+                DecodeReason.BAD_PAYLOAD, f"structure id {report.structure_id} is not declared"
+            )
+        values = pus.decode_structure(report, sdef.types)
+        rows: list[dict[str, Any]] = []
+        for i, (name, value) in enumerate(zip(sdef.parameters, values, strict=True)):
+            if not report.valid_mask >> i & 1:
+                continue
+            chan = self.dictionary.telemetry[name]
+            if chan.type == "record":
+                try:
+                    value = json.loads(value)
+                except json.JSONDecodeError:
+                    raise DecodeError(
+                        DecodeReason.BAD_VALUE, f"{name}: record is not JSON"
+                    ) from None
+            samples.append((name, chan.id, value, chan.units))
+            rows.append({"channel": name, "id": chan.id, "value": value, "units": chan.units})
+        return {"kind": "housekeeping", "structure_id": report.structure_id, "samples": rows}
 
     def decode_counters(self) -> dict[str, dict[str, int]]:
         return {str(m): c.as_dict() for m, c in sorted(self.counters.items())}

@@ -77,13 +77,23 @@ class PacketLink(Protocol):
     def send_housekeeping(
         self, t_s: float, samples: Sequence[Sample], structure_id: int = 0
     ) -> CommandResult:
-        """A housekeeping report (PUS TM[3,25]) to the ground."""
+        """A housekeeping report (PUS TM[3,25]) of id-tagged samples (a tagged structure
+        id, >= 0xC0: crosslink, map parts) to the ground."""
+        ...
+
+    def send_structure(
+        self, t_s: float, structure_id: int, valid_mask: int, values: Sequence[tuple[str, Any]]
+    ) -> CommandResult:
+        """A housekeeping report (PUS TM[3,25]) of a declared structure: ``values``
+        ((declared wire type, value), in the structure's order) without type codes;
+        bit i of ``valid_mask`` set when parameter i has been written."""
         ...
 
     def send_event(
         self, t_s: float, event_id: int, args: Sequence[tuple[str, Any]], severity: int
     ) -> CommandResult:
-        """An event report (PUS TM[5,severity], severity 1..4) to the ground."""
+        """An event report (PUS TM[5,severity], severity 1..4) to the ground; ``args``
+        as (declared wire type, value), in the order of the event's parameters."""
         ...
 
     def send_completion(

@@ -9,10 +9,16 @@ service    subtype  meaning (payload)
                     payload: request id (4 B: TC packet id + seq ctrl),
                     security sequence number (u64), and for failures a failure
                     code (u16) + typed values (see :mod:`drivers.ccsds.values`)
-3 HK       25       TM housekeeping report: structure id (u16), then per sample
+3 HK       25       TM housekeeping report: structure id (SID, u16), then
+                    for a *declared* structure (SID < TAGGED_SID_MIN) a validity
+                    mask (u64, bit i: parameter i has been written) and the
+                    structure's parameters in their declared order and types,
+                    without type codes; for a *tagged* structure (SID >=
+                    TAGGED_SID_MIN: crosslink, map parts) per sample the
                     channel id (u16) + typed value
 5 events   1..4     TM event report, severity info/low/medium/high: event id
-                    (u16) + typed argument values
+                    (u16) + the event's parameters in their declared order and
+                    types, without type codes
 8 funct.   1        TC perform function: opcode (u32) + typed argument values
            200      TC arm a critical function (mission-specific): opcode (u32)
                     + SHA-256 of the argument bytes, first 8 B
@@ -35,7 +41,14 @@ from typing import Any
 from drivers.ccsds.errors import DecodeError, DecodeReason
 from drivers.ccsds.packets import TcPacket, TmPacket, parse_tc
 from drivers.ccsds.timecode import TIMECODE_LEN, decode_time, encode_time
-from drivers.ccsds.values import decode_value, decode_values, encode_value, encode_values
+from drivers.ccsds.values import (
+    decode_plain_values,
+    decode_value,
+    decode_values,
+    encode_plain,
+    encode_value,
+    encode_values,
+)
 
 Values = list[tuple[str, Any]]
 
@@ -68,6 +81,10 @@ class Severity(enum.IntEnum):
 
 
 HK_REPORT = 25
+#: structure ids from here on carry id-tagged, self-describing samples
+TAGGED_SID_MIN = 0xC0
+#: most parameters of one declared structure (bits of its validity mask)
+MAX_STRUCTURE_PARAMS = 64
 PERFORM_FUNCTION = 1
 ARM_FUNCTION = 200
 SCHEDULE_ENABLE, SCHEDULE_DISABLE, SCHEDULE_RESET, SCHEDULE_INSERT = 1, 2, 3, 4
@@ -142,10 +159,22 @@ class HousekeepingReport:
 
 
 @dataclass(frozen=True, slots=True)
+class StructureReport:
+    """TM[3,25] of a declared structure: decode ``body`` with :func:`decode_structure`
+    and the structure's declared types."""
+
+    structure_id: int
+    valid_mask: int
+    body: bytes
+
+
+@dataclass(frozen=True, slots=True)
 class EventReport:
+    """TM[5,x]: decode ``body`` with :func:`decode_event_args` and the event's types."""
+
     severity: Severity
     event_id: int
-    args: Values
+    body: bytes
 
 
 @dataclass(frozen=True, slots=True)
@@ -154,7 +183,7 @@ class PingReply:
 
 
 TcPayload = FunctionCall | ArmRequest | ScheduleControl | ScheduleInsert | Ping
-TmPayload = VerificationReport | HousekeepingReport | EventReport | PingReply
+TmPayload = VerificationReport | HousekeepingReport | StructureReport | EventReport | PingReply
 
 
 # ---------------------------------------------------------------- encoders
@@ -208,8 +237,11 @@ def encode_verification(
 
 
 def encode_housekeeping(structure_id: int, samples: Sequence[tuple[int, str, Any]]) -> bytes:
-    if not 0 <= structure_id < 2**16:
-        raise ValueError(f"structure_id={structure_id} is not a u16")
+    """A tagged structure: (channel id, wire type, value) samples."""
+    if not TAGGED_SID_MIN <= structure_id < 2**16:
+        raise ValueError(
+            f"structure_id={structure_id} is not a tagged SID (>= 0x{TAGGED_SID_MIN:x})"
+        )
     out = bytearray(struct.pack("!H", structure_id))
     for channel_id, type_name, value in samples:
         if not 0 <= channel_id < 2**16:
@@ -218,10 +250,46 @@ def encode_housekeeping(structure_id: int, samples: Sequence[tuple[int, str, Any
     return bytes(out)
 
 
+def encode_structure(
+    structure_id: int, valid_mask: int, values: Sequence[tuple[str, Any]]
+) -> bytes:
+    """A declared structure: SID, validity mask, then ``values`` ((declared type, value),
+    in the structure's order) without type codes."""
+    if not 0 <= structure_id < TAGGED_SID_MIN:
+        raise ValueError(
+            f"structure_id={structure_id} is not a declared SID (< 0x{TAGGED_SID_MIN:x})"
+        )
+    if len(values) > MAX_STRUCTURE_PARAMS:
+        raise ValueError(f"{len(values)} parameters > {MAX_STRUCTURE_PARAMS} per structure")
+    if not 0 <= valid_mask < 2 ** len(values) or (not values and valid_mask):
+        raise ValueError(f"valid_mask=0x{valid_mask:x} has bits beyond {len(values)} parameters")
+    head = struct.pack("!HQ", structure_id, valid_mask)
+    return head + b"".join(encode_plain(t, v) for t, v in values)
+
+
+def decode_structure(report: StructureReport, types: Sequence[str]) -> list[Any]:
+    """The parameter values of a declared structure, in order (``types`` from the
+    dictionary). :class:`DecodeError` if the body does not hold exactly those types."""
+    if report.valid_mask >> len(types):
+        raise DecodeError(
+            DecodeReason.BAD_PAYLOAD,
+            f"SID {report.structure_id}: mask 0x{report.valid_mask:x} beyond "
+            f"{len(types)} parameters",
+        )
+    return decode_plain_values(report.body, types)
+
+
 def encode_event(event_id: int, args: Sequence[tuple[str, Any]] = ()) -> bytes:
+    """Event id, then ``args`` ((declared type, value), in the event's order) without type
+    codes."""
     if not 0 <= event_id < 2**16:
         raise ValueError(f"event_id={event_id} is not a u16")
-    return struct.pack("!H", event_id) + encode_values(args)
+    return struct.pack("!H", event_id) + b"".join(encode_plain(t, v) for t, v in args)
+
+
+def decode_event_args(report: EventReport, types: Sequence[str]) -> list[Any]:
+    """The parameters of an event report, in order (``types`` from the dictionary)."""
+    return decode_plain_values(report.body, types)
 
 
 # ---------------------------------------------------------------- decoders
@@ -291,6 +359,10 @@ def decode_tm_payload(tm: TmPacket) -> TmPayload:
     if service == Service.HOUSEKEEPING and subtype == HK_REPORT:
         _need(data, 2, "TM[3,25]")
         (structure,) = _U16.unpack_from(data)
+        if structure < TAGGED_SID_MIN:
+            _need(data, 10, "TM[3,25] validity mask")
+            (mask,) = struct.unpack_from("!Q", data, 2)
+            return StructureReport(structure, mask, bytes(data[10:]))
         pos, samples, end = 2, [], len(data)
         while pos < end:
             if end - pos < 2:  # (what _need(data[pos:], 2, …) says, without the copy)
@@ -304,7 +376,7 @@ def decode_tm_payload(tm: TmPacket) -> TmPayload:
     if service == Service.EVENT and subtype in _SEVERITY_SUBTYPES:
         _need(data, 2, f"TM[5,{subtype}]")
         (event_id,) = struct.unpack_from("!H", data)
-        return EventReport(Severity(subtype), event_id, decode_values(data, 2))
+        return EventReport(Severity(subtype), event_id, bytes(data[2:]))
     if service == Service.TEST and subtype == PING_REPLY:
         if data:
             raise DecodeError(DecodeReason.BAD_PAYLOAD, "TM[17,2] carries no data")

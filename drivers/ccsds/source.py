@@ -48,8 +48,19 @@ class TelemetrySource:
     def housekeeping(
         self, t_s: float, samples: Sequence[tuple[int, str, Any]], structure_id: int = 0
     ) -> bytes:
-        """TM[3,25] with (channel id, wire type, value) samples."""
+        """TM[3,25] of a tagged structure: (channel id, wire type, value) samples."""
         return self.packet(3, pus.HK_REPORT, t_s, pus.encode_housekeeping(structure_id, samples))
+
+    def structure(
+        self,
+        t_s: float,
+        structure_id: int,
+        valid_mask: int,
+        values: Sequence[tuple[str, Any]],
+    ) -> bytes:
+        """TM[3,25] of a declared structure: validity mask, then (declared type, value)s."""
+        data = pus.encode_structure(structure_id, valid_mask, values)
+        return self.packet(3, pus.HK_REPORT, t_s, data)
 
     def event(
         self,
@@ -58,7 +69,7 @@ class TelemetrySource:
         args: Sequence[tuple[str, Any]] = (),
         severity: pus.Severity = pus.Severity.INFO,
     ) -> bytes:
-        """TM[5,severity]."""
+        """TM[5,severity]; ``args`` as (declared type, value), in the event's order."""
         return self.packet(5, int(severity), t_s, pus.encode_event(event_id, args))
 
     def verification(

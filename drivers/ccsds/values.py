@@ -183,6 +183,54 @@ def decode_value(data: bytes, offset: int = 0) -> tuple[str, Any, int]:
     return name, raw, pos + length
 
 
+def encode_plain(type_name: str, value: Any) -> bytes:
+    """One value without its type code, for fixed layouts whose types the dictionary
+    declares (PUS-3 structures, PUS-5 event parameters): the same big-endian encoding as
+    :func:`encode_value` (``str``/``bytes``: u16 length, then the bytes)."""
+    return encode_value(type_name, value)[1:]
+
+
+def decode_plain(type_name: str, data: bytes, offset: int = 0) -> tuple[Any, int]:
+    """Decode one value of the declared ``type_name`` at ``offset`` (no type code on the
+    wire): returns (value, next offset). Raises :class:`DecodeError` and nothing else."""
+    name = canonical_type(type_name)
+    fixed = _STRUCTS.get(name)
+    if fixed is not None:
+        if offset + fixed.size > len(data):
+            raise DecodeError(DecodeReason.TRUNCATED, f"{name} at offset {offset}")
+        (value,) = fixed.unpack_from(data, offset)
+        if name == "bool":
+            if value not in (0, 1):
+                raise DecodeError(DecodeReason.BAD_VALUE, f"bool byte {value} is not 0 or 1")
+            value = bool(value)
+        return value, offset + fixed.size
+    if offset + 2 > len(data):
+        raise DecodeError(DecodeReason.TRUNCATED, f"{name} length at offset {offset}")
+    (length,) = struct.unpack_from("!H", data, offset)
+    pos = offset + 2
+    if pos + length > len(data):
+        raise DecodeError(DecodeReason.TRUNCATED, f"{name} of {length} B at offset {offset}")
+    raw = bytes(data[pos : pos + length])
+    if name == "str":
+        try:
+            return raw.decode("utf-8"), pos + length
+        except UnicodeDecodeError as error:
+            raise DecodeError(DecodeReason.BAD_VALUE, f"str is not UTF-8: {error}") from None
+    return raw, pos + length
+
+
+def decode_plain_values(data: bytes, types: Sequence[str], offset: int = 0) -> list[Any]:
+    """Values of the declared ``types`` in order from ``offset``, filling ``data`` exactly
+    (anything left over is a TRAILING_BYTES :class:`DecodeError`)."""
+    out = []
+    for type_name in types:
+        value, offset = decode_plain(type_name, data, offset)
+        out.append(value)
+    if offset != len(data):
+        raise DecodeError(DecodeReason.TRAILING_BYTES, f"{len(data) - offset} B after the values")
+    return out
+
+
 def encode_values(items: Iterable[tuple[str, Any]]) -> bytes:
     """Concatenated (type, value) encodings."""
     return b"".join(encode_value(t, v) for t, v in items)

@@ -10,16 +10,16 @@ Each step (``poll``) takes what the packet link (``hal.packet_link.PacketLink``)
 * crosslink messages from the other modules are published on the bus topic
   ``comms.crosslink`` for the swarm app.
 
-Housekeeping (PUS TM[3,25]) every ``HK_PERIOD_S``: every channel written since the last
-report (records as JSON text, as the ground dictionary reads them), split into packets
-of at most ``HK_MAX_SAMPLES``.
+Housekeeping (PUS TM[3,25]) every ``HK_PERIOD_S``: the structure (``fsw.core.housekeeping``:
+SID = component id, every channel in declared order and wire type) of each component
+with a channel written since its last report.
 Events at or above ``EVENT_MIN_SEVERITY`` are queued by a listener and sent as PUS
-TM[5,x] (at most ``EVENTS_PER_STEP`` per step; overflow counted).
+TM[5,x] with their declared parameters (at most ``EVENTS_PER_STEP`` per step; overflow
+counted).
 """
 
 from __future__ import annotations
 
-import json
 import math
 from collections import Counter, deque
 from typing import Any
@@ -28,58 +28,17 @@ from fsw.core.commands import CommandArgs, NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventRecord, EventSpec, Severity
 from fsw.core.executive import FlightCore
+from fsw.core.housekeeping import Structure, build_structures, event_arg_types, event_wire_args
 from fsw.core.parameters import ParameterSpec
-from fsw.core.telemetry import Channel, TelemetrySpec, TlmType
+from fsw.core.telemetry import TelemetrySpec, TlmType
 from hal.packet_link import CrosslinkMessage, PacketLink
 
 CROSSLINK_TOPIC = "comms.crosslink"
-_WIRE = {TlmType.F64: "f64", TlmType.I64: "i64", TlmType.U64: "u64", TlmType.BOOL: "bool"}
 #: core severity -> PUS service-5 subtype (1 info, 2 low, 3 medium, 4 high)
 _PUS_SEVERITY = {
     Severity.DEBUG: 1, Severity.INFO: 1, Severity.WARNING: 2, Severity.ERROR: 3,
     Severity.FATAL: 4,
 }  # fmt: skip
-
-
-def wire_value(channel: Channel) -> tuple[str, Any] | None:
-    """(wire type, value) of a channel's latest value, or None if it does not go in HK."""
-    value = channel.value
-    if value is None:
-        return None
-    kind = channel.spec.type
-    if kind is TlmType.STR:
-        return "str", str(value)[:200]
-    if kind is TlmType.RECORD:  # JSON text, as the ground dictionary reads records
-        text = json.dumps(value, separators=(",", ":"), default=str)
-        return ("str", text) if len(text) <= 400 else None
-    wire = _WIRE.get(kind)
-    if wire is None:
-        return None
-    if wire == "f64":
-        return wire, float(value)
-    if wire == "bool":
-        return wire, bool(value)
-    if wire == "u64" and not 0 <= int(value) < 2**64:
-        return None
-    return wire, int(value)
-
-
-def event_args(record: EventRecord, fields: tuple[str, ...] = ()) -> list[tuple[str, Any]]:
-    """Typed event arguments for the wire, in the order of the format's ``fields`` (what
-    the ground formats with), then any others."""
-    names = [f for f in fields if f in record.args]
-    names += [k for k in record.args if k not in names]
-    out: list[tuple[str, Any]] = []
-    for value in (record.args[k] for k in names):
-        if isinstance(value, bool):
-            out.append(("bool", value))
-        elif isinstance(value, int) and -(2**63) <= value < 2**63:
-            out.append(("i64", value))
-        elif isinstance(value, float):
-            out.append(("f64", value))
-        else:
-            out.append(("str", str(value)[:200]))
-    return out
 
 
 class Comms(Component):
@@ -90,7 +49,9 @@ class Comms(Component):
     DESCRIPTION = "telecommand execution, housekeeping and event downlink, crosslink"
 
     HK_PERIOD_S = ParameterSpec(1, 1.0, ge=0.0, le=3600.0, units="s")
-    HK_MAX_SAMPLES = ParameterSpec(2, 40, ge=1, le=200, description="samples per HK packet")
+    HK_MAX_SAMPLES = ParameterSpec(
+        2, 40, ge=1, le=200, description="unused (one structure per packet)"
+    )
     EVENT_MIN_SEVERITY = ParameterSpec(3, 1, ge=0, le=4, description="core Severity value")
     EVENTS_PER_STEP = ParameterSpec(4, 8, ge=1, le=100)
     DOWNLINK = ParameterSpec(5, True, description="send housekeeping and events")
@@ -118,9 +79,11 @@ class Comms(Component):
         self.rejections: Counter[str] = Counter()
         self._tm_events: deque[EventRecord] = deque(maxlen=64)
         self._last_hk = -math.inf
-        self._hk_seq: dict[int, int] = {}
+        self._hk_full = False
         self._crosslink = core.bus.topic(CROSSLINK_TOPIC, CrosslinkMessage)
-        self._fields: dict[int, tuple[str, ...]] = {}
+        self._fields: dict[int, tuple[tuple[str, ...], tuple[str, ...], str]] = {}
+        self._structures: list[Structure] = []
+        self._structures_of = 0  #: len(core.components) the structures were built for
         core.events.subscribe(self._on_event)
 
     def _on_event(self, record: EventRecord) -> None:
@@ -133,17 +96,19 @@ class Comms(Component):
     @command(1, NoArgs)
     def send_housekeeping(self, args: CommandArgs) -> str:
         """Send a full housekeeping report at the next step (every channel)."""
-        self._hk_seq.clear()
+        self._hk_full = True
         self._last_hk = -math.inf
         return "housekeeping requested"
 
-    def _event_fields(self, event_id: int) -> tuple[str, ...]:
-        """Format fields of event ``event_id`` (from the registered components)."""
-        if event_id not in self._fields:
+    def _event_args(self, record: EventRecord) -> list[tuple[str, Any]]:
+        """The event's declared parameters as (wire type, value) (``fsw.core.housekeeping``)."""
+        if record.event_id not in self._fields:
             for comp in self.core.components:
                 for spec in comp.EVENTS.values():
-                    self._fields[comp.gid(spec)] = spec.fields
-        return self._fields.get(event_id, ())
+                    types = event_arg_types(spec.format)
+                    self._fields[comp.gid(spec)] = (spec.fields, types, spec.format)
+        fields, types, fmt = self._fields.get(record.event_id, ((), (), ""))
+        return event_wire_args(fields, types, record.args, fmt)
 
     def _ok(self, result: Any) -> None:
         if not result.ok:
@@ -175,25 +140,20 @@ class Comms(Component):
         self._ok(self.link.send_completion(now, tc, response.ok, response.message))
 
     def housekeeping(self, now: float, full: bool = False) -> int:
-        """Send the channels written since the last report; returns packets sent."""
+        """Send the structure of each component with a channel written since its last
+        report (every structure with ``full``); returns packets sent."""
         assert self.link is not None
-        samples = []
-        sent = self._hk_seq
-        for ch in self.core.telemetry:
-            if ch.value is None:  # never written: ``wire_value`` gives None
-                continue
-            if not full and sent.get(ch.channel_id) == ch.seq:
-                continue
-            wv = wire_value(ch)
-            if wv is None:
-                continue
-            sent[ch.channel_id] = ch.seq
-            samples.append((ch.channel_id, wv[0], wv[1]))
-        size = self.param(self.HK_MAX_SAMPLES)
+        if self._structures_of != len(self.core.components):
+            self._structures = build_structures(self.core.components, self.core.telemetry)
+            self._structures_of = len(self.core.components)
         packets = 0
-        for i in range(0, len(samples), size):
-            self._ok(self.link.send_housekeeping(now, samples[i : i + size]))
+        for structure in self._structures:
+            if not (full or self._hk_full or structure.changed()):
+                continue
+            mask, values = structure.pack()
+            self._ok(self.link.send_structure(now, structure.sid, mask, values))
             packets += 1
+        self._hk_full = False
         self.hk_sent += packets
         self.set_tlm(self.HK_SENT, self.hk_sent)
         return packets
@@ -228,7 +188,7 @@ class Comms(Component):
                 self.link.send_event(
                     r.t_ns * 1e-9,
                     r.event_id,
-                    event_args(r, self._event_fields(r.event_id)),
+                    self._event_args(r),
                     _PUS_SEVERITY[r.severity],
                 )
             )

@@ -3,7 +3,9 @@
 Built from component *declarations* (classes, or instances with their own name/id), so
 the ground can get it without starting any flight code: ``bolas fsw dictionary --json``.
 Ids are the declared ``component id * 256 + local id``; the dictionary carries a CRC-32
-of its own canonical JSON so both ends can check they agree.
+of its own canonical JSON so both ends can check they agree. ``housekeeping`` lists each
+component's PUS-3 structure (SID, parameters in order, wire types) and every event its
+parameters' wire types (``arg_types``), as :mod:`fsw.core.housekeeping` sends them.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from typing import Any
 
 from fsw.core.commands import arg_table
 from fsw.core.component import Component, global_id
+from fsw.core.housekeeping import WIRE_TYPE, event_arg_types, structure_id, structure_layout
 from fsw.core.parameters import crc32
 
 #: component ids 0x01..0x0F are reserved for the core; apps use 0x10..0xFF
@@ -62,7 +65,18 @@ class Dictionary:
         tlm: list[dict[str, Any]] = []
         evts: list[dict[str, Any]] = []
         prms: list[dict[str, Any]] = []
+        hk: list[dict[str, Any]] = []
         for name, cid, cls in sorted(self._entries, key=lambda e: e[1]):
+            layout = structure_layout(cls.TELEMETRY)
+            if layout:
+                hk.append(
+                    {
+                        "sid": structure_id(cid),
+                        "component": name,
+                        "parameters": [f"{name}.{attr}" for attr, _ in layout],
+                        "types": [WIRE_TYPE[spec.type] for _, spec in layout],
+                    }
+                )
             comps.append({"name": name, "id": cid, "description": cls.DESCRIPTION})
             for cspec in cls.COMMANDS.values():
                 cmds.append(
@@ -82,6 +96,7 @@ class Dictionary:
                         "name": f"{name}.{attr}",
                         "component": name,
                         "type": tspec.type.value,
+                        "wire_type": WIRE_TYPE[tspec.type],
                         "units": tspec.units,
                         "limits": _limits(tspec),
                         "description": tspec.description,
@@ -96,6 +111,7 @@ class Dictionary:
                         "severity": espec.severity.name,
                         "format": espec.format,
                         "fields": list(espec.fields),
+                        "arg_types": list(event_arg_types(espec.format)),
                         "description": espec.description,
                     }
                 )
@@ -119,6 +135,7 @@ class Dictionary:
             "telemetry": sorted(tlm, key=lambda c: c["id"]),
             "events": sorted(evts, key=lambda c: c["id"]),
             "parameters": sorted(prms, key=lambda c: c["id"]),
+            "housekeeping": hk,
         }
         canonical = json.dumps(body, sort_keys=True, separators=(",", ":"), default=str)
         return {"format": 1, "crc32": f"0x{crc32(canonical.encode()):08x}", **body}

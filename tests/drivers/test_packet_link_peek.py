@@ -57,8 +57,7 @@ class FullParseLink(RadioPacketLink):
             report = pus.decode_tm_payload(tm)
         except DecodeError:
             return
-        assert isinstance(report, pus.HousekeepingReport)
-        if report.structure_id != CROSSLINK_SID:
+        if not isinstance(report, pus.HousekeepingReport) or report.structure_id != CROSSLINK_SID:
             return
         inbox.crosslink.append(CrosslinkMessage(source, tm.t_s, now_s, tuple(report.samples)))
 
@@ -68,7 +67,7 @@ def _packet(kind: int, module: int, t_s: float, value: int) -> bytes:
     if kind == 0:
         return src.housekeeping(t_s, [(1, "u8", value % 256), (2, "f64", 0.5)], CROSSLINK_SID)
     if kind == 1:
-        return src.housekeeping(t_s, [(3, "u16", value % 65536)])
+        return src.structure(t_s, 3, 1, [("u16", value % 65536)])
     return src.event(t_s, 7, [("u8", value % 256)])
 
 

@@ -1,7 +1,11 @@
-"""Shared fixtures: a small flight dictionary in the exported JSON schema, and keys."""
+"""Shared fixtures: a small flight dictionary in the exported JSON schema, keys, and
+:func:`hk`, which packs channel values into the dictionary's PUS-3 structure."""
+
+from typing import Any
 
 import pytest
 
+from drivers.ccsds.source import TelemetrySource
 from ground.dictionary import Dictionary
 
 DICTIONARY = {
@@ -63,6 +67,7 @@ DICTIONARY = {
             "id": 3,
             "severity": "WARNING",
             "format": "task {task} overran by {late_s:.3f} s",
+            "arg_types": ["str", "f64"],
         },
         {
             "component": "auth",
@@ -70,6 +75,7 @@ DICTIONARY = {
             "id": 4,
             "severity": 3,
             "format": "telecommand rejected: {reason}",
+            "arg_types": ["str"],
         },
     ],
     "parameters": [
@@ -83,3 +89,25 @@ KEYS = {1: bytes(range(32)), 2: bytes(range(1, 33)), 3: bytes(range(2, 34))}
 @pytest.fixture
 def dictionary() -> Dictionary:
     return Dictionary.from_data(DICTIONARY, "test")
+
+
+_FILL = {"f64": float("nan"), "str": "", "u64": 0, "i64": 0, "bool": False}
+
+
+def hk(src: TelemetrySource, t_s: float, values: dict[int, Any]) -> bytes:
+    """TM[3,25] of the structure holding the channels ``values`` names (by id, all in one
+    structure): those valid, the structure's other parameters invalid fill."""
+    d = Dictionary.from_data(DICTIONARY)
+    sid = next(iter(values)) >> 8
+    sdef = d.structure(sid)
+    assert sdef is not None
+    mask, out = 0, []
+    for i, (name, wire) in enumerate(zip(sdef.parameters, sdef.types, strict=True)):
+        cid = d.telemetry[name].id
+        if cid in values:
+            mask |= 1 << i
+            out.append((wire, values[cid]))
+        else:
+            out.append((wire, _FILL[wire]))
+    assert bin(mask).count("1") == len(values), "channels of several structures"
+    return src.structure(t_s, sid, mask, out)

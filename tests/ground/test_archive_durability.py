@@ -22,13 +22,13 @@ from drivers.ccsds.framing import encode_frame
 from drivers.ccsds.source import TelemetrySource
 from ground.archive import Archive, _json, _json_reference
 from ground.station import GroundStation
-from tests.ground.conftest import KEYS
+from tests.ground.conftest import KEYS, hk
 
 
 def _feed(station, n, t0=0.0):
     src = TelemetrySource(1)
     for i in range(n):
-        pkt = src.housekeeping(t0 + 0.1 * i, [(769, "f64", 7.0 + 0.001 * i), (514, "f64", -1.5)])
+        pkt = hk(src, t0 + 0.1 * i, {769: 7.0 + 0.001 * i, 770: -1.5})
         station.receive(1, t0 + 0.1 * i, encode_frame(pkt))
 
 
@@ -80,7 +80,7 @@ def test_crash_loses_only_the_uncommitted_tail(tmp_path):
                            Archive({str(path)!r}, commit_every=32, commit_interval_s=1e9))
         src = TelemetrySource(1)
         for i in range(100):
-            st.receive(1, 0.1 * i, encode_frame(src.housekeeping(0.1 * i, [(1, "u8", 1)])))
+            st.receive(1, 0.1 * i, encode_frame(src.structure(0.1 * i, 1, 1, [("u8", 1)])))
         os._exit(3)
         """
     )

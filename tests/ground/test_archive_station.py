@@ -17,11 +17,11 @@ from drivers.ccsds.source import TelemetrySource
 from ground.archive import Archive
 from ground.link import LinkConfig, RadioLink
 from ground.station import GroundStation
-from tests.ground.conftest import KEYS
+from tests.ground.conftest import KEYS, hk
 
 
 def _hk(src, t_s, i):
-    return src.housekeeping(t_s, [(769, "f64", 7.0 + 0.001 * i), (514, "f64", -1.5)])
+    return hk(src, t_s, {769: 7.0 + 0.001 * i, 770: -1.5})
 
 
 def _run(station, link, src, n, dt_s=0.1, t0=0.0):
@@ -91,20 +91,26 @@ def test_events_verifications_and_unknown_channels_are_decoded(dictionary):
     frames = [
         src.event(1.0, 3, [("str", "adcs"), ("f64", 0.0125)], pus.Severity.LOW),
         src.verification(1.5, pus.Verification.ACCEPTANCE_SUCCESS, tc),
-        src.housekeeping(2.0, [(9999, "u8", 4), (258, "str", "CAPTURE")]),
+        hk(src, 2.0, {258: "CAPTURE"}),
         src.ping_reply(2.5),
+        src.structure(3.0, 0x99, 1, [("u8", 4)]),  # a structure the dictionary lacks
+        src.structure(3.5, 1, 1, [("u8", 4)]),  # SID 1 holds a str: wrong layout
     ]
     results = station.receive(2, 3.0, b"".join(encode_frame(f) for f in frames))
-    assert [r.decoded["kind"] for r in results] == [
+    assert [r.decoded.get("kind") for r in results] == [
         "event",
         "verification",
         "housekeeping",
         "ping_reply",
+        None,
+        None,
     ]
+    assert "structure id 153 is not declared" in results[4].decoded["error"]
+    assert "truncated" in results[5].decoded["error"]
+    assert station.archive.count("samples") == 1
     (ev,) = station.archive.events(module=2)
     assert ev["text"] == "task adcs overran by 0.013 s" and ev["severity"] == "WARNING"
     assert results[1].decoded["command"] == "modes.SET_MODE"
-    assert station.archive.samples("unknown.9999")[0]["value"] == 4
     assert station.archive.samples("modes.mode")[0]["value"] == "CAPTURE"
 
 

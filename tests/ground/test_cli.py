@@ -13,7 +13,7 @@ from drivers.ccsds.auth import Accepted, RejectReason, TelecommandAcceptor
 from drivers.ccsds.framing import KissDeframer, encode_frame
 from drivers.ccsds.keys import load_key
 from drivers.ccsds.source import TelemetrySource
-from tests.ground.conftest import DICTIONARY
+from tests.ground.conftest import DICTIONARY, hk
 
 
 def _run(capsys, *argv):
@@ -70,8 +70,7 @@ def test_ingest_then_query_plot_export(tmp_path, capsys):
     dict_path.write_text(json.dumps(DICTIONARY))
     src = TelemetrySource(1)
     stream = b"".join(
-        encode_frame(src.housekeeping(float(t), [(769, "f64", 7.0 + 0.01 * t), (514, "f64", -t)]))
-        for t in range(10)
+        encode_frame(hk(src, float(t), {769: 7.0 + 0.01 * t, 770: -t})) for t in range(10)
     )
     src.ping_reply(10.0)  # never sent: a gap
     stream += encode_frame(src.event(11.0, 4, [("str", "bad_tag")]))
@@ -105,7 +104,7 @@ def test_ingest_then_query_plot_export(tmp_path, capsys):
         "ground",
         "plot",
         "power.battery_v",
-        "adcs.wheel_speed",
+        "power.soc",
         "--archive",
         archive,
         "--out",

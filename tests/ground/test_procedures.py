@@ -25,7 +25,7 @@ from ground.procedures import (
     parse_procedure,
 )
 from ground.station import GroundStation
-from tests.ground.conftest import KEYS
+from tests.ground.conftest import KEYS, hk
 
 PROC = {
     "name": "charge then inflate",
@@ -190,7 +190,7 @@ def test_procedure_over_station_and_radio_link_end_to_end(dictionary):
                         state["charging_from"] = t
         if abs(t * 10 - round(t * 10)) < 1e-9 and round(t * 10) % 5 == 0:  # HK at 2 Hz
             v = 6.9 if state["charging_from"] is None else 7.0 + 0.1 * (t - state["charging_from"])
-            sl.downlink_send(1, t, encode_frame(src.housekeeping(t, [(769, "f64", v)])))
+            sl.downlink_send(1, t, encode_frame(hk(src, t, {769: v})))
         sl.pump(t)
 
     runner = ProcedureRunner(parse_procedure(PROC), sl)

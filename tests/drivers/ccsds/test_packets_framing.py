@@ -181,14 +181,18 @@ def test_service_payload_round_trips():
             8,
             pus.encode_verification(pus.Verification.COMPLETION_FAILURE, rid, 9, 3, [("str", "x")]),
         ),
-        (3, 25, pus.encode_housekeeping(4, [(1, "f64", 1.25), (2, "i8", -3)])),
+        (3, 25, pus.encode_housekeeping(0xC4, [(1, "f64", 1.25), (2, "i8", -3)])),
         (5, 4, pus.encode_event(12, [("u16", 5)])),
         (17, 2, b""),
+        (3, 25, pus.encode_structure(4, 0b01, [("f64", 1.25), ("i8", 0)])),
     ]
     decoded = [pus.decode_tm_payload(parse_tm(build_tm(1, 0, s, t, 0.0, d))) for s, t, d in cases]
     assert decoded[1].failure_code == 3 and decoded[1].failure_data == [("str", "x")]
     assert decoded[2].samples == [(1, "f64", 1.25), (2, "i8", -3)]
-    assert decoded[3] == pus.EventReport(pus.Severity.HIGH, 12, [("u16", 5)])
+    assert decoded[3] == pus.EventReport(pus.Severity.HIGH, 12, b"\x00\x05")
+    assert pus.decode_event_args(decoded[3], ["u16"]) == [5]
+    assert decoded[5] == pus.StructureReport(4, 0b01, bytes.fromhex("3ff4000000000000") + b"\0")
+    assert pus.decode_structure(decoded[5], ["f64", "i8"]) == [1.25, 0]
     inner = build_plain_tc(1, 0, 8, 1, pus.encode_function(3))
     ins = pus.decode_tc_payload(11, 4, pus.encode_schedule_insert([(60.0, inner)]))
     assert ins.activities[0].release_t_s == 60.0 and ins.activities[0].tc.raw == inner

@@ -207,6 +207,7 @@ class FakeLink:
 
     inbox: LinkInbox = field(default_factory=LinkInbox)
     hk: list[tuple[float, list[Any], int]] = field(default_factory=list)
+    structures: list[tuple[float, int, int, list[Any]]] = field(default_factory=list)
     events: list[tuple[float, int, list[Any], int]] = field(default_factory=list)
     completions: list[tuple[Any, bool, str]] = field(default_factory=list)
     crosslink: list[tuple[float, list[Any]]] = field(default_factory=list)
@@ -218,6 +219,12 @@ class FakeLink:
 
     def send_housekeeping(self, t_s: float, samples: Any, structure_id: int = 0) -> CommandResult:
         self.hk.append((t_s, list(samples), structure_id))
+        return CommandResult(True, t_s)
+
+    def send_structure(
+        self, t_s: float, structure_id: int, valid_mask: int, values: Any
+    ) -> CommandResult:
+        self.structures.append((t_s, structure_id, valid_mask, list(values)))
         return CommandResult(True, t_s)
 
     def send_event(self, t_s: float, event_id: int, args: Any, severity: int) -> CommandResult:

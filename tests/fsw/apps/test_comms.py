@@ -51,25 +51,45 @@ def test_rejections_become_events_and_counters() -> None:
 
 
 def test_housekeeping_once_per_second_not_per_frame() -> None:
-    """At 50 Hz frames with HK_PERIOD_S = 1 s: 3 reports in 2.5 s (t = 0, 1, 2); each
-    later report carries only the channels written since the previous one."""
+    """At 50 Hz frames with HK_PERIOD_S = 1 s: reports at t = 0, 1, 2 only; each is one
+    component's structure (SID = component id), sent again only when one of its channels
+    was written since: modes (written once, at boot) goes down once."""
     core, _comms, link = make()
     step_core(core, 125)
-    assert len({t for t, _, sid in link.hk if sid == 0}) == 3
-    mode_id = core.telemetry.channel("modes.MODE").channel_id  # written once, at boot
-    reports = [{cid for cid, _, _ in s} for _, s, sid in link.hk if sid == 0]
-    assert mode_id in reports[0]
-    assert all(mode_id not in r for r in reports[1:])
+    assert len({t for t, *_ in link.structures}) == 3
+    modes_sid = core.modes.component_id
+    sids_per_report = [[sid for t, sid, _, _ in link.structures if t == u] for u in (0, 1, 2)]
+    assert modes_sid in sids_per_report[0]
+    assert all(modes_sid not in sids for sids in sids_per_report[1:])
+    assert all(len(set(sids)) == len(sids) for sids in sids_per_report)
+
+
+def test_structure_is_every_channel_in_declared_order_and_type() -> None:
+    """A structure holds all of its component's channels, ordered by local id, each in
+    its one wire type; the validity mask marks exactly the channels holding a value."""
+    core, _comms, link = make()
+    step_core(core, 3)
+    sid = core.modes.component_id
+    _, _, mask, values = next(r for r in link.structures if r[1] == sid)
+    layout = sorted(core.modes.TELEMETRY.values(), key=lambda spec: spec.local_id)
+    assert [spec.name for spec in layout] == ["MODE", "TRANSITIONS_COUNT", "REJECTED_COUNT"]
+    assert [t for t, _ in values] == ["str", "u64", "u64"]
+    channels = [core.telemetry.channel(core.modes.gid(spec)) for spec in layout]
+    assert mask == sum(1 << i for i, ch in enumerate(channels) if ch.value is not None)
+    assert values[0][1] == core.telemetry.channel("modes.MODE").value == core.modes.mode.value
 
 
 def test_events_are_downlinked_with_pus_severity() -> None:
-    """A WARNING event goes down as TM[5,2] with its id and typed arguments."""
+    """A WARNING event goes down as TM[5,2] with its id and its declared parameters."""
     core, _comms, link = make()
     core.command("modes.SET_MODE", {"mode": "CAPTURE"})  # rejected: WARNING event
     step_core(core)
     sev = {eid: s for _, eid, _, s in link.events}
     rid = core.modes.gid(core.modes.TRANSITION_REJECTED)
     assert sev[rid] == 2
+    args = next(a for _, eid, a, _ in link.events if eid == rid)
+    assert [t for t, _ in args] == ["str"]  # 'mode change rejected: {reason}'
+    assert "CAPTURE" in args[0][1]
 
 
 @dataclass
