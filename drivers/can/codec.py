@@ -2,7 +2,9 @@
 
 Addressing: a frame identifier is ``base_id + node`` where ``base_id`` is the DBC
 message's identifier (low 4 bits zero) and ``node`` 0..15 the device instance (the three
-reaction wheels are nodes 0, 1, 2). Integrity on top of the CAN link CRC (end-to-end, in
+reaction wheels are nodes 0, 1, 2). The DBC also lists each node instance (``WHEEL_CMD_1``
+…) so that any CAN tool decodes every frame; the codec checks each has its base message's
+layout and works from the base messages. Integrity on top of the CAN link CRC (end-to-end, in
 the spirit of AUTOSAR E2E): every message ends with ``Crc`` = CRC-8 (crcmod predefined
 ``"crc-8"``: polynomial 0x07, initial 0, not reflected, check 0xF4) over the identifier
 (2 bytes, little-endian) and every data byte but the last, and carries a 4-bit
@@ -76,6 +78,19 @@ def c_crc(crcfun: Any) -> tuple[Any, bytes] | None:
 _CRC8_C = c_crc(CRC8)
 
 
+def _layout(message: Any) -> tuple[Any, ...]:
+    """What makes two DBC messages one wire format: length, FD, and every signal."""
+    return (
+        message.length,
+        message.is_fd,
+        tuple(
+            (s.name, s.start, s.length, s.byte_order, s.is_signed, s.scale, s.offset,
+             s.minimum, s.maximum, s.unit)
+            for s in message.signals
+        ),
+    )  # fmt: skip
+
+
 def _new_decoded(name: str, node: int, signals: dict[str, Any]) -> DecodedFrame:
     d = object.__new__(DecodedFrame)
     _set_name(d, name)
@@ -99,12 +114,21 @@ class CanCodec:
         if not isinstance(db, cantools.database.can.Database):
             raise ValueError(f"{dbc_path} is not a CAN database")
         self.db = db
-        self._by_name = {m.name: m for m in self.db.messages}
-        self._by_base = {m.frame_id: m for m in self.db.messages}
+        instances = [m for m in db.messages if m.frame_id & NODE_MASK]
+        bases = [m for m in db.messages if not m.frame_id & NODE_MASK]
+        self._by_name = {m.name: m for m in bases}
+        self._by_base = {m.frame_id: m for m in bases}
+        for inst in instances:  # node instances: the DBC lists them for other tools
+            base = self._by_base.get(inst.frame_id & ~NODE_MASK)
+            if base is None or _layout(base) != _layout(inst):
+                raise ValueError(
+                    f"DBC message {inst.name} id 0x{inst.frame_id:x} is no node instance of "
+                    f"a message with the same layout"
+                )
         self._ranges: dict[str, list[tuple[str, float, float, float]]] = {}
         self._defaults: dict[str, dict[str, float]] = {}
         self._raw_bounds: dict[str, dict[str, tuple[float, float]]] = {}
-        for m in self.db.messages:
+        for m in bases:
             self._raw_bounds[m.name] = {s.name: _raw_bounds(s) for s in m.signals}
             # a signal not given is sent as 0, or its minimum when 0 is outside its range
             self._defaults[m.name] = signal_defaults(m)
@@ -122,14 +146,12 @@ class CanCodec:
                 if s.minimum is not None and s.maximum is not None and s.name != "Crc"
             ]
         #: name → codec of the message's signals (compiled from cantools' definitions)
-        self.message_codecs: dict[str, MessageCodec] = {
-            m.name: compile_message(m) for m in self.db.messages
-        }
+        self.message_codecs: dict[str, MessageCodec] = {m.name: compile_message(m) for m in bases}
         # per-frame tables: name → (encode strict(signals), lenient(signals), base id, FD);
         # base id → (decode(data), name, length)
         self._enc: dict[str, tuple[Any, Any, int, bool]] = {}
         self._dec: dict[int, tuple[Any, str, int]] = {}
-        for m in self.db.messages:
+        for m in bases:
             c = self.message_codecs[m.name]
             if isinstance(c, CompiledMessageCodec):
                 strict_enc, lenient_enc, dec = c.encode_strict, c.encode_lenient, c.decoder

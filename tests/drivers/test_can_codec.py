@@ -13,7 +13,7 @@ from hal.transport import CanFrame
 
 SETTINGS = settings(max_examples=100, derandomize=True, deadline=None)
 CODEC = default_codec()
-NAMES = sorted(m.name for m in CODEC.db.messages)
+NAMES = sorted(m.name for m in CODEC.db.messages if not m.frame_id & 0xF)  # base messages
 
 
 def test_crc8_check_value() -> None:
@@ -114,3 +114,20 @@ def test_truncated_or_padded_frames_are_rejected(name: str, node: int, data: st.
     bad = (frame.data + bytes(64))[:n]
     with pytest.raises(CanDecodeError, match="data bytes"):
         CODEC.decode(CanFrame(frame.arbitration_id, bad))
+
+
+def test_dbc_node_instances_must_repeat_their_base_layout(tmp_path) -> None:
+    """The DBC lists wheel nodes 1 and 2 as messages of their own; an instance whose
+    layout differs from node 0's is refused by name."""
+    from drivers.can.codec import CanCodec
+
+    db = cantools.database.load_file(str(DBC_PATH))
+    assert {m.frame_id for m in db.messages} >= {0x101, 0x102, 0x111, 0x112, 0x121, 0x122}
+    text = DBC_PATH.read_text().replace(
+        "BO_ 257 WHEEL_CMD_1: 8 OBC\n SG_ Mode : 0|2@1+",
+        "BO_ 257 WHEEL_CMD_1: 8 OBC\n SG_ Mode : 0|3@1+",
+    )
+    bad = tmp_path / "bad.dbc"
+    bad.write_text(text)
+    with pytest.raises(ValueError, match="WHEEL_CMD_1"):
+        CanCodec(bad)
