@@ -9,7 +9,7 @@ BENCH_STAMP := $(VENV)/.installed-bench
 OUT    ?= out/sitl
 PYTEST_ARGS ?=
 
-.PHONY: setup setup-bench test sitl bench lint hil arm-check clean
+.PHONY: setup setup-bench java test sitl bench lint hil arm-check clean
 
 setup: $(STAMP)
 
@@ -17,16 +17,20 @@ setup: $(STAMP)
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[sim,ground,dev]'
+	$(BIN)/python -m pip install --quiet -e '.[sim,ground,dev,yamcs]'
 	touch $@
+
+# Java for the Yamcs tests (Yamcs's own MDB loader); `make sitl` needs none.
+java:
+	command -v java >/dev/null || (apt-get update && apt-get install -y --no-install-recommends openjdk-17-jre-headless)
 
 setup-bench: $(BENCH_STAMP)
 
 $(BENCH_STAMP): $(STAMP)
-	$(BIN)/python -m pip install --quiet -e '.[sim,ground,dev,bench]'
+	$(BIN)/python -m pip install --quiet -e '.[sim,ground,dev,yamcs,bench]'
 	touch $@
 
-test: setup
+test: setup java
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
 
 sitl: setup

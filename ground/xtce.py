@@ -1,209 +1,353 @@
-"""Export the flight dictionary as XTCE (OMG XML Telemetric and Command Exchange, v1.2).
+"""The flight dictionary as XTCE, generated with ``yamcs-pymdb`` (the Yamcs project's own).
 
-One ``SpaceSystem`` named after the mission, with:
+Layout (space systems; names valid in XTCE, no dots)::
 
-* ``TelemetryMetaData``: a ``ParameterTypeSet`` (one type per channel, with its
-  ``UnitSet`` and data encoding), a ``ParameterSet`` (one ``Parameter`` per channel; the
-  channel id is an ``AncillaryData`` entry ``channel_id``), and a ``ContainerSet`` with the
-  PUS TM[3,25] housekeeping container (CCSDS APID per module is stated in
-  ``AncillaryData``; samples are id-tagged, see ``drivers/ccsds/pus.py``).
-* ``CommandMetaData``: an ``ArgumentTypeSet`` (ranges as ``ValidRange``, enums as
-  ``EnumerationList``), and a ``MetaCommandSet`` (one ``MetaCommand`` per command, with
-  its ``ArgumentList`` and a ``CommandContainer`` holding the fixed opcode and the
-  arguments in order). Critical commands carry ``AncillaryData critical=true``.
+    /Bolas                       CCSDS primary header (pymdb's ``add_ccsds_header``), the
+                                 abstract PUS-C TM header, TM[3,25] / TM[5,x] / TM[1,x]
+                                 headers, the abstract TC[8,1] and TC[8,200] commands
+    /Bolas/m<k>                  module k (APID k): its PUS-1 report containers, beacon
+    /Bolas/m<k>/<component>      its telemetry channels (one parameter each, named as the
+                                 channel's attribute, in its one wire type) and ``HK``,
+                                 the component's PUS-3 structure
+    /Bolas/m<k>/<component>/events   one container per event (restricted on its id) and
+                                 its parameters ``<EVENT>__<field>``
+    commands                     ``/Bolas/m<k>/<component>/<COMMAND>``
 
-Yamcs and OpenC3 COSMOS read this schema (namespace :data:`XTCE_NS`); the id-tagged
-sample layout is ours, so a tool decodes packets with our codec or a custom algorithm.
+Restriction criteria: every container of module k is restricted on APID = k; HK on
+service 3, subtype 25 and SID = component id; events on service 5 and event id; PUS-1
+reports on service 1 and subtype; beacons on APID 0x400 + k (``drivers.ccsds.beacon``).
+A structure's validity mask is ``HK_VALID`` (bit i: its i-th parameter holds a value).
+
+Commands encode exactly what the Bolas ground parses (``drivers.ccsds.pus``): the PUS-C
+TC header (version 2, ack flags 0b1111, service 8, subtype 1, source id 0), the opcode
+(u32), then per argument its type code (``drivers.ccsds.values``, a fixed byte) and value.
+Enumerated arguments go as their label (a string), the ``bool | int | float`` union as
+``f64``. Ranges are the dictionary's; units too. Critical commands have significance
+CRITICAL (ISO 14950 level B) with a warning that they need the two-step arm. Verifiers:
+accepted on the module's TM[1,1], completed on TM[1,7], failed on TM[1,2] or TM[1,8].
+The PUS packet error control (CRC) and the authentication stay with the Bolas ground
+station, which re-builds and signs what Yamcs sends it.
 """
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from pathlib import Path
+from typing import Any, Literal
 
-from ground.dictionary import ArgDef, ChannelDef, Dictionary
+from yamcs.pymdb import (
+    AcceptedVerifier,
+    ArgumentEntry,
+    BooleanArgument,
+    BooleanParameter,
+    Charset,
+    Command,
+    CommandLevel,
+    CompleteVerifier,
+    Container,
+    ContainerCheck,
+    FailedVerifier,
+    FixedValueEntry,
+    FloatArgument,
+    FloatEncoding,
+    FloatParameter,
+    IntegerArgument,
+    IntegerEncoding,
+    IntegerEncodingScheme,
+    IntegerParameter,
+    ParameterEntry,
+    StringArgument,
+    StringEncoding,
+    StringParameter,
+    Subsystem,
+    System,
+    all_of,
+    eq,
+)
+from yamcs.pymdb.ccsds import add_ccsds_header
+
+from drivers.ccsds.beacon import beacon_apid
+from drivers.ccsds.values import TYPES
+from ground.dictionary import ArgDef, ChannelDef, Dictionary, EventDef
 
 XTCE_NS = "http://www.omg.org/spec/XTCE/20180204"
-
-_ENCODING = {
-    "bool": ("IntegerDataEncoding", {"sizeInBits": "8", "encoding": "unsigned"}),
-    "u8": ("IntegerDataEncoding", {"sizeInBits": "8", "encoding": "unsigned"}),
-    "u16": ("IntegerDataEncoding", {"sizeInBits": "16", "encoding": "unsigned"}),
-    "u32": ("IntegerDataEncoding", {"sizeInBits": "32", "encoding": "unsigned"}),
-    "u64": ("IntegerDataEncoding", {"sizeInBits": "64", "encoding": "unsigned"}),
-    "i8": ("IntegerDataEncoding", {"sizeInBits": "8", "encoding": "twosComplement"}),
-    "i16": ("IntegerDataEncoding", {"sizeInBits": "16", "encoding": "twosComplement"}),
-    "i32": ("IntegerDataEncoding", {"sizeInBits": "32", "encoding": "twosComplement"}),
-    "i64": ("IntegerDataEncoding", {"sizeInBits": "64", "encoding": "twosComplement"}),
-    "f32": ("FloatDataEncoding", {"sizeInBits": "32", "encoding": "IEEE754_1985"}),
-    "f64": ("FloatDataEncoding", {"sizeInBits": "64", "encoding": "IEEE754_1985"}),
-}
+VERIFY_TIMEOUT_S = 60.0
+_UTF8 = StringEncoding(length_bits=16, charset=Charset.UTF_8, termination=None)
 
 
-def _name(text: str) -> str:
-    """XTCE NameType: no '/', ':', '[', ']' or spaces; dots kept."""
-    out = "".join(c if c.isalnum() or c in "._-" else "_" for c in text)
+def _u(bits: int) -> IntegerEncoding:
+    return IntegerEncoding(bits=bits, scheme=IntegerEncodingScheme.UNSIGNED)
+
+
+def _s(bits: int) -> IntegerEncoding:
+    return IntegerEncoding(bits=bits, scheme=IntegerEncodingScheme.TWOS_COMPLEMENT)
+
+
+def xtce_name(text: str) -> str:
+    """A name XTCE and Yamcs accept as one path element: letters, digits, '_' and '-'
+    (a '.' would split aggregate members in Yamcs)."""
+    out = "".join(c if c.isalnum() or c in "_-" else "_" for c in text)
     return out or "_"
 
 
-def _sub(parent: ET.Element, tag: str, **attrs: str) -> ET.Element:
-    return ET.SubElement(parent, f"{{{XTCE_NS}}}{tag}", attrs)
+def _leaf(name: str) -> str:
+    return xtce_name(name.split(".", 1)[1] if "." in name else name)
 
 
-def _units(parent: ET.Element, units: str) -> None:
-    unit_set = _sub(parent, "UnitSet")
-    if units:
-        unit = _sub(unit_set, "Unit")
-        unit.text = units
+def _parameter(system: System, name: str, wire: str, units: str, description: str) -> Any:
+    """One parameter in wire type ``wire`` (``drivers.ccsds.values`` names)."""
+    kw: dict[str, Any] = {"short_description": description or None, "units": units or None}
+    if wire in ("f32", "f64"):
+        fbits: Literal[32, 64] = 32 if wire == "f32" else 64
+        return FloatParameter(system, name, bits=fbits, encoding=FloatEncoding(fbits), **kw)
+    if wire == "bool":
+        return BooleanParameter(system, name, encoding=_u(8), **kw)
+    if wire[0] in "ui" and wire[1:].isdigit():
+        bits, signed = int(wire[1:]), wire[0] == "i"
+        enc = _s(bits) if signed else _u(bits)
+        return IntegerParameter(system, name, signed=signed, bits=bits, encoding=enc, **kw)
+    return StringParameter(system, name, encoding=_UTF8, **kw)
 
 
-def _encoding(parent: ET.Element, type_name: str) -> None:
-    if type_name in _ENCODING:
-        tag, attrs = _ENCODING[type_name]
-        _sub(parent, tag, **attrs)
-    elif type_name == "bytes":  # u16 length prefix; the length is not a parameter
-        enc = _sub(parent, "BinaryDataEncoding")
-        dyn = _sub(_sub(enc, "SizeInBits"), "DynamicValue")
-        _sub(dyn, "ParameterInstanceRef", parameterRef="_yamcs_ignore")
-    else:  # str, record (JSON text): UTF-8 with a 16-bit leading size, as Yamcs documents
-        enc = _sub(parent, "StringDataEncoding", encoding="UTF-8")
-        var = _sub(enc, "Variable", maxSizeInBits=str(8 * 0xFFFF))
-        dyn = _sub(var, "DynamicValue")
-        _sub(dyn, "ParameterInstanceRef", parameterRef="_yamcs_ignore")
-        _sub(var, "LeadingSize", sizeInBitsOfSizeTag="16")
+class _Builder:
+    """Builds the space-system tree of :func:`to_xtce`."""
+
+    def __init__(self, dictionary: Dictionary, system: str, modules: int) -> None:
+        self.d = dictionary
+        self.modules = modules
+        self.root = System(xtce_name(system))
+        self.hdr = add_ccsds_header(self.root)
+        self._pus_headers()
+
+    # ---------------------------------------------------------------- shared headers
+    def _pus_headers(self) -> None:
+        r = self.root
+        self.service = IntegerParameter(r, "pus_service", signed=False, bits=8, encoding=_u(8))
+        self.subtype = IntegerParameter(r, "pus_subtype", signed=False, bits=8, encoding=_u(8))
+        head = [
+            IntegerParameter(r, "pus_version", signed=False, bits=4, encoding=_u(4)),
+            IntegerParameter(r, "pus_time_ref", signed=False, bits=4, encoding=_u(4)),
+            self.service,
+            self.subtype,
+            IntegerParameter(r, "pus_msg_counter", signed=False, bits=16, encoding=_u(16)),
+            IntegerParameter(r, "pus_dest_id", signed=False, bits=16, encoding=_u(16)),
+            IntegerParameter(r, "cds_pfield", signed=False, bits=8, encoding=_u(8)),
+            IntegerParameter(r, "cds_day", signed=False, bits=16, encoding=_u(16)),
+            IntegerParameter(r, "cds_ms_of_day", signed=False, bits=32, encoding=_u(32)),
+        ]
+        self.pus_tm = Container(
+            r,
+            "pus_tm",
+            [ParameterEntry(p) for p in head],
+            base=self.hdr.tm_container,
+            abstract=True,
+            condition=eq(self.hdr.tm_secondary_header, "Present"),
+            short_description="PUS-C TM secondary header (14 B, CDS short time)",
+        )
+        self.sid = IntegerParameter(r, "HK_SID", signed=False, bits=16, encoding=_u(16))
+        self.valid = IntegerParameter(r, "HK_VALID", signed=False, bits=64, encoding=_u(64))
+        self.hk = Container(
+            r,
+            "pus3_hk",
+            [ParameterEntry(self.sid), ParameterEntry(self.valid)],
+            base=self.pus_tm,
+            abstract=True,
+            condition=all_of(eq(self.service, 3), eq(self.subtype, 25)),
+        )
+        self.event_id = IntegerParameter(r, "EVENT_ID", signed=False, bits=16, encoding=_u(16))
+        self.event = Container(
+            r, "pus5_event", [ParameterEntry(self.event_id)], base=self.pus_tm, abstract=True,
+            condition=eq(self.service, 5),
+        )  # fmt: skip
+        self.request = IntegerParameter(
+            r, "PUS1_REQUEST_ID", signed=False, bits=32, encoding=_u(32)
+        )
+        self.sec_seq = IntegerParameter(r, "PUS1_SEQUENCE", signed=False, bits=64, encoding=_u(64))
+        self.pus1 = Container(
+            r, "pus1_report", [ParameterEntry(self.request), ParameterEntry(self.sec_seq)],
+            base=self.pus_tm, abstract=True, condition=eq(self.service, 1),
+        )  # fmt: skip
+        self.fail_code = IntegerParameter(
+            r, "PUS1_FAILURE_CODE", signed=False, bits=16, encoding=_u(16)
+        )
+        self.fail_type = IntegerParameter(
+            r, "PUS1_FAILURE_TYPE", signed=False, bits=8, encoding=_u(8)
+        )
+        self.fail_text = StringParameter(r, "PUS1_FAILURE_TEXT", encoding=_UTF8)
+        self.beacon_text = StringParameter(
+            r, "BEACON_TEXT", encoding=StringEncoding(length_bits=8, termination=None)
+        )
+
+    # ---------------------------------------------------------------- per module
+    def module(self, m: int) -> None:
+        msys = Subsystem(self.root, f"m{m}", short_description=f"module {m} (APID {m})")
+        apid = eq(self.hdr.tm_apid, m)
+        reports = {}
+        for name, subtype, fail in (
+            ("acceptance_success", 1, False), ("acceptance_failure", 2, True),
+            ("start_success", 3, False), ("start_failure", 4, True),
+            ("completion_success", 7, False), ("completion_failure", 8, True),
+        ):  # fmt: skip
+            entries = (
+                [ParameterEntry(p) for p in (self.fail_code, self.fail_type, self.fail_text)]
+                if fail
+                else []
+            )
+            reports[name] = Container(
+                msys, name, entries, base=self.pus1,
+                condition=all_of(apid, eq(self.subtype, subtype)),
+            )  # fmt: skip
+        Container(
+            msys, "beacon", [ParameterEntry(self.beacon_text)], base=self.hdr.tm_container,
+            condition=eq(self.hdr.tm_apid, beacon_apid(m)),
+        )  # fmt: skip
+        systems: dict[str, Subsystem] = {}
+
+        def comp(name: str) -> Subsystem:
+            if name not in systems:
+                systems[name] = Subsystem(msys, xtce_name(name))
+            return systems[name]
+
+        for sdef in self.d.structures.values():
+            csys = comp(sdef.component or sdef.parameters[0].split(".")[0])
+            params = []
+            for pname, wire in zip(sdef.parameters, sdef.types, strict=True):
+                chan: ChannelDef = self.d.telemetry[pname]
+                params.append(_parameter(csys, _leaf(pname), wire, chan.units, chan.description))
+            Container(
+                csys, "HK", [ParameterEntry(p) for p in params], base=self.hk,
+                condition=all_of(apid, eq(self.sid, sdef.sid)),
+                short_description=f"PUS-3 structure {sdef.sid}",
+            )  # fmt: skip
+        for ev in self.d.events.values():
+            self._event(comp(ev.name.split(".")[0]), apid, ev)
+        for cmd in self.d.commands.values():
+            self._command(comp(cmd.name.split(".")[0]), m, cmd, reports)
+
+    def _event(self, csys: Subsystem, apid: Any, ev: EventDef) -> None:
+        esys = next((s for s in csys.subsystems if s.name == "events"), None)
+        if esys is None:
+            esys = Subsystem(csys, "events")
+        leaf = _leaf(ev.name)
+        fields = list(ev.fields or [])
+        types = list(ev.arg_types or [])
+        params = [
+            _parameter(esys, f"{leaf}__{xtce_name(f)}", t, "", "")
+            for f, t in zip(fields, types, strict=False)
+        ]
+        Container(
+            esys, leaf, [ParameterEntry(p) for p in params], base=self.event,
+            condition=all_of(apid, eq(self.event_id, ev.id)),
+            short_description=f"{ev.severity}: {ev.format}"[:200],
+        )  # fmt: skip
+
+    def _command(self, csys: Subsystem, m: int, cmd: Any, reports: dict[str, Container]) -> None:
+        entries: list[Any] = [
+            FixedValueEntry("2F", name="pus_version_ack"),
+            FixedValueEntry("08", name="pus_service"),
+            FixedValueEntry("01", name="pus_subtype"),
+            FixedValueEntry("0000", name="pus_source_id"),
+            FixedValueEntry(f"{cmd.opcode:08x}", name="opcode"),
+        ]
+        arguments = []
+        for arg in cmd.args:
+            argument, wire = _argument(arg)
+            arguments.append(argument)
+            entries.append(FixedValueEntry(f"{TYPES[wire][0]:02x}", name=f"{argument.name}_type"))
+            entries.append(ArgumentEntry(argument))
+        command = Command(
+            csys,
+            _leaf(cmd.name),
+            base=self.hdr.tc_command,
+            assignments={"ccsds_apid": m, "ccsds_secondary_header": "Present"},
+            arguments=arguments,
+            entries=entries,
+            short_description=(cmd.description or None),
+            level=CommandLevel.CRITICAL if cmd.critical else CommandLevel.NORMAL,
+            warning_message=(
+                "irreversible: the ground station sends it only after the operator's two-step arm"
+                if cmd.critical
+                else None
+            ),
+            extra={"opcode": str(cmd.opcode), "critical": str(cmd.critical).lower()},
+        )
+        command.accepted_verifier = AcceptedVerifier(
+            ContainerCheck(reports["acceptance_success"]), timeout=VERIFY_TIMEOUT_S
+        )
+        command.complete_verifiers.append(
+            CompleteVerifier(
+                ContainerCheck(reports["completion_success"]), timeout=VERIFY_TIMEOUT_S
+            )
+        )
+        command.failed_verifier = FailedVerifier(
+            ContainerCheck(reports["completion_failure"]), timeout=VERIFY_TIMEOUT_S
+        )
 
 
-def _kind(type_name: str) -> str:
-    if type_name == "bool":
-        return "Boolean"
-    if type_name in ("f32", "f64"):
-        return "Float"
-    if type_name in _ENCODING:
-        return "Integer"
-    if type_name == "bytes":
-        return "Binary"
-    if type_name == "enum":
-        return "Enumerated"
-    return "String"
+def _argument(arg: ArgDef) -> tuple[Any, str]:
+    """(pymdb argument, wire type) of a command argument."""
+    kw: dict[str, Any] = {"short_description": arg.description or None, "units": arg.units or None}
+    if not arg.required and arg.default is not None:
+        kw["default"] = arg.default
+    name = xtce_name(arg.name)
+    wire = arg.wire_type()
+    if arg.type == "enum":
+        values = ", ".join(str(v) for v in arg.values or [])
+        kw["short_description"] = f"one of: {values}"[:200]
+        return StringArgument(name, encoding=_UTF8, **kw), "str"
+    if "|" in arg.type:  # a union: sent as f64
+        kw.pop("default", None)
+        return FloatArgument(name, bits=64, encoding=FloatEncoding(64), **kw), "f64"
+    if wire in ("f32", "f64"):
+        fbits: Literal[32, 64] = 32 if wire == "f32" else 64
+        return (
+            FloatArgument(
+                name, bits=fbits, encoding=FloatEncoding(fbits), minimum=arg.min, maximum=arg.max,
+                minimum_inclusive=not arg.min_exclusive, maximum_inclusive=not arg.max_exclusive,
+                **kw,
+            ),
+            wire,
+        )  # fmt: skip
+    if wire == "bool":
+        return BooleanArgument(name, encoding=_u(8), **kw), wire
+    if wire[0] in "ui" and wire[1:].isdigit():
+        bits, signed = int(wire[1:]), wire[0] == "i"
+        lo = None if arg.min is None else int(arg.min) + int(arg.min_exclusive)
+        hi = None if arg.max is None else int(arg.max) - int(arg.max_exclusive)
+        enc = _s(bits) if signed else _u(bits)
+        return (
+            IntegerArgument(
+                name, signed=signed, bits=bits, minimum=lo, maximum=hi, encoding=enc, **kw
+            ),
+            wire,
+        )
+    return StringArgument(name, encoding=_UTF8, **kw), "str"
 
 
-def _parameter_type(parent: ET.Element, chan: ChannelDef) -> str:
-    type_name = f"{_name(chan.name)}_Type"
-    kind = _kind(chan.type)
-    attrs = {"name": type_name}
-    if kind == "Float":
-        attrs["sizeInBits"] = "64" if chan.type == "f64" else "32"
-    if kind == "Integer":
-        attrs["signed"] = "true" if chan.type.startswith("i") else "false"
-        attrs["sizeInBits"] = chan.type[1:]
-    el = _sub(parent, f"{kind}ParameterType", **attrs)
-    if chan.description:
-        el.set("shortDescription", chan.description[:80])
-    _units(el, chan.units)
-    _encoding(el, "str" if chan.type == "record" else chan.type)
-    if chan.limits and kind in ("Float", "Integer"):
-        alarm = _sub(_sub(el, "DefaultAlarm"), "StaticAlarmRanges")
-        lim = chan.limits
-        for level, lo, hi in (
-            ("WarningRange", "yellow_low", "yellow_high"),
-            ("CriticalRange", "red_low", "red_high"),
-        ):
-            bounds = {}
-            low, high = lim.get(lo), lim.get(hi)
-            if low is not None:
-                bounds["minInclusive"] = repr(float(low))
-            if high is not None:
-                bounds["maxInclusive"] = repr(float(high))
-            if bounds:
-                _sub(alarm, level, **bounds)
-    return type_name
-
-
-def _argument_type(parent: ET.Element, command: str, arg: ArgDef) -> str:
-    type_name = f"{_name(command)}.{_name(arg.name)}_Type"
-    kind = _kind(arg.type)
-    attrs = {"name": type_name}
-    if kind == "Integer":
-        attrs["signed"] = "true" if arg.type.startswith("i") else "false"
-        attrs["sizeInBits"] = arg.type[1:]
-    if kind == "Float":
-        attrs["sizeInBits"] = "64" if arg.type == "f64" else "32"
-    el = _sub(parent, f"{kind}ArgumentType", **attrs)
-    _units(el, arg.units)
-    _encoding(el, arg.wire_type())
-    if kind == "Enumerated":
-        values = _sub(el, "EnumerationList")
-        for i, v in enumerate(arg.values or []):
-            _sub(values, "Enumeration", value=str(i), label=str(v))
-    if kind in ("Integer", "Float") and (arg.min is not None or arg.max is not None):
-        rng = _sub(el, "ValidRangeSet")
-        bounds = {}
-        if arg.min is not None:
-            bounds["minExclusive" if arg.min_exclusive else "minInclusive"] = repr(arg.min)
-        if arg.max is not None:
-            bounds["maxExclusive" if arg.max_exclusive else "maxInclusive"] = repr(arg.max)
-        _sub(rng, "ValidRange", **bounds)
-    return type_name
-
-
-def to_xtce(dictionary: Dictionary, system: str = "Bolas", modules: int = 3) -> ET.ElementTree:
-    """The dictionary as an XTCE element tree."""
-    ET.register_namespace("xtce", XTCE_NS)
-    root = ET.Element(f"{{{XTCE_NS}}}SpaceSystem", {"name": _name(system)})
-    header = _sub(root, "Header", version="1", classification="NotClassified")
-    header.set("validationStatus", "Working")
-    anc = _sub(root, "AncillaryDataSet")
+def to_xtce(dictionary: Dictionary, system: str = "Bolas", modules: int = 3) -> System:
+    """The pymdb space-system tree of ``dictionary`` for modules 1..``modules``."""
+    builder = _Builder(dictionary, system, modules)
     for m in range(1, modules + 1):
-        _sub(anc, "AncillaryData", name=f"apid.module{m}").text = str(m)
-
-    tm = _sub(root, "TelemetryMetaData")
-    ptypes, params = _sub(tm, "ParameterTypeSet"), _sub(tm, "ParameterSet")
-    for chan in dictionary.telemetry.values():
-        type_ref = _parameter_type(ptypes, chan)
-        p = _sub(params, "Parameter", name=_name(chan.name), parameterTypeRef=type_ref)
-        if chan.description:
-            p.set("shortDescription", chan.description[:80])
-        pa = _sub(p, "AncillaryDataSet")
-        _sub(pa, "AncillaryData", name="channel_id").text = str(chan.id)
-    containers = _sub(tm, "ContainerSet")
-    hk = _sub(containers, "SequenceContainer", name="PUS_TM_3_25_Housekeeping")
-    hk.set("shortDescription", "structure id (u16) then (channel id u16, typed value)*")
-    _sub(hk, "EntryList")
-
-    cm = _sub(root, "CommandMetaData")
-    atypes, cmds = _sub(cm, "ArgumentTypeSet"), _sub(cm, "MetaCommandSet")
-    opcode_type = _sub(
-        atypes, "IntegerArgumentType", name="Opcode_Type", signed="false", sizeInBits="32"
-    )
-    _units(opcode_type, "")
-    _encoding(opcode_type, "u32")
-    for command in dictionary.commands.values():
-        mc = _sub(cmds, "MetaCommand", name=_name(command.name))
-        if command.description:
-            mc.set("shortDescription", command.description[:80])
-        ma = _sub(mc, "AncillaryDataSet")
-        _sub(ma, "AncillaryData", name="opcode").text = str(command.opcode)
-        _sub(ma, "AncillaryData", name="pus_service").text = "8,1"
-        _sub(ma, "AncillaryData", name="critical").text = str(command.critical).lower()
-        arg_list = _sub(mc, "ArgumentList")
-        refs = []
-        for arg in command.args:
-            ref = _argument_type(atypes, command.name, arg)
-            a = _sub(arg_list, "Argument", name=_name(arg.name), argumentTypeRef=ref)
-            if arg.default is not None and not arg.required:
-                a.set("initialValue", str(arg.default))
-            refs.append(_name(arg.name))
-        container = _sub(mc, "CommandContainer", name=f"{_name(command.name)}_Container")
-        entries = _sub(container, "EntryList")
-        fixed = _sub(entries, "FixedValueEntry", name="opcode", sizeInBits="32")
-        fixed.set("binaryValue", f"{command.opcode:08X}")
-        for ref in refs:
-            _sub(entries, "ArgumentRefEntry", argumentRef=ref)
-    ET.indent(root)
-    return ET.ElementTree(root)
+        builder.module(m)
+    return builder.root
 
 
-def write_xtce(dictionary: Dictionary, path: str | Path, system: str = "Bolas") -> Path:
-    p = Path(path)
-    to_xtce(dictionary, system).write(p, encoding="UTF-8", xml_declaration=True)
-    return p
+def write_xtce(
+    dictionary: Dictionary, path: str | Path, system: str = "Bolas", modules: int = 3
+) -> Path:
+    """Write the XTCE XML of ``dictionary`` to ``path``."""
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with out.open("w") as f:
+        to_xtce(dictionary, system, modules).dump(f)
+    return out
+
+
+def mdb_names(dictionary: Dictionary, system: str = "Bolas", modules: int = 3) -> set[str]:
+    """Qualified XTCE names every channel and command of ``dictionary`` gets, per module
+    (``/Bolas/m1/power/BATTERY_V``): what an MDB built from it must hold."""
+    out: set[str] = set()
+    for m in range(1, modules + 1):
+        for name in [*dictionary.telemetry, *dictionary.commands]:
+            comp = xtce_name(name.split(".")[0])
+            out.add(f"/{xtce_name(system)}/m{m}/{comp}/{_leaf(name)}")
+    return out

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from ground.dictionary import Dictionary
-from ground.xtce import XTCE_NS, write_xtce
+from ground.xtce import XTCE_NS, mdb_names, write_xtce
 from tests.ground.conftest import DICTIONARY
 
 NS = {"x": XTCE_NS}
@@ -91,32 +91,27 @@ def test_alternative_layouts_and_bad_dictionaries():
 
 
 def test_xtce_is_well_formed_and_complete(dictionary, tmp_path):
+    """Every channel and command of the dictionary under every module's space system,
+    with units; enum arguments list their labels; critical commands are critical."""
+    from tests.ground.test_xtce_yamcs import mdb_names_from_xml
+
     path = write_xtce(dictionary, tmp_path / "bolas.xtce.xml")
     root = ET.parse(path).getroot()
     assert root.tag == f"{{{XTCE_NS}}}SpaceSystem"
-    params = {
-        p.get("name") for p in root.findall("x:TelemetryMetaData/x:ParameterSet/x:Parameter", NS)
-    }
-    assert params == set(dictionary.telemetry)
-    cmds = root.findall("x:CommandMetaData/x:MetaCommandSet/x:MetaCommand", NS)
-    assert {c.get("name") for c in cmds} == set(dictionary.commands)
-    types = {t.get("name"): t for t in root.find("x:TelemetryMetaData/x:ParameterTypeSet", NS)}
-    for p in root.findall("x:TelemetryMetaData/x:ParameterSet/x:Parameter", NS):
-        assert p.get("parameterTypeRef") in types
-    battery = types["power.battery_v_Type"]
+    assert mdb_names_from_xml(path) == mdb_names(dictionary)
+    battery = next(
+        t for t in root.iter(f"{{{XTCE_NS}}}FloatParameterType") if t.get("name") == "battery_v"
+    )
     assert battery.find("x:UnitSet/x:Unit", NS).text == "V"
-    set_mode = next(c for c in cmds if c.get("name") == "modes.SET_MODE")
+    set_mode = next(
+        c for c in root.iter(f"{{{XTCE_NS}}}MetaCommand") if c.get("name") == "SET_MODE"
+    )
     assert [a.get("name") for a in set_mode.findall("x:ArgumentList/x:Argument", NS)] == [
         "mode",
         "dwell_s",
     ]
-    inflate = next(c for c in cmds if c.get("name") == "disposal.INFLATE")
-    anc = {a.get("name"): a.text for a in inflate.findall("x:AncillaryDataSet/x:AncillaryData", NS)}
-    assert anc["critical"] == "true" and anc["opcode"] == "1281"
-    arg_types = {t.get("name") for t in root.find("x:CommandMetaData/x:ArgumentTypeSet", NS)}
-    for c in cmds:
-        for a in c.findall("x:ArgumentList/x:Argument", NS):
-            assert a.get("argumentTypeRef") in arg_types
+    inflate = next(c for c in root.iter(f"{{{XTCE_NS}}}MetaCommand") if c.get("name") == "INFLATE")
+    assert inflate.find("x:DefaultSignificance", NS).get("consequenceLevel") == "critical"
 
 
 def test_the_real_flight_dictionary_loads_validates_and_exports(tmp_path, capsys):
@@ -134,10 +129,9 @@ def test_the_real_flight_dictionary_loads_validates_and_exports(tmp_path, capsys
         assert d.encode_args("params.SET_PARAM", ["a.B", "value=3"])[1][1] == ("i64", 3)
         assert d.encode_args("params.SET_PARAM", ["a.B", "value=0.5"])[1][1] == ("f64", 0.5)
         assert d.encode_args("params.SET_PARAM", ["a.B", "value=true"])[1][1] == ("bool", True)
-    root = ET.parse(write_xtce(d, tmp_path / "x.xml")).getroot()
-    names = {c.get("name") for c in root.iter(f"{{{XTCE_NS}}}MetaCommand")}
-    assert names == set(d.commands)
-    assert {p.get("name") for p in root.iter(f"{{{XTCE_NS}}}Parameter")} == set(d.telemetry)
+    from tests.ground.test_xtce_yamcs import mdb_names_from_xml
+
+    assert mdb_names_from_xml(write_xtce(d, tmp_path / "x.xml")) == mdb_names(d)
 
 
 json_values = st.recursive(
