@@ -40,6 +40,11 @@ can therefore lose at most the uncommitted tail (fewer than ``commit_every`` fra
 last ``commit_interval_s``); everything committed survives. A file archive runs in WAL mode
 with ``synchronous = NORMAL``: a committed batch survives a crash of the process; only a
 power loss can roll back the last committed batches, never corrupt the file.
+
+Reading while it is written: ``Archive(path, read_only=True)`` opens the file read-only
+(``mode=ro``, no PRAGMA or schema writes), so the read commands (``bolas ground tlm``,
+``events``, ``gaps``, ``plot``, ``export``) run while a SITL or station writes it, and see
+every committed batch; ``tlm --follow`` polls :meth:`Archive.samples_after`.
 """
 
 from __future__ import annotations
@@ -176,7 +181,12 @@ class Archive:
         first_seq: int | None = None,
         commit_every: int = 256,
         commit_interval_s: float = 1.0,
+        read_only: bool = False,
     ) -> None:
+        self.read_only = read_only
+        if read_only:
+            self._open_read_only(path)
+            return
         if first_seq is not None and not 0 <= first_seq < SEQ_COUNT_MODULO:
             raise ValueError(f"first_seq={first_seq} is not a 14-bit sequence count")
         if isinstance(commit_every, bool) or not isinstance(commit_every, int) or commit_every < 1:
@@ -205,6 +215,28 @@ class Archive:
         self._pending = 0
         self._last_commit = time.monotonic()
 
+    def _open_read_only(self, path: str | Path) -> None:
+        """Open an existing file for reading only: no PRAGMA or schema write, so a reader
+        never takes the write lock from the station recording into it (WAL readers see
+        every committed batch while the writer goes on)."""
+        self.path = str(path)
+        self.first_seq, self.commit_every, self.commit_interval_s = None, 1, 0.0
+        if not Path(self.path).is_file():
+            raise FileNotFoundError(f"archive {self.path!r} does not exist")
+        uri = f"{Path(self.path).resolve().as_uri()}?mode=ro"
+        self.db = sqlite3.connect(uri, uri=True, timeout=10.0)
+        try:
+            version = self.db.execute("PRAGMA user_version").fetchone()[0]
+        except sqlite3.DatabaseError as error:
+            self.db.close()
+            raise ValueError(f"archive {self.path!r} is not an SQLite archive: {error}") from None
+        if version != SCHEMA_VERSION:
+            self.db.close()
+            raise ValueError(f"archive {self.path!r} has schema {version}, expected 1")
+        self._last_seq = {}
+        self._pending = 0
+        self._last_commit = time.monotonic()
+
     def __enter__(self) -> Archive:
         return self
 
@@ -213,7 +245,8 @@ class Archive:
 
     def close(self) -> None:
         """Commit everything recorded and close the database."""
-        self.flush()
+        if not self.read_only:
+            self.flush()
         self.db.close()
 
     def flush(self) -> None:
@@ -395,6 +428,23 @@ class Archive:
             {"module": m, "t_s": t, "channel": channel, "value": json.loads(v), "units": u}
             for m, t, v, u in rows
         ]
+
+    def samples_after(
+        self, channel: str, after_rowid: int = 0, *, module: int | None = None
+    ) -> tuple[list[dict[str, Any]], int]:
+        """Samples of ``channel`` archived after row ``after_rowid``, in arrival order, and
+        the last row id (pass it back to get only newer ones: ``tlm --follow``)."""
+        sql = "SELECT rowid, module, t_s, value_json, units FROM samples WHERE channel = ?"
+        params: list[Any] = [channel]
+        if module is not None:
+            sql += " AND module = ?"
+            params.append(module)
+        rows = list(self.db.execute(sql + " AND rowid > ? ORDER BY rowid", [*params, after_rowid]))
+        out = [
+            {"module": m, "t_s": t, "channel": channel, "value": json.loads(v), "units": u}
+            for _, m, t, v, u in rows
+        ]
+        return out, (rows[-1][0] if rows else after_rowid)
 
     def latest(
         self, channel: str, *, module: int | None = None, received_by_s: float | None = None

@@ -46,7 +46,11 @@ def register(top: Any, bench: Any) -> None:
     )
     p.add_argument("--baud", type=int, default=9600)
     p.add_argument("--arm", action="store_true", help="send the arm of a critical command")
-    p.add_argument("--dry-run", action="store_true", help="print the frame as hex, send nothing")
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the frame as hex; send nothing and use no sequence number",
+    )
     p.set_defaults(handler=_send)
 
     p = sub.add_parser("ingest", help="archive a received downlink byte stream (KISS)")
@@ -63,6 +67,11 @@ def register(top: Any, bench: Any) -> None:
     p.add_argument("--module", type=int, default=None)
     p.add_argument("--since", type=float, default=None, help="on-board t_s from, s")
     p.add_argument("--limit", type=int, default=50, help="last N samples (0: all)")
+    p.add_argument(
+        "--follow", action="store_true", help="then print new samples as JSON lines as they arrive"
+    )
+    p.add_argument("--interval", type=float, default=0.5, help="--follow: poll period, s")
+    p.add_argument("--max-samples", type=int, default=0, help="--follow: stop after N (0: never)")
     p.set_defaults(handler=_tlm)
 
     p = sub.add_parser("events", help="event reports from the archive")
@@ -121,11 +130,12 @@ def _dictionary(path: str | None) -> Any:
 
 
 def _archive(path: str, must_exist: bool = True) -> Any:
+    """The archive: read-only for the read commands (``must_exist``), else for writing."""
     from ground.archive import Archive
 
     if must_exist and not Path(path).is_file():
         raise FileNotFoundError(f"--archive: {path!r} does not exist")
-    return Archive(path)
+    return Archive(path, read_only=must_exist)
 
 
 def _write_link(url: str, frame: bytes, baud: int) -> str:
@@ -181,9 +191,10 @@ def _send(args: argparse.Namespace) -> dict[str, Any]:
         dictionary = _dictionary(args.dictionary)
     key = load_key(args.module, key_file=args.key_file)
     seq_path = args.seq_file or os.environ.get("BOLAS_GROUND_STATE") or DEFAULT_SEQ_FILE
-    station = GroundStation(
-        dictionary, {args.module: key}, sequences=SequenceStore(Path(seq_path).expanduser())
-    )
+    sequences = SequenceStore(Path(seq_path).expanduser())
+    if args.dry_run:
+        sequences = sequences.detached()
+    station = GroundStation(dictionary, {args.module: key}, sequences=sequences)
     if args.command.lower() == "ping":
         if args.args:
             raise ValueError("ping takes no arguments")
@@ -227,12 +238,36 @@ def _ingest(args: argparse.Namespace) -> dict[str, Any]:
 def _tlm(args: argparse.Namespace) -> dict[str, Any]:
     with _archive(args.archive) as archive:
         rows = archive.samples(args.channel, module=args.module, since_s=args.since)
-        if not rows and args.channel not in archive.channels():
+        if not rows and not args.follow and args.channel not in archive.channels():
             raise ValueError(
                 f"channel {args.channel!r} has no samples; archived: {archive.channels()[:20]}"
             )
         shown = rows[-args.limit :] if args.limit else rows
+        if args.follow:
+            return _follow(archive, args)
         return {"channel": args.channel, "count": len(rows), "samples": shown}
+
+
+def _follow(archive: Any, args: argparse.Namespace) -> dict[str, Any]:
+    """Print every sample of the channel (those archived so far, then each new one) as a
+    JSON line, until ``--max-samples`` or Ctrl-C."""
+    import json
+    import time
+
+    if args.interval <= 0:
+        raise ValueError(f"--interval = {args.interval}: expected > 0 s")
+    printed, last = 0, 0
+    try:
+        while not args.max_samples or printed < args.max_samples:
+            rows, last = archive.samples_after(args.channel, last, module=args.module)
+            for row in rows[: (args.max_samples - printed) if args.max_samples else None]:
+                print(json.dumps(row), flush=True)
+                printed += 1
+            if not rows:
+                time.sleep(args.interval)
+    except KeyboardInterrupt:
+        pass
+    return {"channel": args.channel, "followed": printed}
 
 
 def _events(args: argparse.Namespace) -> dict[str, Any]:

@@ -55,6 +55,12 @@ class SequenceStore:
             except (ValueError, AttributeError) as error:
                 raise ValueError(f"sequence file {str(self.path)!r} is corrupt: {error}") from None
 
+    def detached(self) -> SequenceStore:
+        """An in-memory copy: ``take`` on it never touches the file (``--dry-run``)."""
+        copy = SequenceStore(None, self._start)
+        copy._next = dict(self._next)
+        return copy
+
     def peek(self, module: int) -> int:
         return self._next.get(str(module), self._start)
 

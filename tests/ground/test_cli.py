@@ -38,8 +38,12 @@ def test_keygen_send_and_the_module_accepts_it(tmp_path, capsys, monkeypatch):
         capsys, "ground", "send", "1", "adcs.SET_GAIN", "kp=0.5", "axis=2", "--link", f"file:{out}"
     )
     assert code == 0 and res["sequence_number"] == 1 and res["args"] == [0.5, 2]
+    state = (tmp_path / "seq.json").read_bytes()
     code, res2, _ = _run(capsys, "ground", "send", "1", "ping", "--dry-run")
-    assert code == 0 and res2["sequence_number"] == 2  # state file keeps numbers monotonic
+    assert code == 0 and res2["sequence_number"] == 2  # the number the next send will use
+    assert (tmp_path / "seq.json").read_bytes() == state  # … but a dry run used none
+    code, res3, _ = _run(capsys, "ground", "send", "1", "ping", "--link", f"file:{tmp_path / 'p'}")
+    assert code == 0 and res3["sequence_number"] == 2
     acceptor = TelecommandAcceptor(1, load_key(1, env={"BOLAS_KEY_DIR": str(keys)}))
     (packet,) = list(KissDeframer().feed(out.read_bytes()))
     result = acceptor.accept(packet, 0.0)
