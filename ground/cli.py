@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -104,6 +105,18 @@ def register(top: Any, bench: Any) -> None:
     p.add_argument("--out", required=True)
     p.add_argument("--system", default="Bolas")
     p.set_defaults(handler=_xtce)
+
+    p = sub.add_parser(
+        "yamcs", help="write a Yamcs instance (MDB from the dictionary) and start it"
+    )
+    p.add_argument("--out", required=True, help="folder for etc/, mdb/, data/ and the log")
+    p.add_argument("--dictionary", default=None)
+    p.add_argument("--modules", type=int, default=3)
+    p.add_argument("--http-port", type=int, default=8090)
+    p.add_argument("--tm-port", type=int, default=10015, help="UDP TM data link (loopback)")
+    p.add_argument("--tc-port", type=int, default=10025, help="UDP TC data link (loopback)")
+    p.add_argument("--no-start", action="store_true", help="write the configuration only")
+    p.set_defaults(handler=_yamcs)
 
     b = bench.add_parser("ground", help="packet layer, acceptor and archive costs; link capacity")
     b.add_argument("--n", type=int, default=2000, help="iterations per timed batch")
@@ -330,6 +343,47 @@ def _xtce(args: argparse.Namespace) -> dict[str, Any]:
     dictionary = _dictionary(args.dictionary)
     path = write_xtce(dictionary, args.out, args.system)
     return {"ok": True, "out": str(path), **dictionary.summary()}
+
+
+def _yamcs(args: argparse.Namespace) -> dict[str, Any]:
+    """Write the instance; unless ``--no-start``, run Yamcs until it stops or Ctrl-C."""
+    import time
+
+    from ground.yamcs.instance import Ports, start_yamcs, write_instance
+    from ground.yamcs.link import YamcsEndpoint, check_reachable
+
+    for name in ("http_port", "tm_port", "tc_port"):
+        if not 1 <= getattr(args, name) <= 65535:
+            raise ValueError(f"--{name.replace('_', '-')} {getattr(args, name)}: expected 1..65535")
+    if not 1 <= args.modules <= 64:
+        raise ValueError(f"--modules {args.modules}: expected 1..64")
+    ports = Ports(args.http_port, args.tm_port, args.tc_port)
+    root = write_instance(args.out, _dictionary(args.dictionary), modules=args.modules, ports=ports)
+    result: dict[str, Any] = {
+        "ok": True,
+        "config": str(root),
+        "url": f"http://127.0.0.1:{ports.http}",
+    }
+    if args.no_start:
+        return result
+    proc = start_yamcs(root)
+    print(f"Yamcs starting (log {root / 'yamcs.log'}); Ctrl-C stops it", file=sys.stderr)
+    endpoint = YamcsEndpoint(result["url"], ports.tm_udp)
+    try:
+        while proc.poll() is None:
+            time.sleep(1.0)
+            if not result.get("ready"):
+                try:
+                    check_reachable(endpoint, timeout_s=1.0)
+                    result["ready"] = True
+                    print(f"Yamcs ready at {endpoint.url}", file=sys.stderr)
+                except ValueError:
+                    pass
+    except KeyboardInterrupt:
+        proc.terminate()
+        proc.wait(timeout=60)
+    result["exit_code"] = proc.returncode
+    return result
 
 
 def _procedure(args: argparse.Namespace) -> dict[str, Any]:

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -119,6 +119,10 @@ class GroundStation:
         self.counters: dict[int, DecodeCounters] = {}
         #: sequence number → (module, command name) of every TC sent, for verification
         self.sent: dict[tuple[int, int], str] = {}
+        #: called with (module, packet) for every packet that decoded (live consoles:
+        #: ``ground.yamcs.link.YamcsTmForwarder``); a failing one never stops archiving
+        self.forwarders: list[Callable[[int, bytes], None]] = []
+        self.forward_errors = 0
 
     # ------------------------------------------------------------------ uplink
     def _key(self, module: int) -> bytes:
@@ -243,7 +247,15 @@ class GroundStation:
         self.archive.record_beacon(
             frame_id, module, beacon_apid(beacon.module), rx_t_s, beacon.text
         )
+        self._forward(module, packet)
         return beacon
+
+    def _forward(self, module: int, packet: bytes) -> None:
+        for forward in self.forwarders:
+            try:
+                forward(module, packet)
+            except Exception:  # a console going away never costs the archive a packet
+                self.forward_errors += 1
 
     def _packet(
         self, module: int, rx_t_s: float, packet: bytes, counters: DecodeCounters
@@ -271,6 +283,8 @@ class GroundStation:
         frame_id = self.archive.record_frame(rx_t_s, module, packet, status, detail)
         source = tm.apid  # the CRC-checked APID names the source module
         self.archive.record_packet(frame_id, source, tm, rx_t_s, decoded, samples, events)
+        if status == "ok" and self.forwarders:
+            self._forward(module, packet)
         return Received(source, tm, decoded)
 
     def _describe(

@@ -4,7 +4,8 @@
 
     etc/yamcs.yaml            server: data directory, the instance, HTTP on loopback
     etc/yamcs.<instance>.yaml the instance: MDB (``mdb/bolas.xml``), a UDP TM data link
-                              (packets as they come off the Bolas ground station) and a
+                              (packets as they come off the Bolas ground station, which
+                              has checked their CRCs; Yamcs stamps reception time) and a
                               UDP TC data link (to the Bolas ground station, which
                               authenticates and sends), both on 127.0.0.1
     mdb/bolas.xml             the XTCE of :mod:`ground.xtce`
@@ -28,8 +29,9 @@ from ground.dictionary import Dictionary
 from ground.xtce import write_xtce
 
 
-class YamcsUnavailableError(RuntimeError):
-    """Yamcs cannot be run here (no jars or no Java); the message says which."""
+class YamcsUnavailableError(ValueError):
+    """Yamcs cannot be run or reached (no jars, no Java, nothing listening); the message
+    says which (the CLI exits 2 with it)."""
 
 
 def yamcs_jars() -> Path:
@@ -107,6 +109,12 @@ def write_instance(
         "  - class: org.yamcs.archive.EventRecorder\n"
         "  - class: org.yamcs.archive.ReplayServer\n"
         "  - class: org.yamcs.archive.CommandHistoryRecorder\n"
+        "  - class: org.yamcs.parameterarchive.ParameterArchive\n"
+        "    args:\n"
+        "      realtimeFiller:\n"
+        "        enabled: true\n"
+        "      backFiller:\n"
+        "        enabled: false\n"
         "  - class: org.yamcs.ProcessorCreatorService\n"
         "    args:\n"
         "      name: realtime\n"
@@ -120,8 +128,6 @@ def write_instance(
         "    packetPreprocessorArgs:\n"
         "      timestampOffset: -1\n"
         "      seqCountOffset: 2\n"
-        "      errorDetection:\n"
-        "        type: CRC-16-CCIIT\n"
         "  - name: bolas-tc\n"
         "    class: org.yamcs.tctm.UdpTcDataLink\n"
         "    stream: tc_realtime\n"
@@ -134,12 +140,38 @@ def write_instance(
         "streamConfig:\n"
         "  tm:\n"
         "    - name: tm_realtime\n"
+        "      processor: realtime\n"
+        "      rootContainer: /Bolas/ccsds_space_packet\n"
         "  cmdHist: [cmdhist_realtime]\n"
         "  event: [events_realtime]\n"
         "  param: [pp_realtime]\n"
         "  parameterAlarm: [alarms_realtime]\n"
         "  tc:\n"
         "    - name: tc_realtime\n"
+        "      processor: realtime\n"
+    )
+    (etc / "processor.yaml").write_text(
+        "realtime:\n"
+        "  services:\n"
+        "    - class: org.yamcs.StreamTmPacketProvider\n"
+        "    - class: org.yamcs.StreamTcCommandReleaser\n"
+        "    - class: org.yamcs.tctm.StreamParameterProvider\n"
+        "    - class: org.yamcs.algorithms.AlgorithmManager\n"
+        "  config:\n"
+        "    subscribeAll: true\n"
+        "    persistParameters: true\n"
+        "    parameterCache:\n"
+        "      enabled: true\n"
+        "      cacheAll: true\n"
+        "Archive:\n"
+        "  services:\n"
+        "    - class: org.yamcs.tctm.ReplayService\n"
+        "ParameterArchive:\n"
+        "  services:\n"
+        "    - class: org.yamcs.tctm.ReplayService\n"
+        "ArchiveRetrieval:\n"
+        "  services:\n"
+        "    - class: org.yamcs.tctm.ReplayService\n"
     )
     return base
 
@@ -185,3 +217,17 @@ def verify_mdb(root: str | Path, instance: str = "bolas", timeout_s: float = 300
         counts["sequence containers"],
         counts["commands"],
     )
+
+
+def start_yamcs(root: str | Path, log: str | Path | None = None) -> subprocess.Popen[bytes]:
+    """Start the Yamcs server of the configuration under ``root`` (a child process; its
+    output goes to ``log``, default ``root/yamcs.log``)."""
+    base = Path(root)
+    logfile = Path(log) if log is not None else base / "yamcs.log"
+    cmd = [
+        java_executable(), "-cp", f"{yamcs_jars()}/*", "org.yamcs.YamcsServer",
+        "--etc-dir", str(base / "etc"),
+    ]  # fmt: skip
+    env = {**os.environ, "HOME": str(base)}
+    with logfile.open("ab") as out:
+        return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, cwd=base, env=env)

@@ -36,7 +36,17 @@ def cmd_sitl(args: argparse.Namespace) -> dict[str, Any]:
         flight="harness" if args.harness else "auto",
     )
     out = Path(args.out)
-    summary = SitlRun(cfg, out, progress=not args.quiet).run()
+    forwarder = None
+    if args.yamcs:  # before anything runs: an unreachable Yamcs is an error, exit 2
+        from ground.yamcs.link import YamcsTmForwarder, check_reachable, parse_endpoint
+
+        endpoint = parse_endpoint(args.yamcs, args.yamcs_tm_port)
+        check_reachable(endpoint)
+        forwarder = YamcsTmForwarder(endpoint)
+    run = SitlRun(cfg, out, progress=not args.quiet)
+    if forwarder is not None:
+        run.ground.station.forwarders.append(forwarder)
+    summary = run.run()
     keep = ("ok", "failures", "end_reason", "flight_software", "captured", "latched_modules",
             "lost_modules", "map_coverage", "inflated_modules", "ballistic_coefficient_after",
             "predicted_lifetime_years", "phases", "safe_reasons", "sim_s", "wall_s",
@@ -91,6 +101,16 @@ def register(top: argparse._SubParsersAction, bench: argparse._SubParsersAction)
     p.add_argument("--harness", action="store_true",
                    help="driver harness instead of the flight apps (plumbing check)")  # fmt: skip
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.add_argument(
+        "--yamcs",
+        default=None,
+        metavar="URL",
+        help="stream every downlinked packet live to Yamcs (its HTTP API URL, "
+        "e.g. http://127.0.0.1:8090; see bolas ground yamcs)",
+    )
+    p.add_argument(
+        "--yamcs-tm-port", type=int, default=10015, help="UDP port of the Yamcs TM data link"
+    )
     p.set_defaults(handler=cmd_sitl)
 
     b = bench.add_parser("sitl", help="SITL tether-free phases: real-time factor vs Basilisk")

@@ -1,0 +1,155 @@
+"""Yamcs as the operator console, live: one Yamcs 5.12.8 started by this module (loopback
+only), a SITL run streamed to it, read back with yamcs-client.
+
+Facts: during the run a parameter subscription sees updates from all three modules;
+afterwards every sample the Bolas archive holds, of every channel of every module, is
+what Yamcs archived for that parameter (Yamcs also holds the fill values of packets
+where the channel had none yet, flagged invalid on the wire, before them); `bolas sitl
+--yamcs` pointed at no Yamcs exits 2 before the SITL starts.
+"""
+
+from __future__ import annotations
+
+import json
+import socket
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from bolas.cli import main
+from ground.dictionary import Dictionary
+from ground.xtce import xtce_name
+from ground.yamcs.instance import Ports, start_yamcs, write_instance
+from ground.yamcs.link import YamcsEndpoint, YamcsTmForwarder, check_reachable
+from sim.sitl.config import SitlConfig
+from sim.sitl.runner import SitlRun
+
+pytestmark = pytest.mark.timeout(900)
+
+
+def _free_port(kind: int = socket.SOCK_STREAM) -> int:
+    with socket.socket(socket.AF_INET, kind) as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+@pytest.fixture(scope="module")
+def flight() -> Dictionary:
+    from fsw.core.dictionary import Dictionary as FlightDictionary
+    from fsw.flight.module import components
+
+    return Dictionary.from_data(FlightDictionary(components()).export(), "flight export")
+
+
+@pytest.fixture(scope="module")
+def yamcs(flight: Dictionary, tmp_path_factory: pytest.TempPathFactory) -> Any:
+    ports = Ports(_free_port(), _free_port(socket.SOCK_DGRAM), _free_port(socket.SOCK_DGRAM))
+    root = write_instance(tmp_path_factory.mktemp("yamcs"), flight, ports=ports)
+    proc = start_yamcs(root)
+    endpoint = YamcsEndpoint(f"http://127.0.0.1:{ports.http}", ports.tm_udp)
+    deadline = time.monotonic() + 600
+    while True:  # wait for the server's answer (not for a fixed time)
+        try:
+            check_reachable(endpoint, timeout_s=2.0)
+            break
+        except ValueError:
+            log = (root / "yamcs.log").read_text(errors="replace")
+            assert proc.poll() is None, log[-3000:]
+            assert time.monotonic() < deadline, log[-3000:]
+            time.sleep(0.5)
+    yield endpoint
+    proc.terminate()
+    proc.wait(timeout=120)
+
+
+def test_sitl_streamed_live_and_archived_values_equal_the_bolas_archive(
+    yamcs: YamcsEndpoint, flight: Dictionary
+) -> None:
+    from yamcs.client import YamcsClient
+
+    client = YamcsClient(yamcs.url.removeprefix("http://"))
+    processor = client.get_processor(yamcs.instance, "realtime")
+    watched = [f"/Bolas/m{k}/scheduler/FRAME_COUNT" for k in (1, 2, 3)]
+    seen: dict[str, int] = {}
+    running = threading.Event()
+
+    def on_data(data: Any) -> None:
+        if running.is_set():
+            for pv in data.parameters:
+                seen[pv.name] = seen.get(pv.name, 0) + 1
+
+    sub = processor.create_parameter_subscription(watched, on_data=on_data, send_from_cache=False)
+    cfg = SitlConfig(scene="capture-still", start="latched", max_s=12.0, plots=False)
+    run = SitlRun(cfg, None, progress=False)
+    forwarder = YamcsTmForwarder(yamcs)
+    run.ground.station.forwarders.append(forwarder)
+    running.set()
+    run.run()
+    running.clear()
+    during = dict(seen)
+    sub.cancel()
+    assert set(during) == set(watched) and min(during.values()) >= 5, during
+    assert forwarder.failed == 0 and forwarder.sent > 300
+
+    archive = run.ground.archive
+    yarch = client.get_archive(yamcs.instance)
+    names = {
+        f"/Bolas/m{k}/{xtce_name(c.split('.')[0])}/{xtce_name(c.split('.', 1)[1])}": (k, c)
+        for k in (1, 2, 3)
+        for c in flight.telemetry
+    }
+    # every HK packet of a structure gives each of its parameters one value in Yamcs: the
+    # fill where the validity bit was clear, the sample (what Bolas archived) where set
+    packets: dict[tuple[int, int], int] = {}
+    for module, decoded in archive.db.execute("SELECT module, decoded FROM packets"):
+        d = json.loads(decoded)
+        if d.get("kind") == "housekeeping":
+            key = (module, d["structure_id"])
+            packets[key] = packets.get(key, 0) + 1
+    sid_of = {p: s.sid for s in flight.structures.values() for p in s.parameters}
+    expected = {n: packets.get((m, sid_of[c]), 0) for n, (m, c) in names.items()}
+    deadline = time.monotonic() + 300
+    while True:  # until Yamcs has archived every packet (or the deadline)
+        got: dict[str, list[Any]] = {n: [] for n in names}
+        for data in yarch.stream_parameter_values(list(names)):
+            for pv in data.parameters:
+                got[pv.name].append(pv.eng_value)
+        if all(len(got[n]) >= expected[n] for n in names) or time.monotonic() > deadline:
+            break
+        time.sleep(1.0)
+    compared = 0
+    for name, (module, channel) in names.items():
+        bolas = [s["value"] for s in archive.samples(channel, module=module)]
+        values = got[name]
+        assert len(values) == expected[name], (name, len(values), expected[name])
+        if flight.telemetry[channel].type == "record":
+            values = [json.loads(v) if v else None for v in values]
+        tail = values[len(values) - len(bolas) :]
+        assert _same(tail, bolas), (name, tail[:3], bolas[:3])
+        fill = values[: len(values) - len(bolas)]
+        assert all(v in (0, False, "", None) or v != v for v in fill), (name, fill[:3])
+        compared += len(bolas)
+    assert compared > 1000
+
+
+def _same(a: list[Any], b: list[Any]) -> bool:
+    if len(a) != len(b):
+        return False
+    for x, y in zip(a, b, strict=True):
+        if isinstance(x, float) and isinstance(y, float) and x != x and y != y:
+            continue
+        if x != y:
+            return False
+    return True
+
+
+def test_sitl_with_yamcs_unreachable_exits_2_before_the_run(tmp_path: Path, capsys) -> None:
+    port = _free_port()
+    out = tmp_path / "run"
+    code = main(["sitl", "--out", str(out), "--max-s", "1", "--yamcs", f"http://127.0.0.1:{port}"])
+    err = capsys.readouterr().err
+    assert code == 2 and "Yamcs not reachable" in err and str(port) in err
+    assert not out.exists()  # nothing started, nothing written
