@@ -113,7 +113,7 @@ def register(top: Any, bench: Any) -> None:
     p.add_argument("--dictionary", default=None)
     p.add_argument("--modules", type=int, default=3)
     p.add_argument("--http-port", type=int, default=8090)
-    p.add_argument("--tm-port", type=int, default=10015, help="UDP TM data link (loopback)")
+    p.add_argument("--tm-port", type=int, default=10015, help="TCP TM data link (loopback)")
     p.add_argument("--tc-port", type=int, default=10025, help="UDP TC data link (loopback)")
     p.add_argument("--no-start", action="store_true", help="write the configuration only")
     p.set_defaults(handler=_yamcs)
@@ -368,7 +368,7 @@ def _yamcs(args: argparse.Namespace) -> dict[str, Any]:
         return result
     proc = start_yamcs(root)
     print(f"Yamcs starting (log {root / 'yamcs.log'}); Ctrl-C stops it", file=sys.stderr)
-    endpoint = YamcsEndpoint(result["url"], ports.tm_udp)
+    endpoint = YamcsEndpoint(result["url"], ports.tm_tcp)
     try:
         while proc.poll() is None:
             time.sleep(1.0)

@@ -24,7 +24,10 @@ TC header (version 2, ack flags 0b1111, service 8, subtype 1, source id 0), the 
 Enumerated arguments go as their label (a string), the ``bool | int | float`` union as
 ``f64``. Ranges are the dictionary's; units too. Critical commands have significance
 CRITICAL (ISO 14950 level B) with a warning that they need the two-step arm. Verifiers:
-accepted on the module's TM[1,1], completed on TM[1,7], failed on TM[1,2] or TM[1,8].
+accepted on the module's TM[1,1], completed on TM[1,7], failed on its TM[1,2], [1,4] or
+[1,8] (``failure_report``; the reason text is the verifier's return value). They match
+the module's reports by stage, not by request id: the Bolas ground station (which
+builds, numbers and signs every TC) sends one command per module at a time.
 The PUS packet error control (CRC) and the authentication stay with the Bolas ground
 station, which re-builds and signs what Yamcs sends it.
 """
@@ -61,6 +64,7 @@ from yamcs.pymdb import (
     Subsystem,
     System,
     all_of,
+    any_of,
     eq,
 )
 from yamcs.pymdb.ccsds import add_ccsds_header
@@ -182,20 +186,21 @@ class _Builder:
         msys = Subsystem(self.root, f"m{m}", short_description=f"module {m} (APID {m})")
         apid = eq(self.hdr.tm_apid, m)
         reports = {}
-        for name, subtype, fail in (
-            ("acceptance_success", 1, False), ("acceptance_failure", 2, True),
-            ("start_success", 3, False), ("start_failure", 4, True),
-            ("completion_success", 7, False), ("completion_failure", 8, True),
+        for name, subtype in (
+            ("acceptance_success", 1), ("acceptance_failure", 2), ("start_success", 3),
+            ("start_failure", 4), ("completion_success", 7), ("completion_failure", 8),
         ):  # fmt: skip
-            entries = (
-                [ParameterEntry(p) for p in (self.fail_code, self.fail_type, self.fail_text)]
-                if fail
-                else []
-            )
             reports[name] = Container(
-                msys, name, entries, base=self.pus1,
-                condition=all_of(apid, eq(self.subtype, subtype)),
+                msys, name, [], base=self.pus1, condition=all_of(apid, eq(self.subtype, subtype)),
             )  # fmt: skip
+        reports["failure"] = Container(
+            msys, "failure_report",
+            [ParameterEntry(p) for p in (self.fail_code, self.fail_type, self.fail_text)],
+            base=self.pus1,
+            condition=all_of(apid, any_of(eq(self.subtype, 2), eq(self.subtype, 4),
+                                          eq(self.subtype, 8))),
+            short_description="TM[1,2], [1,4] or [1,8]: failure code and reason",
+        )  # fmt: skip
         Container(
             msys, "beacon", [ParameterEntry(self.beacon_text)], base=self.hdr.tm_container,
             condition=eq(self.hdr.tm_apid, beacon_apid(m)),
@@ -279,7 +284,9 @@ class _Builder:
             )
         )
         command.failed_verifier = FailedVerifier(
-            ContainerCheck(reports["completion_failure"]), timeout=VERIFY_TIMEOUT_S
+            ContainerCheck(reports["failure"]),
+            timeout=VERIFY_TIMEOUT_S,
+            return_parameter=self.fail_text,
         )
 
 

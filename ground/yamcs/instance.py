@@ -3,8 +3,9 @@
 :func:`write_instance` writes, under ``root``::
 
     etc/yamcs.yaml            server: data directory, the instance, HTTP on loopback
-    etc/yamcs.<instance>.yaml the instance: MDB (``mdb/bolas.xml``), a UDP TM data link
-                              (packets as they come off the Bolas ground station, which
+    etc/yamcs.<instance>.yaml the instance: MDB (``mdb/bolas.xml``), a TCP TM data link
+                              (Yamcs connects to the Bolas ground station, which serves
+                              the packets as they come off its links, lossless, and
                               has checked their CRCs; Yamcs stamps reception time) and a
                               UDP TC data link (to the Bolas ground station, which
                               authenticates and sends), both on 127.0.0.1
@@ -72,7 +73,7 @@ class Ports:
     """Loopback ports of one Yamcs instance."""
 
     http: int = 8090
-    tm_udp: int = 10015
+    tm_tcp: int = 10015  #: TCP port the Bolas ground station serves TM on
     tc_udp: int = 10025
 
 
@@ -121,9 +122,10 @@ def write_instance(
         "      type: realtime\n"
         "dataLinks:\n"
         "  - name: bolas-tm\n"
-        "    class: org.yamcs.tctm.UdpTmDataLink\n"
+        "    class: org.yamcs.tctm.TcpTmDataLink\n"
         "    stream: tm_realtime\n"
-        f"    port: {ports.tm_udp}\n"
+        "    host: 127.0.0.1\n"
+        f"    port: {ports.tm_tcp}\n"
         "    packetPreprocessorClassName: org.yamcs.tctm.GenericPacketPreprocessor\n"
         "    packetPreprocessorArgs:\n"
         "      timestampOffset: -1\n"

@@ -38,15 +38,32 @@ def cmd_sitl(args: argparse.Namespace) -> dict[str, Any]:
     out = Path(args.out)
     forwarder = None
     if args.yamcs:  # before anything runs: an unreachable Yamcs is an error, exit 2
-        from ground.yamcs.link import YamcsTmForwarder, check_reachable, parse_endpoint
+        from ground.yamcs.link import (
+            YamcsTcBridge,
+            YamcsTmForwarder,
+            check_reachable,
+            parse_endpoint,
+        )
 
         endpoint = parse_endpoint(args.yamcs, args.yamcs_tm_port)
         check_reachable(endpoint)
         forwarder = YamcsTmForwarder(endpoint)
+        if not forwarder.wait_connected(60.0):
+            forwarder.close()
+            raise ValueError(
+                f"Yamcs at {endpoint.url} did not connect its TM link to port "
+                f"{endpoint.tm_port} within 60 s (see bolas ground yamcs --tm-port)"
+            )
     run = SitlRun(cfg, out, progress=not args.quiet)
     if forwarder is not None:
         run.ground.station.forwarders.append(forwarder)
+        bridge = YamcsTcBridge(args.yamcs_tc_port, run.ground.station.dictionary)
+        send = run.ground.station_link.send_command
+        run.ground.consoles.append(lambda t_s: bridge.pump(t_s, send))
     summary = run.run()
+    if forwarder is not None:
+        forwarder.flush()
+        forwarder.close()
     keep = ("ok", "failures", "end_reason", "flight_software", "captured", "latched_modules",
             "lost_modules", "map_coverage", "inflated_modules", "ballistic_coefficient_after",
             "predicted_lifetime_years", "phases", "safe_reasons", "sim_s", "wall_s",
@@ -109,7 +126,10 @@ def register(top: argparse._SubParsersAction, bench: argparse._SubParsersAction)
         "e.g. http://127.0.0.1:8090; see bolas ground yamcs)",
     )
     p.add_argument(
-        "--yamcs-tm-port", type=int, default=10015, help="UDP port of the Yamcs TM data link"
+        "--yamcs-tm-port",
+        type=int,
+        default=10015,
+        help="TCP port the Yamcs TM data link connects to",
     )
     p.set_defaults(handler=cmd_sitl)
 

@@ -58,6 +58,8 @@ class GroundSegment:
         self.runner: ProcedureRunner | None = None
         if procedure is not None:
             self.runner = ProcedureRunner(load_procedure(procedure), self.station_link)
+        #: called with ``t_s`` at every ground step (live consoles: the Yamcs TC bridge)
+        self.consoles: list[Any] = []
         self.downlinked = dict.fromkeys(mods, 0)
         self.uplinked = dict.fromkeys(mods, 0)
         self.uplink_bad = 0
@@ -91,6 +93,8 @@ class GroundSegment:
     def step(self, t_s: float) -> None:
         """Archive what reached the ground; advance the procedure."""
         self.station_link.pump(t_s)
+        for console in self.consoles:
+            console(t_s)
         if self.runner is not None:
             self.runner.step(t_s)
 

@@ -46,8 +46,9 @@ def test_yamcs_loads_the_mdb_and_holds_every_channel_command_and_event(
     n_structures = len(flight.structures)
     assert counts.commands == MODULES * len(flight.commands) + 1
     assert counts.parameters == MODULES * (len(flight.telemetry) + event_params) + 21
-    # per module: one HK per structure, one per event, 6 PUS-1 reports, the beacon
-    per_module = n_structures + len(flight.events) + 6 + 1
+    # per module: one HK per structure, one per event, 6 PUS-1 reports + the failure
+    # report, the beacon
+    per_module = n_structures + len(flight.events) + 7 + 1
     assert counts.containers == MODULES * per_module + 5
     assert len(flight.commands) == 29 and len(flight.telemetry) == 84 and len(flight.events) == 69
 
@@ -151,7 +152,7 @@ def test_commands_carry_arguments_ranges_units_significance_and_verifiers(
     assert refs == {
         "AcceptedVerifier": "../acceptance_success",
         "CompleteVerifier": "../completion_success",
-        "FailedVerifier": "../completion_failure",
+        "FailedVerifier": "../failure_report",
     }
 
 

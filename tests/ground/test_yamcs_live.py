@@ -23,7 +23,7 @@ from bolas.cli import main
 from ground.dictionary import Dictionary
 from ground.xtce import xtce_name
 from ground.yamcs.instance import Ports, start_yamcs, write_instance
-from ground.yamcs.link import YamcsEndpoint, YamcsTmForwarder, check_reachable
+from ground.yamcs.link import YamcsEndpoint, YamcsTcBridge, YamcsTmForwarder, check_reachable
 from sim.sitl.config import SitlConfig
 from sim.sitl.runner import SitlRun
 
@@ -46,10 +46,10 @@ def flight() -> Dictionary:
 
 @pytest.fixture(scope="module")
 def yamcs(flight: Dictionary, tmp_path_factory: pytest.TempPathFactory) -> Any:
-    ports = Ports(_free_port(), _free_port(socket.SOCK_DGRAM), _free_port(socket.SOCK_DGRAM))
+    ports = Ports(_free_port(), _free_port(), _free_port(socket.SOCK_DGRAM))
     root = write_instance(tmp_path_factory.mktemp("yamcs"), flight, ports=ports)
     proc = start_yamcs(root)
-    endpoint = YamcsEndpoint(f"http://127.0.0.1:{ports.http}", ports.tm_udp)
+    endpoint = YamcsEndpoint(f"http://127.0.0.1:{ports.http}", ports.tm_tcp)
     deadline = time.monotonic() + 600
     while True:  # wait for the server's answer (not for a fixed time)
         try:
@@ -60,16 +60,17 @@ def yamcs(flight: Dictionary, tmp_path_factory: pytest.TempPathFactory) -> Any:
             assert proc.poll() is None, log[-3000:]
             assert time.monotonic() < deadline, log[-3000:]
             time.sleep(0.5)
-    yield endpoint
+    yield endpoint, ports
     proc.terminate()
     proc.wait(timeout=120)
 
 
 def test_sitl_streamed_live_and_archived_values_equal_the_bolas_archive(
-    yamcs: YamcsEndpoint, flight: Dictionary
+    yamcs: tuple[YamcsEndpoint, Ports], flight: Dictionary
 ) -> None:
     from yamcs.client import YamcsClient
 
+    yamcs = yamcs[0]
     client = YamcsClient(yamcs.url.removeprefix("http://"))
     processor = client.get_processor(yamcs.instance, "realtime")
     watched = [f"/Bolas/m{k}/scheduler/FRAME_COUNT" for k in (1, 2, 3)]
@@ -82,17 +83,20 @@ def test_sitl_streamed_live_and_archived_values_equal_the_bolas_archive(
                 seen[pv.name] = seen.get(pv.name, 0) + 1
 
     sub = processor.create_parameter_subscription(watched, on_data=on_data, send_from_cache=False)
+    forwarder = YamcsTmForwarder(yamcs)
+    assert forwarder.wait_connected(120)  # Yamcs's TCP TM link connects to the station
     cfg = SitlConfig(scene="capture-still", start="latched", max_s=12.0, plots=False)
     run = SitlRun(cfg, None, progress=False)
-    forwarder = YamcsTmForwarder(yamcs)
     run.ground.station.forwarders.append(forwarder)
     running.set()
     run.run()
     running.clear()
+    assert forwarder.flush(120)  # every packet handed to Yamcs
+    forwarder.close()
     during = dict(seen)
     sub.cancel()
     assert set(during) == set(watched) and min(during.values()) >= 5, during
-    assert forwarder.failed == 0 and forwarder.sent > 300
+    assert forwarder.sent > 300
 
     archive = run.ground.archive
     yarch = client.get_archive(yamcs.instance)
@@ -153,3 +157,91 @@ def test_sitl_with_yamcs_unreachable_exits_2_before_the_run(tmp_path: Path, caps
     err = capsys.readouterr().err
     assert code == 2 and "Yamcs not reachable" in err and str(port) in err
     assert not out.exists()  # nothing started, nothing written
+
+
+def test_commands_from_yamcs_execute_and_complete_critical_fails_forged_executes_nothing(
+    yamcs: tuple[YamcsEndpoint, Ports], flight: Dictionary
+) -> None:
+    """During a SITL run: comms.SEND_HOUSEKEEPING issued with yamcs-client reaches the
+    module through the Bolas ground station (signed there) and ends Completed in Yamcs's
+    command history; disposal.INFLATE without its arm is refused on board and ends Failed
+    with the reason; a forged frame put on the uplink executes nothing."""
+    from yamcs.client import YamcsClient
+
+    from drivers.ccsds.framing import encode_frame
+    from drivers.ccsds.packets import build_tc
+    from drivers.ccsds.pus import encode_function
+
+    endpoint, ports = yamcs
+    client = YamcsClient(endpoint.url.removeprefix("http://"))
+    processor = client.get_processor(endpoint.instance, "realtime")
+    cfg = SitlConfig(scene="capture-still", start="latched", max_s=90.0, plots=False)
+    run = SitlRun(cfg, None, progress=False)
+    forwarder = YamcsTmForwarder(endpoint)
+    assert forwarder.wait_connected(120)
+    run.ground.station.forwarders.append(forwarder)
+    bridge = YamcsTcBridge(ports.tc_udp, run.ground.station.dictionary)
+    send = run.ground.station_link.send_command
+    run.ground.consoles.append(lambda t_s: bridge.pump(t_s, send))
+    inject: list[bytes] = []  # frames put on module 3's uplink by the SITL thread itself
+
+    def injector(t_s: float) -> None:
+        while inject:
+            run.ground.links[3].uplink.send(t_s, inject.pop())
+
+    run.ground.consoles.append(injector)
+    stop = threading.Event()
+    original_done = run._done
+
+    def finished() -> str:  # the run ends once the operator side has seen what it needs
+        return original_done() or ("operator done" if stop.is_set() else "")
+
+    run._done = finished  # type: ignore[method-assign]
+    seen: dict[str, Any] = {}
+
+    def operator() -> None:  # what an operator does in Yamcs while the SITL flies
+        try:
+            conn = processor.create_command_connection()
+            ok = conn.issue("/Bolas/m1/comms/SEND_HOUSEKEEPING")
+            ok.await_complete(timeout=300)
+            seen["ok"] = (ok.is_success(), ok.error)
+            bad = conn.issue("/Bolas/m2/disposal/INFLATE", args=_inflate_args(flight))
+            bad.await_complete(timeout=300)
+            seen["bad"] = (bad.is_success(), bad.error, str(bad.attributes))
+            channel = run.modules[2].core.telemetry.channel
+            seen["executed_before"] = channel("comms.TC_EXECUTED").value or 0
+            rejected_before = channel("comms.TC_REJECTED_COUNT").value or 0
+            inject.append(encode_frame(forged))
+            deadline = time.monotonic() + 120
+            while (channel("comms.TC_REJECTED_COUNT").value or 0) <= rejected_before:
+                assert time.monotonic() < deadline, "forged frame never arrived"
+                time.sleep(0.05)
+            seen["rejected"] = (channel("comms.TC_REJECTED_COUNT").value or 0) - rejected_before
+            seen["executed_after"] = channel("comms.TC_EXECUTED").value or 0
+        except BaseException as error:
+            seen["error"] = repr(error)
+        finally:
+            stop.set()
+
+    opcode = flight.commands["comms.SEND_HOUSEKEEPING"].opcode
+    forged = build_tc(3, 5, 8, 1, encode_function(opcode), key=bytes(32 * [7]),
+                      spi=3, sequence_number=10**9)  # fmt: skip
+    thread = threading.Thread(target=operator, daemon=True)
+    thread.start()
+    try:
+        run.run()
+    finally:
+        stop.set()
+        thread.join(timeout=60)
+        bridge.close()
+        forwarder.close()
+    assert "error" not in seen, seen
+    assert seen["ok"] == (True, None), (seen, bridge.rejected)
+    is_success, error, attributes = seen["bad"]
+    assert not is_success and "not_armed" in f"{error} {attributes}", seen["bad"]
+    assert seen["rejected"] == 1 and seen["executed_after"] == seen["executed_before"]
+
+
+def _inflate_args(flight: Dictionary) -> dict[str, Any]:
+    cmd = flight.commands["disposal.INFLATE"]
+    return {a.name: (a.min if a.min is not None else 0) for a in cmd.args}
