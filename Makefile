@@ -9,7 +9,7 @@ BENCH_STAMP := $(VENV)/.installed-bench
 OUT    ?= out/sitl
 PYTEST_ARGS ?=
 
-.PHONY: setup setup-bench java test sitl bench lint hil arm-check clean
+.PHONY: setup setup-bench test-deps test sitl bench lint hil arm-check clean
 
 setup: $(STAMP)
 
@@ -20,9 +20,11 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[sim,ground,dev,yamcs]'
 	touch $@
 
-# Java for the Yamcs tests (Yamcs's own MDB loader); `make sitl` needs none.
-java:
-	command -v java >/dev/null || (apt-get update && apt-get install -y --no-install-recommends openjdk-17-jre-headless)
+# Java (Yamcs) and headless Chromium + its driver (the Yamcs web UI test) for `make test`;
+# `make sitl` needs none of them.
+test-deps:
+	command -v java >/dev/null && command -v chromium >/dev/null && command -v chromedriver >/dev/null || \
+	  (apt-get update && apt-get install -y --no-install-recommends openjdk-17-jre-headless chromium chromium-driver)
 
 setup-bench: $(BENCH_STAMP)
 
@@ -30,7 +32,7 @@ $(BENCH_STAMP): $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[sim,ground,dev,yamcs,bench]'
 	touch $@
 
-test: setup java
+test: setup test-deps
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
 
 sitl: setup

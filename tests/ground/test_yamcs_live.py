@@ -11,6 +11,7 @@ where the channel had none yet, flagged invalid on the wire, before them); `bola
 from __future__ import annotations
 
 import json
+import os
 import socket
 import threading
 import time
@@ -245,3 +246,64 @@ def test_commands_from_yamcs_execute_and_complete_critical_fails_forged_executes
 def _inflate_args(flight: Dictionary) -> dict[str, Any]:
     cmd = flight.commands["disposal.INFLATE"]
     return {a.name: (a.min if a.min is not None else 0) for a in cmd.args}
+
+
+def test_the_yamcs_web_ui_shows_a_module_2_parameter_change(
+    yamcs: tuple[YamcsEndpoint, Ports], tmp_path: Path
+) -> None:
+    """Headless Chromium (selenium, Debian chromium + chromium-driver) on Yamcs's own
+    parameter page for /Bolas/m2/scheduler/FRAME_COUNT: during a SITL run the value shown
+    changes (two different frame counts of module 2 seen); a screenshot is kept."""
+    from selenium import webdriver
+    from selenium.webdriver.chrome.options import Options
+    from selenium.webdriver.chrome.service import Service
+
+    endpoint, _ = yamcs
+    options = Options()
+    for flag in ("--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage"):
+        options.add_argument(flag)
+    options.binary_location = "/usr/bin/chromium"
+    browser = webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=options)
+    page = f"{endpoint.url}/telemetry/parameters/Bolas/m2/scheduler/FRAME_COUNT/-/summary"
+    browser.get(f"{page}?c={endpoint.instance}__realtime")
+    forwarder = YamcsTmForwarder(endpoint)
+    assert forwarder.wait_connected(120)
+    cfg = SitlConfig(scene="capture-still", start="latched", max_s=60.0, plots=False)
+    run = SitlRun(cfg, None, progress=False)
+    run.ground.station.forwarders.append(forwarder)
+    shown: list[int] = []
+    stop = threading.Event()
+    original_done = run._done
+    run._done = lambda: original_done() or ("seen" if stop.is_set() else "")  # type: ignore[method-assign]
+
+    def watch() -> None:  # the browser, polled while the SITL flies
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and len(set(shown)) < 2:
+            text = browser.find_element("tag name", "body").text
+            _, found, after = text.partition("Current value")
+            values = _numbers(after)[:1] if found else []
+            frames = run.modules[1].core.telemetry.channel("scheduler.FRAME_COUNT").value or 0
+            shown.extend(v for v in values if 0 < v <= frames and v not in shown)
+            time.sleep(0.2)
+        stop.set()
+
+    thread = threading.Thread(target=watch, daemon=True)
+    thread.start()
+    try:
+        run.run()
+    finally:
+        stop.set()
+        thread.join(timeout=60)
+        out = Path(os.environ.get("BOLAS_TEST_OUTPUT", tmp_path))
+        out.mkdir(parents=True, exist_ok=True)
+        browser.save_screenshot(str(out / "yamcs_m2_frame_count.png"))
+        browser.quit()
+        forwarder.close()
+    assert len(set(shown)) >= 2, shown
+    assert (out / "yamcs_m2_frame_count.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def _numbers(text: str) -> list[int]:
+    import re
+
+    return [int(m.replace(",", "")) for m in re.findall(r"\b\d[\d,]*\b", text)]
