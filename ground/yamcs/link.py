@@ -200,6 +200,8 @@ class YamcsTcBridge:
         self._sock.setblocking(False)
         self.received: list[YamcsCommand] = []
         self.rejected: list[str] = []
+        #: the last datagrams as Yamcs sent them (newest last, at most 64)
+        self.raw: deque[bytes] = deque(maxlen=64)
 
     def poll(self) -> list[YamcsCommand]:
         """Every command that arrived since the last poll (never waits)."""
@@ -209,6 +211,7 @@ class YamcsTcBridge:
                 raw = self._sock.recv(65536)
             except (BlockingIOError, InterruptedError):
                 break
+            self.raw.append(raw)
             try:
                 out.append(parse_yamcs_tc(raw, self.dictionary))
             except ValueError as error:

@@ -307,3 +307,34 @@ def _numbers(text: str) -> list[int]:
     import re
 
     return [int(m.replace(",", "")) for m in re.findall(r"\b\d[\d,]*\b", text)]
+
+
+def test_yamcs_encodes_a_command_byte_for_byte_as_bolas_does(
+    yamcs: tuple[YamcsEndpoint, Ports], flight: Dictionary
+) -> None:
+    """power.SET_SWITCH(index=3, on=true) issued in Yamcs: after the CCSDS header, the
+    bytes Yamcs sends (PUS-C TC header, opcode, typed arguments) are the ones the Bolas
+    ground station encodes for the same command (the issue: they differed)."""
+    from yamcs.client import YamcsClient
+
+    from drivers.ccsds.pus import encode_function
+
+    endpoint, ports = yamcs
+    bridge = YamcsTcBridge(ports.tc_udp, flight)
+    try:
+        processor = YamcsClient(endpoint.url.removeprefix("http://")).get_processor(
+            endpoint.instance, "realtime"
+        )
+        processor.issue_command("/Bolas/m1/power/SET_SWITCH", args={"index": 3, "on": True})
+        deadline = time.monotonic() + 60
+        while not bridge.poll() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        (cmd,) = bridge.received
+        raw = bridge.raw[-1]
+    finally:
+        bridge.close()
+    assert (cmd.module, cmd.command, cmd.args) == (1, "power.SET_SWITCH", {"index": 3, "on": True})
+    spec, wire = flight.encode_args("power.SET_SWITCH", {"index": 3, "on": True})
+    assert raw[6:11] == bytes((0x2F, 8, 1, 0, 0))  # PUS-C v2, acks, TC[8,1], source 0
+    assert raw[11:] == encode_function(spec.opcode, wire)
+    assert ((raw[0] << 8) | raw[1]) & 0x7FF == 1
