@@ -207,7 +207,9 @@ def verify_mdb(root: str | Path, instance: str = "bolas", timeout_s: float = 300
         instance,
     ]
     env = {**os.environ, "HOME": str(Path(root))}  # Yamcs writes ~/.yamcs/log
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout_s, env=env)
+    proc = subprocess.run(
+        cmd, capture_output=True, text=True, timeout=timeout_s, env=env, cwd=Path(root)
+    )
     out = proc.stdout + proc.stderr
     if proc.returncode != 0 or "MDB loaded successfully" not in out:
         lines = [ln for ln in out.splitlines() if ln.strip()]
