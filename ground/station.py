@@ -6,22 +6,23 @@ as PUS TC[8,1] (or the TC[8,200] arm of a critical command, TC[17,1] ping, TC[11
 schedule), authenticated with the module's key and the next sequence number from a
 :class:`SequenceStore`, and KISS-framed. Downlink: byte chunks from a module's link are
 deframed, every frame is archived raw, and good packets are decoded (names and units
-from the dictionary) and archived with their samples and events. The archive commits in
+from the dictionary) and archived with their samples and events; beacon packets
+(``drivers.ccsds.beacon``) are archived as beacons. The archive commits in
 batches (:mod:`ground.archive`, "Durability"); :meth:`GroundStation.flush` /
 :meth:`GroundStation.close` commit the rest — call one before reading the file elsewhere.
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from drivers.ccsds import pus
+from drivers.ccsds.beacon import Beacon, beacon_apid, parse_beacon, peek_beacon
 from drivers.ccsds.errors import DecodeCounters, DecodeError, DecodeReason
 from drivers.ccsds.framing import KissDeframer, encode_frame
 from drivers.ccsds.packets import (
@@ -53,6 +54,12 @@ class SequenceStore:
                 self._next = {str(k): int(v) for k, v in data.items()}
             except (ValueError, AttributeError) as error:
                 raise ValueError(f"sequence file {str(self.path)!r} is corrupt: {error}") from None
+
+    def detached(self) -> SequenceStore:
+        """An in-memory copy: ``take`` on it never touches the file (``--dry-run``)."""
+        copy = SequenceStore(None, self._start)
+        copy._next = dict(self._next)
+        return copy
 
     def peek(self, module: int) -> int:
         return self._next.get(str(module), self._start)
@@ -112,6 +119,10 @@ class GroundStation:
         self.counters: dict[int, DecodeCounters] = {}
         #: sequence number → (module, command name) of every TC sent, for verification
         self.sent: dict[tuple[int, int], str] = {}
+        #: called with (module, packet) for every packet that decoded (live consoles:
+        #: ``ground.yamcs.link.YamcsTmForwarder``); a failing one never stops archiving
+        self.forwarders: list[Callable[[int, bytes], None]] = []
+        self.forward_errors = 0
 
     # ------------------------------------------------------------------ uplink
     def _key(self, module: int) -> bytes:
@@ -192,7 +203,9 @@ class GroundStation:
         return self._build(module, 11, pus.SCHEDULE_INSERT, payload, "schedule", None, [])
 
     # ------------------------------------------------------------------ downlink
-    def receive(self, module: int, rx_t_s: float, data: bytes) -> list[Received | DecodeError]:
+    def receive(
+        self, module: int, rx_t_s: float, data: bytes
+    ) -> list[Received | Beacon | DecodeError]:
         """Feed bytes from ``module``'s link; archive every frame; return what decoded."""
         deframer = self._deframers.get(module)
         if deframer is None:
@@ -200,7 +213,7 @@ class GroundStation:
         counters = self.counters.get(module)
         if counters is None:
             counters = self.counters[module] = DecodeCounters()
-        out: list[Received | DecodeError] = []
+        out: list[Received | Beacon | DecodeError] = []
         for item in deframer.feed(data):
             if isinstance(item, DecodeError):
                 counters.count(item)
@@ -219,9 +232,36 @@ class GroundStation:
         """Commit and close the archive."""
         self.archive.close()
 
+    def _beacon(
+        self, module: int, rx_t_s: float, packet: bytes, counters: DecodeCounters
+    ) -> Beacon | DecodeError:
+        try:
+            beacon = parse_beacon(packet)
+        except DecodeError as error:
+            counters.count(error)
+            self.archive.record_frame(rx_t_s, module, packet, error.reason.value, error.detail)
+            error.raw = packet
+            return error
+        counters.ok += 1
+        frame_id = self.archive.record_frame(rx_t_s, module, packet, "ok", "beacon")
+        self.archive.record_beacon(
+            frame_id, module, beacon_apid(beacon.module), rx_t_s, beacon.text
+        )
+        self._forward(module, packet)
+        return beacon
+
+    def _forward(self, module: int, packet: bytes) -> None:
+        for forward in self.forwarders:
+            try:
+                forward(module, packet)
+            except Exception:  # a console going away never costs the archive a packet
+                self.forward_errors += 1
+
     def _packet(
         self, module: int, rx_t_s: float, packet: bytes, counters: DecodeCounters
-    ) -> Received | DecodeError:
+    ) -> Received | Beacon | DecodeError:
+        if peek_beacon(packet):
+            return self._beacon(module, rx_t_s, packet, counters)
         try:
             tm = parse_tm(packet)
         except DecodeError as error:
@@ -243,6 +283,8 @@ class GroundStation:
         frame_id = self.archive.record_frame(rx_t_s, module, packet, status, detail)
         source = tm.apid  # the CRC-checked APID names the source module
         self.archive.record_packet(frame_id, source, tm, rx_t_s, decoded, samples, events)
+        if status == "ok" and self.forwarders:
+            self._forward(module, packet)
         return Received(source, tm, decoded)
 
     def _describe(
@@ -252,24 +294,23 @@ class GroundStation:
         samples: list[tuple[str, int, Any, str]],
         events: list[tuple[int, str, str, str, list[Any]]],
     ) -> dict[str, Any]:
-        if isinstance(payload, pus.HousekeepingReport):
+        if isinstance(payload, pus.StructureReport):
+            return self._structure(payload, samples)
+        if isinstance(payload, pus.HousekeepingReport):  # tagged: crosslink, map parts
             rows: list[dict[str, Any]] = []
-            meta = self.dictionary.sample_meta  # what ``decode_sample`` names, memoised
             for channel_id, wire_type, value in payload.samples:
-                try:
-                    name, units, record = meta(channel_id, wire_type)
-                except ValueError as error:
-                    name, units = f"mismatch.{channel_id}", ""
-                    rows.append({"error": str(error)})
-                else:
-                    if record and isinstance(value, str):  # as ``decode_sample``
-                        with contextlib.suppress(json.JSONDecodeError):
-                            value = json.loads(value)
-                samples.append((name, channel_id, value, units))
-                rows.append({"channel": name, "id": channel_id, "value": value, "units": units})
-            return {"kind": "housekeeping", "structure_id": payload.structure_id, "samples": rows}
+                chan = self.dictionary.channel_by_id(channel_id)
+                name = chan.name if chan is not None else f"unknown.{channel_id}"
+                rows.append({"channel": name, "id": channel_id, "type": wire_type, "value": value})
+            return {"kind": "tagged", "structure_id": payload.structure_id, "samples": rows}
         if isinstance(payload, pus.EventReport):
-            args = [v for _, v in payload.args]
+            ev = self.dictionary.event_by_id(payload.event_id)
+            if ev is None or ev.arg_types is None:
+                what = "not in the dictionary" if ev is None else "declared without arg_types"
+                raise DecodeError(
+                    DecodeReason.BAD_PAYLOAD, f"event id {payload.event_id} is {what}"
+                )
+            args = pus.decode_event_args(payload, ev.arg_types)
             name, severity, text = self.dictionary.event_text(payload.event_id, args)
             severity = severity or payload.severity.name
             events.append((payload.event_id, name, severity, text, args))
@@ -285,6 +326,32 @@ class GroundStation:
                 "failure_data": [v for _, v in payload.failure_data],
             }
         return {"kind": "ping_reply"}
+
+    def _structure(
+        self, report: pus.StructureReport, samples: list[tuple[str, int, Any, str]]
+    ) -> dict[str, Any]:
+        """Samples of a declared structure: one per parameter whose validity bit is set."""
+        sdef = self.dictionary.structure(report.structure_id)
+        if sdef is None:
+            raise DecodeError(
+                DecodeReason.BAD_PAYLOAD, f"structure id {report.structure_id} is not declared"
+            )
+        values = pus.decode_structure(report, sdef.types)
+        rows: list[dict[str, Any]] = []
+        for i, (name, value) in enumerate(zip(sdef.parameters, values, strict=True)):
+            if not report.valid_mask >> i & 1:
+                continue
+            chan = self.dictionary.telemetry[name]
+            if chan.type == "record":
+                try:
+                    value = json.loads(value)
+                except json.JSONDecodeError:
+                    raise DecodeError(
+                        DecodeReason.BAD_VALUE, f"{name}: record is not JSON"
+                    ) from None
+            samples.append((name, chan.id, value, chan.units))
+            rows.append({"channel": name, "id": chan.id, "value": value, "units": chan.units})
+        return {"kind": "housekeeping", "structure_id": report.structure_id, "samples": rows}
 
     def decode_counters(self) -> dict[str, dict[str, int]]:
         return {str(m): c.as_dict() for m, c in sorted(self.counters.items())}

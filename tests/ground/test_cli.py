@@ -13,7 +13,7 @@ from drivers.ccsds.auth import Accepted, RejectReason, TelecommandAcceptor
 from drivers.ccsds.framing import KissDeframer, encode_frame
 from drivers.ccsds.keys import load_key
 from drivers.ccsds.source import TelemetrySource
-from tests.ground.conftest import DICTIONARY
+from tests.ground.conftest import DICTIONARY, hk
 
 
 def _run(capsys, *argv):
@@ -38,8 +38,12 @@ def test_keygen_send_and_the_module_accepts_it(tmp_path, capsys, monkeypatch):
         capsys, "ground", "send", "1", "adcs.SET_GAIN", "kp=0.5", "axis=2", "--link", f"file:{out}"
     )
     assert code == 0 and res["sequence_number"] == 1 and res["args"] == [0.5, 2]
+    state = (tmp_path / "seq.json").read_bytes()
     code, res2, _ = _run(capsys, "ground", "send", "1", "ping", "--dry-run")
-    assert code == 0 and res2["sequence_number"] == 2  # state file keeps numbers monotonic
+    assert code == 0 and res2["sequence_number"] == 2  # the number the next send will use
+    assert (tmp_path / "seq.json").read_bytes() == state  # … but a dry run used none
+    code, res3, _ = _run(capsys, "ground", "send", "1", "ping", "--link", f"file:{tmp_path / 'p'}")
+    assert code == 0 and res3["sequence_number"] == 2
     acceptor = TelecommandAcceptor(1, load_key(1, env={"BOLAS_KEY_DIR": str(keys)}))
     (packet,) = list(KissDeframer().feed(out.read_bytes()))
     result = acceptor.accept(packet, 0.0)
@@ -70,8 +74,7 @@ def test_ingest_then_query_plot_export(tmp_path, capsys):
     dict_path.write_text(json.dumps(DICTIONARY))
     src = TelemetrySource(1)
     stream = b"".join(
-        encode_frame(src.housekeeping(float(t), [(769, "f64", 7.0 + 0.01 * t), (514, "f64", -t)]))
-        for t in range(10)
+        encode_frame(hk(src, float(t), {769: 7.0 + 0.01 * t, 770: -t})) for t in range(10)
     )
     src.ping_reply(10.0)  # never sent: a gap
     stream += encode_frame(src.event(11.0, 4, [("str", "bad_tag")]))
@@ -105,7 +108,7 @@ def test_ingest_then_query_plot_export(tmp_path, capsys):
         "ground",
         "plot",
         "power.battery_v",
-        "adcs.wheel_speed",
+        "power.soc",
         "--archive",
         archive,
         "--out",
