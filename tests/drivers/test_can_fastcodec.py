@@ -12,7 +12,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from drivers.can.codec import CRC8, DBC_PATH, CanCodec, c_crc
+from drivers.can.codec import CRC8, DBC_PATH, NODE_MASK, CanCodec, c_crc
 from drivers.can.fastcodec import (
     CantoolsMessageCodec,
     CompiledMessageCodec,
@@ -129,7 +129,8 @@ def test_unknown_signal_is_an_error_naming_it() -> None:
 
 MEMO_CODEC = CanCodec()
 REF_CODEC = CanCodec()  # a second instance: its memos never saw MEMO_CODEC's calls
-NAMES = sorted(m.name for m in MEMO_CODEC.db.messages)
+#: the messages the codec names (node instances are reached as ``node`` of their base)
+NAMES = sorted(m.name for m in MEMO_CODEC.db.messages if not m.frame_id & NODE_MASK)
 
 
 @SETTINGS
