@@ -70,8 +70,8 @@ class ArgDef(_Model):
     name: str = Field(min_length=1)
     type: str
     units: str = ""
-    min: float | None = None
-    max: float | None = None
+    min: int | float | None = None  # int kept exact (a 64-bit bound is no float)
+    max: int | float | None = None
     min_exclusive: bool = False
     max_exclusive: bool = False
     required: bool = True
@@ -148,8 +148,8 @@ class ParameterDef(_Model):
     id: int = Field(ge=0, lt=2**16)
     type: str = "f64"
     default: Any = None
-    min: float | None = None
-    max: float | None = None
+    min: int | float | None = None  # int kept exact (a 64-bit bound is no float)
+    max: int | float | None = None
     units: str = ""
     description: str = ""
 

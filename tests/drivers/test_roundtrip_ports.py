@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from drivers import kiss
-from drivers.can.codec import default_codec
+from drivers.can.codec import NODE_MASK, default_codec
 from drivers.devices import (
     BatteryDriver,
     ImuDriver,
@@ -203,7 +203,7 @@ def test_every_classic_can_message_over_python_can_serial_on_loop_url() -> None:
     bus = PythonCanBus.open(CanBusConfig(interface="serial", channel="loop://"))
     try:
         for msg in codec.db.messages:
-            if msg.is_fd:
+            if msg.is_fd or msg.frame_id & NODE_MASK:  # node instances: node 3 of a base
                 continue
             frame = codec.encode(msg.name, 3, {"Counter": 9})
             bus.send(frame)
