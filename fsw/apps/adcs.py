@@ -48,7 +48,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from fsw.apps import quat
-from fsw.apps.mapping import POSE_TOPIC
+from fsw.apps.topics import POSE_TOPIC
 from fsw.core.commands import Arg, CommandArgs, CommandError, NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventSpec, Severity

@@ -48,12 +48,11 @@ notice a lost latch: SAFE).
 from __future__ import annotations
 
 import math
+from typing import Protocol
 
 import numpy as np
 
-from fsw.apps.mapping import POSE_TOPIC
-from fsw.apps.propulsion import TENSION_TOPIC
-from fsw.apps.swarm import Swarm
+from fsw.apps.topics import POSE_TOPIC, TENSION_TOPIC
 from fsw.core.commands import NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventSpec, Severity
@@ -64,6 +63,15 @@ from fsw.core.telemetry import TelemetrySpec, TlmType
 from hal.devices.vision import PoseReading
 from hal.gripper import Gripper
 from hal.tether import TetherSensor
+
+
+class Agreement(Protocol):
+    """The swarm's mode agreement as the sequencer uses it (``fsw.apps.swarm.Swarm``)."""
+
+    def propose(self, target: Mode | None) -> None: ...
+
+    def agreed(self, target: Mode) -> bool: ...
+
 
 _TETHER_MODES = (Mode.SEPARATION, Mode.APPROACH, Mode.CAPTURE)
 _LATCHED_MODES = (Mode.LATCHED, Mode.MAPPING, Mode.DISPOSAL)
@@ -116,7 +124,7 @@ class CaptureSequencer(Component):
     def __init__(
         self,
         core: FlightCore,
-        swarm: Swarm,
+        swarm: Agreement,
         tether: TetherSensor | None = None,
         gripper: Gripper | None = None,
         coverage: object = None,

@@ -24,6 +24,7 @@ import math
 from collections import Counter, deque
 from typing import Any
 
+from fsw.apps.topics import CROSSLINK_TOPIC
 from fsw.core.commands import CommandArgs, NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventRecord, EventSpec, Severity
@@ -32,7 +33,6 @@ from fsw.core.parameters import ParameterSpec
 from fsw.core.telemetry import Channel, TelemetrySpec, TlmType
 from hal.packet_link import CrosslinkMessage, PacketLink
 
-CROSSLINK_TOPIC = "comms.crosslink"
 _WIRE = {TlmType.F64: "f64", TlmType.I64: "i64", TlmType.U64: "u64", TlmType.BOOL: "bool"}
 #: core severity -> PUS service-5 subtype (1 info, 2 low, 3 medium, 4 high)
 _PUS_SEVERITY = {

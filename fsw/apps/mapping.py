@@ -33,6 +33,7 @@ import math
 import numpy as np
 
 from fsw.apps import quat
+from fsw.apps.topics import POSE_TOPIC
 from fsw.core.commands import NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventSpec, Severity
@@ -43,7 +44,6 @@ from fsw.core.telemetry import TelemetrySpec, TlmType
 from hal.devices.vision import DepthFrame, PoseReading, VisionBoard
 from hal.packet_link import PacketLink
 
-POSE_TOPIC = "vision.pose"
 MAP_SID = 0xC1
 FACES = 6
 _FAST = (Mode.APPROACH, Mode.CAPTURE)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 
+from fsw.apps.topics import TENSION_TOPIC
 from fsw.core.commands import Arg, CommandArgs, CommandError, command
 from fsw.core.component import Component
 from fsw.core.events import EventSpec, Severity
@@ -44,7 +45,6 @@ from hal.devices.nozzle import NOZZLE_COUNT, NozzleChip
 G0 = 9.80665  # standard gravity, m/s² (defines Isp in seconds)
 MAX_PULSE_S = 6.5535  # longest pulse one command carries (wire range of the chip)
 ALL_NOZZLES = (1 << NOZZLE_COUNT) - 1
-TENSION_TOPIC = "tether.tension"
 
 
 class DeltaVArgs(CommandArgs):

@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from fsw.apps.comms import CROSSLINK_TOPIC
+from fsw.apps.topics import CROSSLINK_TOPIC
 from fsw.core.commands import NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventSpec, Severity
