@@ -24,16 +24,19 @@ def main() -> None:
     from sim.peers.compare import compare
     from sim.physics.bench import work_precision
     from sim.physics.stress import stress
+    from sim.viz.plots import work_precision as plot
 
     args.out.mkdir(parents=True, exist_ok=True)
     t0 = time.time()
     result = {
-        "work_precision": work_precision(out=args.out, quick=args.quick),
+        "work_precision": work_precision(quick=args.quick),
         "peers": compare(steps=2000 if args.quick else 20000),
         "stress": stress(horizon_s=args.stress_horizon),
         "total_wall_s": None,
     }
     result["total_wall_s"] = time.time() - t0
+    wp = result["work_precision"]
+    wp["plot"] = str(plot(wp["rows"], args.out, "work–precision (error vs wall time)"))
 
     def plain(v):
         if isinstance(v, dict):

@@ -64,7 +64,14 @@ def cmd_scenes(_args: argparse.Namespace) -> dict[str, Any]:
 def cmd_bench(args: argparse.Namespace) -> dict[str, Any]:
     from sim.physics.bench import work_precision
 
-    return work_precision(out=Path(args.out) if args.out else None, quick=args.quick)
+    result = work_precision(quick=args.quick)
+    if args.out:
+        from sim.viz.plots import work_precision as plot
+
+        result["plot"] = str(
+            plot(result["rows"], Path(args.out), "work–precision (error vs wall time)")
+        )
+    return result
 
 
 def cmd_stress(args: argparse.Namespace) -> dict[str, Any]:

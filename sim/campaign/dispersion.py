@@ -219,7 +219,7 @@ def parse(spec: str) -> Dispersion:
             f"{'.'.join(str(p) for p in e['loc']) or kind}: {e['msg']}" for e in error.errors()
         )
         raise ValueError(f"--vary {spec!r}: {problems}") from None
-    return Dispersion(name=name, dist=dist)  # type: ignore[arg-type]
+    return Dispersion(name=name, dist=dist)
 
 
 def parse_all(specs: list[str]) -> list[Dispersion]:

@@ -13,7 +13,7 @@ import hashlib
 from pathlib import Path
 
 _HERE = Path(__file__).parent
-_SOURCES = ("kernels.py", "steppers.py", "contact/*.py")
+_SOURCES = ("kernels.py", "steppers.py", "scratch.py", "contact/*.py")
 
 
 def refresh() -> bool:

@@ -21,7 +21,6 @@ the reference's).
 from __future__ import annotations
 
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -33,7 +32,7 @@ from sim.scenes import load_scene
 FLOOR_EPS_M = 1e-14
 GOAL_ERROR_M = 1e-3
 
-PLAN = {
+PLAN: dict[str, dict[str, Any]] = {
     "tether-snap": {
         "horizon_s": 0.5,
         "quick_horizon_s": 0.02,
@@ -116,8 +115,9 @@ def _errors_at(r: dict[str, Any], ref: dict[str, Any], horizon: float) -> dict[s
     }
 
 
-def work_precision(out: Path | None = None, quick: bool = False) -> dict[str, Any]:
-    """Rows of (scene, integrator, dt, wall, error) plus the reference and goal check."""
+def work_precision(quick: bool = False) -> dict[str, Any]:
+    """Rows of (scene, integrator, dt, wall, error) plus the reference and goal check
+    (the plot of the rows: ``sim.viz.plots.work_precision``, drawn by ``bolas sim bench``)."""
     rows: list[dict[str, Any]] = []
     refs: dict[str, Any] = {}
     for scene, plan in PLAN.items():
@@ -179,8 +179,4 @@ def work_precision(out: Path | None = None, quick: bool = False) -> dict[str, An
             (r for r in spin if r["same_outcome"]), key=lambda r: r["wall_s"], default=None
         ),
     }
-    if out is not None:
-        from sim.viz.plots import work_precision as plot
-
-        result["plot"] = str(plot(rows, out, "work–precision (error vs wall time)"))
     return result

@@ -30,15 +30,17 @@ def faces_near(model: Any, x_nodes: np.ndarray, tr: np.ndarray, tq: np.ndarray) 
     # the distance to the bounding box of the target to be within the margin (exact for boxes)
     lo, hi = model.vertices.min(axis=0), model.vertices.max(axis=0)
     gap = np.linalg.norm(np.maximum(np.maximum(lo - p_T, p_T - hi), 0.0), axis=1)
-    near = (sd <= model.capture["wrap_margin_m"]) & (gap <= model.capture["wrap_margin_m"])
+    near = (sd <= model.report.capture["wrap_margin_m"]) & (
+        gap <= model.report.capture["wrap_margin_m"]
+    )
     return set(int(f) for f in face[near])
 
 
 def evaluate(model: Any, res: Any) -> dict[str, Any]:
     """Capture verdict and its evidence from the run's samples."""
     N = model.n_nodes
-    need = int(model.capture["wrap_faces"])
-    hold = float(model.capture["hold_distance_m"])
+    need = int(model.report.capture["wrap_faces"])
+    hold = float(model.report.capture["hold_distance_m"])
     wrapped = [
         len(faces_near(model, res.x[s, :N], res.tr[s], res.tq[s])) for s in range(len(res.t))
     ]
@@ -53,10 +55,10 @@ def evaluate(model: Any, res: Any) -> dict[str, Any]:
         "wrap_first_s": None if first is None else float(res.t[first]),
         "max_module_distance_after_wrap_m": None if first is None else float(dist[first:].max()),
         "hold_distance_m": hold,
-        "wrap_margin_m": float(model.capture["wrap_margin_m"]),
+        "wrap_margin_m": float(model.report.capture["wrap_margin_m"]),
         "wrap_faces_needed": need,
         "definition": (
-            f"tether nodes within {model.capture['wrap_margin_m']:g} m of >= {need} target "
+            f"tether nodes within {model.report.capture['wrap_margin_m']:g} m of >= {need} target "
             f"faces at the horizon, and every module within {hold:.3g} m of the target "
             "centre from the first wrap to the horizon"
         ),

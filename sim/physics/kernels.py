@@ -26,27 +26,21 @@ import numpy as np
 from numba import njit
 
 from sim.physics import _numba_cache
+from sim.physics import scratch as S  # noqa: N812 (the scratch rows' names)
 from sim.physics.contact.box_features import target_features_in_box
+from sim.physics.contact.forces import friction_mu_kernel
 from sim.physics.contact.forces import slip_speed_solve_saturated as slip_speed_solve
 from sim.physics.contact.queries import point_polytope_kernel
 
 _numba_cache.refresh()
 
-# flag indices (model.flags)
-F_ELASTIC, F_DAMPING, F_DRAG, F_CONTACT, F_FRICTION, F_MODCONTACT, F_THRUST, F_GRIP = range(8)
-# tether self-contact (capsules between node–node segments; a 9th flag, absent = off)
-F_SELF = 8
 # self-contact broad phase: candidate pairs are rebuilt once a node moved more than half
 # this margin (m) since the last build, so the culling stays exact in between
 SELF_MARGIN = 0.01
-# contact parameter indices (model.cparams)
-C_KN, C_DN, C_KM, C_DM, C_EXP, C_MUS, C_MUD, C_VS, C_P, C_KT, C_MAXPEN, C_GK, C_GD, C_GV = range(14)
 # methods
 SYMPLECTIC_EULER, IMPLICIT_EULER, RK4 = 0, 1, 2
 # fast-math flags that keep NaN/inf semantics (the guards must still see them)
 FAST = {"reassoc", "contract", "arcp"}
-# rows of the (WORK_ROWS, 3) scratch array the steppers pass down (no allocation per step)
-WORK_ROWS = 57
 # target kinds
 TARGET_NONE, TARGET_KINEMATIC, TARGET_DYNAMIC = 0, 1, 2
 
@@ -275,17 +269,6 @@ def hertz_pow(delta, expo):
     return delta**expo
 
 
-@njit(cache=True)
-def _hertz(delta, K, expo):
-    return K * delta**expo if delta > 0.0 else 0.0
-
-
-@njit(cache=True, inline="always")
-def anderson(s, mus, mud, vs, p, kt):
-    """Anderson friction coefficient φ(s) = (μd + (μs−μd) e^{−(s/vs)^p}) tanh(kt s), s ≥ 0."""
-    return (mud + (mus - mud) * math.exp(-((s / vs) ** p))) * math.tanh(kt * s)
-
-
 @njit(cache=True, inline="always")
 def segment_tension(
     i, cx, cy, cz, ux, uy, uz, px, py, pz, wx, wy, wz, l0, k, d, el, damp, smax, imax
@@ -378,20 +361,20 @@ def compute_forces(
     FT[:] = 0.0
     tauT[:] = 0.0
     status = 0
-    R = W[0:3]
-    w_B = W[3]
-    w_I = W[4]
-    A = WM[0]  # attachment points, I
-    vA = WM[1]
-    a_I = WM[2]
+    R = W[S.FORCES_R : S.FORCES_R + 3]
+    w_B = W[S.FORCES_W_B]
+    w_I = W[S.FORCES_W_I]
+    A = WM[S.WM_ATTACH]  # attachment points, I
+    vA = WM[S.WM_ATTACH_V]
+    a_I = WM[S.WM_LEVER]
     for b in range(M):
         module_attachment(b, N, x, v, q, L, hw, inertia_B, attach_B, R, w_B, w_I, A, vA, a_I)
-        if flags[F_THRUST]:
+        if flags.thrust:
             module_thrust(b, N, R, thrust_B, torque_B, F, tau)
     # --- tether: pull-only Kelvin–Voigt segments (SPEC.md §3.1) and drag (§3.4)
-    use_damp = flags[F_DAMPING]
-    use_drag = flags[F_DRAG]
-    use_el = flags[F_ELASTIC]
+    use_damp = flags.damping
+    use_drag = flags.drag
+    use_el = flags.elastic
     smax = stats[0]  # running maximum strain in registers (stats may alias nothing, but
     imax = stats[1]  # the compiler cannot know: one store after the loop)
     for i in range(1, P):
@@ -437,14 +420,14 @@ def compute_forces(
     if strain_guard(stats):
         status = 2
     # --- contact with the target (SPEC.md §3.2, §3.3)
-    if tkind != TARGET_NONE and (flags[F_CONTACT] or flags[F_MODCONTACT]):
-        RT = W[5:8]
+    if tkind != TARGET_NONE and (flags.contact or flags.module_contact):
+        RT = W[S.TARGET_R : S.TARGET_R + 3]
         quat_to_R(tq, RT)
-        wT_B = W[8]
-        wT_I = W[9]
-        W[11, :] = 0.0
-        body_rates(tq, tL, W[11], t_inertia, RT, wT_B, wT_I)
-        pT = W[10]
+        wT_B = W[S.TARGET_W_B]
+        wT_I = W[S.TARGET_W_I]
+        W[S.TARGET_H0, :] = 0.0
+        body_rates(tq, tL, W[S.TARGET_H0], t_inertia, RT, wT_B, wT_I)
+        pT = W[S.TARGET_P]
         st = contact_points(
             x, v, N, M, tr, tv, RT, wT_I, node_radius, normals, offsets, verts, edges, tol, bradius,
             box_B, q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache,
@@ -465,19 +448,24 @@ def _contact_force(cx, cy, cz, ux, uy, uz, delta, nx, ny, nz, K, dc, cparams, fl
     """Contact force (fx, fy, fz) (I) on the body at world point c with relative velocity
     u: Hertz elastic part, plus (``damped``) clamped damping and Anderson friction. Scalars
     out (no array traffic: the callers' sums stay in registers)."""
-    fn = K * hertz_pow(delta, cparams[C_EXP])
+    fn = K * hertz_pow(delta, cparams.exponent)
     un = ux * nx + uy * ny + uz * nz
     if damped:
         fn = max(fn - dc * un, 0.0)
     fx = fn * nx
     fy = fn * ny
     fz = fn * nz
-    if damped and flags[F_FRICTION]:
+    if damped and flags.friction:
         tx, ty, tz = ux - un * nx, uy - un * ny, uz - un * nz
         s = math.sqrt(tx * tx + ty * ty + tz * tz)
         if s > 0.0:
-            phi = anderson(
-                s, cparams[C_MUS], cparams[C_MUD], cparams[C_VS], cparams[C_P], cparams[C_KT]
+            phi = friction_mu_kernel(
+                s,
+                cparams.mu_static,
+                cparams.mu_dynamic,
+                cparams.stribeck_speed,
+                cparams.stribeck_exponent,
+                cparams.tanh_gain,
             )
             fx -= fn * phi * tx / s
             fy -= fn * phi * ty / s
@@ -501,9 +489,9 @@ def contact_points(
     """
     status = 0
     ccache[:, 0] = 0.0
-    f = W[12]
-    lo = W[13]
-    hi = W[14]
+    f = W[S.CONTACT_F]
+    lo = W[S.CONTACT_LO]
+    hi = W[S.CONTACT_HI]
     is_box = box_bounds(verts, normals, lo, hi)
     ft0 = ft1 = ft2 = tt0 = tt1 = tt2 = 0.0  # the nodes' reaction on the target
     # loop invariants in registers (stores to F, ccache, n_e may alias any array argument)
@@ -515,7 +503,7 @@ def contact_points(
     hi0, hi1, hi2 = hi[0] + radius, hi[1] + radius, hi[2] + radius
     reach2 = (bradius + radius) ** 2
     for i in range(N):
-        if not flags[F_CONTACT]:
+        if not flags.contact:
             break
         dx, dy, dz = x[i, 0] - t0, x[i, 1] - t1, x[i, 2] - t2
         if dx * dx + dy * dy + dz * dz > reach2:
@@ -539,7 +527,7 @@ def contact_points(
         if delta > stats[2]:
             stats[2] = delta
             stats[3] = i
-            if delta > cparams[C_MAXPEN]:
+            if delta > cparams.max_penetration:
                 status = 3
                 stats[4] = i
         mx = r00 * nx + r01 * ny + r02 * nz
@@ -551,7 +539,7 @@ def contact_points(
         uz = v[i, 2] - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
         f0, f1, f2 = _contact_force(
             x[i, 0], x[i, 1], x[i, 2], ux, uy, uz, delta, mx, my, mz,
-            cparams[C_KN], cparams[C_DN], cparams, flags, damped,
+            cparams.node_stiffness, cparams.node_damping, cparams, flags, damped,
         )  # fmt: skip
         F[i, 0] += f0
         F[i, 1] += f1
@@ -568,10 +556,10 @@ def contact_points(
     tauT[0] += tt0
     tauT[1] += tt1
     tauT[2] += tt2
-    if flags[F_MODCONTACT]:
-        R = W[15:18]
-        w_B = W[18]
-        w_I = W[19]
+    if flags.module_contact:
+        R = W[S.CMOD_R : S.CMOD_R + 3]
+        w_B = W[S.CMOD_W_B]
+        w_I = W[S.CMOD_W_I]
         half_diag = 0.0
         for j in range(box_B.shape[0]):
             half_diag = max(
@@ -608,7 +596,7 @@ def contact_points(
                 if delta > stats[2]:
                     stats[2] = delta
                     stats[3] = i
-                    if delta > cparams[C_MAXPEN]:
+                    if delta > cparams.max_penetration:
                         status = 3
                         stats[4] = i
                 mx = RT[0, 0] * nx + RT[0, 1] * ny + RT[0, 2] * nz
@@ -622,7 +610,12 @@ def contact_points(
                 )  # fmt: skip
                 # micro-spine grippers engage on a corner contact approached slower than
                 # the gripper's limit: bond that corner to the target point under it
-                if update and flags[F_GRIP] and latch[b, 0] == 0.0 and approach <= cparams[C_GV]:
+                if (
+                    update
+                    and flags.grip
+                    and latch[b, 0] == 0.0
+                    and approach <= cparams.grip_max_speed
+                ):
                     latch[b, 0] = 1.0
                     for a in range(3):
                         latch[b, 1 + a] = box_B[j, a]
@@ -634,7 +627,7 @@ def contact_points(
                     ccache, damped, F, tau, FT, tauT, stats, R, w_I, f, W,
                 ),
             )  # fmt: skip
-    if flags[F_GRIP]:
+    if flags.grip:
         grip_bonds(x, v, N, M, tr, tv, RT, wT_I, q, L, hw, inertia_B, cparams, latch, F, tau, FT,
                    tauT, W)  # fmt: skip
     return status
@@ -655,7 +648,7 @@ def _module_point_force(
     uz = v[i, 2] + w_I[0] * oy - w_I[1] * ox - (tv[2] + wT_I[0] * dy - wT_I[1] * dx)
     f[0], f[1], f[2] = _contact_force(
         dx, dy, dz, ux, uy, uz, delta, mx, my, mz,
-        cparams[C_KM], cparams[C_DM], cparams, flags, damped,
+        cparams.module_stiffness, cparams.module_damping, cparams, flags, damped,
     )  # fmt: skip
     for a in range(3):
         F[i, a] += f[a]
@@ -681,9 +674,9 @@ def feature_rows(N, M, b, verts, edges):
 def module_features_T(x, N, b, tr, RT, R, box_B, verts, edges, out, W):
     """Target vertices / edges inside module b's box (``box_features``), rows
     [point_T (3), depth, n_T (3)] into ``out``; returns the count. R: the module's R_IB."""
-    R_TB = W[52:55]
-    c_T = W[55]
-    half = W[56]
+    R_TB = W[S.FEAT_R_TB : S.FEAT_R_TB + 3]
+    c_T = W[S.FEAT_C_T]
+    half = W[S.FEAT_HALF]
     for a in range(3):
         half[a] = 0.0
         for j in range(box_B.shape[0]):
@@ -731,7 +724,7 @@ def _module_feature_forces(
         if delta > stats[2]:
             stats[2] = delta
             stats[3] = i
-            if delta > cparams[C_MAXPEN]:
+            if delta > cparams.max_penetration:
                 status = 3
                 stats[4] = i
         _module_point_force(
@@ -749,10 +742,10 @@ def grip_bonds(x, v, N, M, tr, tv, RT, wT_I, q, L, hw, inertia_B, cparams, latch
     """Gripper bonds: a latched module corner c (body point ``latch[1:4]``) is held to its
     anchor a on the target (T point ``latch[4:7]``) by F = −k (c − a) − d (ċ − ȧ), applied
     to the module at c and, reversed, to the target at c (momentum conserved exactly)."""
-    R = W[46:49]
-    w_B = W[49]
-    w_I = W[50]
-    kg, dg = cparams[C_GK], cparams[C_GD]
+    R = W[S.GRIP_R : S.GRIP_R + 3]
+    w_B = W[S.GRIP_W_B]
+    w_I = W[S.GRIP_W_I]
+    kg, dg = cparams.grip_stiffness, cparams.grip_damping
     for b in range(M):
         if latch[b, 0] == 0.0:
             continue
@@ -823,19 +816,19 @@ def contact_implicit(
     """
     if tkind == TARGET_NONE:
         return
-    RT = W[20:23]
-    wT_B = W[23]
-    wT_I = W[24]
-    W[29, :] = 0.0
-    body_rates(tq, tL, W[29], t_inertia, RT, wT_B, wT_I)
-    JT = W[27]
-    tauJ = W[28]
+    RT = W[S.IMP_R : S.IMP_R + 3]
+    wT_B = W[S.IMP_W_B]
+    wT_I = W[S.IMP_W_I]
+    W[S.IMP_H0, :] = 0.0
+    body_rates(tq, tL, W[S.IMP_H0], t_inertia, RT, wT_B, wT_I)
+    JT = W[S.IMP_J]
+    tauJ = W[S.IMP_TAU_J]
     JT[:] = 0.0
     tauJ[:] = 0.0
-    expo = cparams[C_EXP]
-    fric = flags[F_FRICTION]
-    if flags[F_CONTACT]:
-        Kn, dn = cparams[C_KN], cparams[C_DN]
+    expo = cparams.exponent
+    fric = flags.friction
+    if flags.contact:
+        Kn, dn = cparams.node_stiffness, cparams.node_damping
         # target velocity at the origin and its rate: scalars (the sums stay in registers)
         tv0, tv1, tv2 = tv[0], tv[1], tv[2]
         wt0, wt1, wt2 = wT_I[0], wT_I[1], wT_I[2]
@@ -870,11 +863,11 @@ def contact_implicit(
             tj2 -= dx * jy - dy * jx
         JT[0], JT[1], JT[2] = jt0, jt1, jt2
         tauJ[0], tauJ[1], tauJ[2] = tj0, tj1, tj2
-    if flags[F_MODCONTACT]:
-        Km, dm = cparams[C_KM], cparams[C_DM]
-        R = W[30:33]
-        w_B = W[33]
-        w_I = W[34]
+    if flags.module_contact:
+        Km, dm = cparams.module_stiffness, cparams.module_damping
+        R = W[S.IMPM_R : S.IMPM_R + 3]
+        w_B = W[S.IMPM_W_B]
+        w_I = W[S.IMPM_W_I]
         for b in range(M):
             i = N + b
             for j in range(box_B.shape[0]):
@@ -999,10 +992,10 @@ def tree_solve(h, x, v, q, L, hw, mass, parent, l0, kk, dd, point_body, attach_B
     overlaps them). Result in ``dv`` (P, 3); Dm (P, 6), rhs (P, 3), Bm (P, 6) workspaces.
     """
     P = x.shape[0]
-    R = W[35:38]
-    w_B = W[38]
-    w_I = W[39]
-    d_on = flags[F_DAMPING]
+    R = W[S.TREE_R : S.TREE_R + 3]
+    w_B = W[S.TREE_W_B]
+    w_I = W[S.TREE_W_I]
+    d_on = flags.damping
     for i in range(P):
         m = mass[i]
         Dm[i, 0], Dm[i, 1], Dm[i, 2], Dm[i, 3], Dm[i, 4], Dm[i, 5] = m, 0.0, 0.0, m, 0.0, m
@@ -1026,7 +1019,7 @@ def tree_solve(h, x, v, q, L, hw, mass, parent, l0, kk, dd, point_body, attach_B
         ln = math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
         for c in range(6):
             Bm[i, c] = 0.0
-        if not flags[F_ELASTIC] or ln <= 0.0:
+        if not flags.elastic or ln <= 0.0:
             continue
         s0, s1, s2 = r0 / ln, r1 / ln, r2 / ln
         d0, d1, d2 = ux - v[p, 0], uy - v[p, 1], uz - v[p, 2]
@@ -1131,3 +1124,19 @@ def _inv_sym(D, i):
     D[i, 3] = (a * f - c * c) * inv
     D[i, 4] = (b * c - a * e) * inv
     D[i, 5] = (a * d - b * b) * inv
+
+
+@njit(cache=True)
+def model_forces(m, dat, explicit_contact_damping, F, tau, FT, tauT, stats):
+    """``compute_forces`` of model ``m`` (``KernelModel``) at ``dat`` (``KernelData``),
+    contact caches updated as in a step; for tests and diagnostics."""
+    W = np.zeros((S.WORK_ROWS, 3))
+    WM = np.zeros((3, m.inertia_B.shape[0], 3))
+    return compute_forces(
+        dat.x, dat.v, dat.q, dat.L, dat.hw, dat.tr, dat.tv, dat.tq, dat.tL,
+        m.mass, m.parent, m.l0, m.k, m.d, m.point_body, m.attach_B, m.inertia_B, dat.thrust_B,
+        dat.torque_B, m.drag_factor, m.air_velocity_I, m.node_radius, m.target_kind,
+        m.target_inertia, m.normals, m.offsets, m.vertices, m.edges, m.contact_tol,
+        m.bounding_radius, m.box_B, m.contact, m.forces, dat.n_e, dat.in_c, dat.n_em, dat.in_cm,
+        dat.latch, dat.ccache, explicit_contact_damping, True, F, tau, FT, tauT, stats, W, WM,
+    )  # fmt: skip

@@ -60,6 +60,8 @@ def tether_forces(
     P = x.shape[0]
     M = 0 if q is None else q.shape[0]
     if M:
+        assert q is not None and L is not None and hw is not None
+        assert inertia_B is not None and attach_B is not None
         end, vend, a_I = segment_ends(x, v, q, L, hw, inertia_B, attach_B, P - M)
     else:
         end, vend, a_I = x, v, np.zeros((0, 3))

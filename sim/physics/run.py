@@ -17,7 +17,8 @@ from typing import Any
 import numpy as np
 
 from sim.physics import capture as cap
-from sim.physics.model import Model, State
+from sim.physics.kernels import TARGET_DYNAMIC, TARGET_NONE, model_forces
+from sim.physics.model import Data, Model
 from sim.physics.steppers import energy_terms, run_steps
 
 ENERGY_NAMES = ("kinetic", "rotational", "tether_elastic", "contact_elastic", "target_kinetic")
@@ -46,37 +47,6 @@ def point_name(model: Model, i: int) -> str:
     return f"module {i - model.n_nodes + 1} (point {i})"
 
 
-def _args(model: Model) -> tuple[Any, ...]:
-    return (
-        model.mass, model.parent, model.l0, model.k, model.d, model.point_body, model.attach_B,
-        model.inertia_B, model.thrust_B, model.torque_B, model.wheel_torque_B, model.drag_factor,
-        model.air_velocity_I, model.node_radius, model.target_kind, model.target_mass,
-        model.target_inertia, model.normals, model.offsets, model.vertices, model.edges,
-        model.contact_tol, model.bounding_radius, model.box_B, model.cparams, model.flags,
-        model.prm_node, model.prm_module, model.elim_order,
-    )  # fmt: skip
-
-
-def _state_args(s: State) -> tuple[Any, ...]:
-    return (
-        s.x,
-        s.v,
-        s.q,
-        s.L,
-        s.hw,
-        s.tr,
-        s.tv,
-        s.tq,
-        s.tL,
-        s.n_e,
-        s.in_c,
-        s.n_em,
-        s.in_cm,
-        s.latch,
-        s.ccache,
-    )
-
-
 def new_stats(model: Model) -> np.ndarray:
     """[max strain, its segment, max penetration, its point, failing point, break strain]."""
     st = np.zeros(6)
@@ -86,13 +56,11 @@ def new_stats(model: Model) -> np.ndarray:
     return st
 
 
-def step(model: Model, state: State, nsteps: int, stats: np.ndarray | None = None) -> int:
+def step(model: Model, state: Data, nsteps: int, stats: np.ndarray | None = None) -> int:
     """Advance ``state`` in place by ``nsteps`` steps; raise ``PhysicsGuardError`` on a guard.
     Returns the steps done."""
     stats = new_stats(model) if stats is None else stats
-    status, done = run_steps(
-        model.method, nsteps, model.dt_s, *_args(model), *_state_args(state), stats
-    )
+    status, done = run_steps(model.method, nsteps, model.dt_s, model.kernel, state.kernel(), stats)
     t0 = state.t_s
     state.t_s = t0 + done * model.dt_s
     if status != 0:
@@ -115,7 +83,7 @@ def raise_guard(model: Model, status: int, t_s: float, stats: np.ndarray) -> Non
             f"t = {t_s:.6g} s, segment ending at {where}",
         )  # fmt: skip
     if status == 3:
-        bound = model.cparams[10]
+        bound = model.contact.max_penetration
         raise PhysicsGuardError(
             "penetration", t_s, point, float(stats[2]),
             f"penetration {stats[2]:.4g} m above the bound {bound:.4g} m at t = {t_s:.6g} s, "
@@ -124,43 +92,35 @@ def raise_guard(model: Model, status: int, t_s: float, stats: np.ndarray) -> Non
     raise PhysicsGuardError("unknown", t_s, point, 0.0, f"unknown status {status} at {t_s}")
 
 
-def energy(model: Model, state: State) -> np.ndarray:
+def energy(model: Model, state: Data) -> np.ndarray:
     """Energy terms (J), see ``ENERGY_NAMES``."""
     out = np.zeros(5)
-    energy_terms(
-        state.x, state.v, state.q, state.L, state.hw, state.tr, state.tv, state.tq, state.tL,
-        model.mass, model.parent, model.l0, model.k, model.point_body, model.attach_B,
-        model.inertia_B, model.node_radius, model.target_kind, model.target_mass,
-        model.target_inertia, model.normals, model.offsets, model.vertices, model.edges,
-        model.contact_tol, model.box_B,
-        model.cparams, model.flags, state.n_e, state.in_c, state.n_em, state.in_cm, state.latch,
-        state.ccache, out,
-    )  # fmt: skip
+    energy_terms(model.kernel, state.kernel(), out)
     return out
 
 
-def momentum(model: Model, state: State) -> tuple[np.ndarray, np.ndarray]:
+def momentum(model: Model, state: Data) -> tuple[np.ndarray, np.ndarray]:
     """Total linear momentum (kg m/s) and angular momentum about the origin (kg m²/s), I:
     points, module spins (wheels included) and, for a dynamic target, the target."""
     p = (model.mass[:, None] * state.v).sum(axis=0)
     h = np.cross(state.x, model.mass[:, None] * state.v).sum(axis=0) + state.L.sum(axis=0)
-    if model.target_kind == 2:
+    if model.target_kind == TARGET_DYNAMIC:
         p = p + model.target_mass * state.tv
         h = h + np.cross(state.tr, model.target_mass * state.tv) + state.tL
     return p, h
 
 
-def warm_up(model: Model, state: State) -> None:
+def warm_up(model: Model, state: Data) -> None:
     """Compile (or load from cache) the kernels on a throw-away copy of the state."""
     scratch = state.copy()
-    run_steps(model.method, 1, model.dt_s, *_args(model), *_state_args(scratch), new_stats(model))
+    run_steps(model.method, 1, model.dt_s, model.kernel, scratch.kernel(), new_stats(model))
     energy(model, scratch)
 
 
 @dataclass
 class RunResult:
     model: Model
-    state: State
+    state: Data
     t: np.ndarray  # (S,) sample times
     x: np.ndarray  # (S, P, 3) point positions
     tr: np.ndarray  # (S, 3)
@@ -175,7 +135,7 @@ class RunResult:
     summary: dict[str, Any] = field(default_factory=dict)
 
 
-def tensions(model: Model, state: State) -> np.ndarray:
+def tensions(model: Model, state: Data) -> np.ndarray:
     """Elastic tension (N) of every segment (index 0 unused, 0), pull-only."""
     from scipy.spatial.transform import Rotation
 
@@ -190,7 +150,7 @@ def tensions(model: Model, state: State) -> np.ndarray:
 
 
 def simulate(
-    model: Model, state: State, samples: int = 200, raise_on_guard: bool = True
+    model: Model, state: Data, samples: int = 200, raise_on_guard: bool = True
 ) -> RunResult:
     """Run ``state`` (modified in place) to the model's horizon, sampling ``samples`` times.
 
@@ -214,7 +174,7 @@ def simulate(
 
     record()
     e0 = float(es[0].sum())
-    guard_energy = not bool(model.flags[6])
+    guard_energy = not model.forces.thrust
     done_total = 0
     error: PhysicsGuardError | None = None
     wall = 0.0
@@ -263,18 +223,18 @@ def summarize(res: RunResult) -> dict[str, Any]:
     m = res.model
     e_tot = res.energy.sum(axis=1)
     e0 = float(e_tot[0])
-    captured = cap.evaluate(m, res) if m.target_kind != 0 else None
+    captured = cap.evaluate(m, res) if m.target_kind != TARGET_NONE else None
     out: dict[str, Any] = {
         "scene": m.name,
         "captured": None if captured is None else captured["captured"],
         "sim_s": float(res.state.t_s),
         "wall_s": res.wall_s,
         "steps": res.steps,
-        "integrator": m.method_name,
+        "integrator": m.report.method_name,
         "dt_s": m.dt_s,
-        "requested_dt_s": m.requested_dt_s,
-        "substeps": m.substeps,
-        "step_limit_s": m.limits[m.method_name],
+        "requested_dt_s": m.report.requested_dt_s,
+        "substeps": m.report.substeps,
+        "step_limit_s": m.report.limits[m.report.method_name],
         "us_per_step": 1e6 * res.wall_s / max(res.steps, 1),
         "max_penetration_m": max(float(res.stats[2]), 0.0),
         "max_penetration_at": point_name(m, int(res.stats[3])),
@@ -289,8 +249,8 @@ def summarize(res: RunResult) -> dict[str, Any]:
             "final_terms_j": dict(zip(ENERGY_NAMES, map(float, res.energy[-1]), strict=True)),
         },
         "max_tension_n": float(res.tension_max.max()),
-        "models_on": m.models_on,
-        "left_out": m.left_out,
+        "models_on": m.report.models_on,
+        "left_out": m.report.left_out,
     }
     if captured is not None:
         out["capture"] = captured
@@ -305,24 +265,13 @@ def summarize(res: RunResult) -> dict[str, Any]:
 
 
 def forces(
-    model: Model, state: State, explicit_contact_damping: bool = False
+    model: Model, state: Data, explicit_contact_damping: bool = False
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Forces (P, 3) and module torques (M, 3) on the plant and force/torque on the target,
     all in I, at ``state`` (no state change). The kernels' force evaluation, for tests."""
-    from sim.physics.kernels import WORK_ROWS, compute_forces
-
     P, M = model.n_points, model.n_modules
     F, tau, FT, tauT = np.zeros((P, 3)), np.zeros((M, 3)), np.zeros(3), np.zeros(3)
     s = state.copy()
-    compute_forces(
-        s.x, s.v, s.q, s.L, s.hw, s.tr, s.tv, s.tq, s.tL,
-        model.mass, model.parent, model.l0, model.k, model.d, model.point_body, model.attach_B,
-        model.inertia_B, model.thrust_B, model.torque_B, model.drag_factor,
-        model.air_velocity_I, model.node_radius, model.target_kind, model.target_inertia,
-        model.normals, model.offsets, model.vertices, model.edges, model.contact_tol,
-        model.bounding_radius, model.box_B, model.cparams, model.flags, s.n_e, s.in_c, s.n_em,
-        s.in_cm, s.latch, s.ccache, explicit_contact_damping, True, F, tau, FT, tauT,
-        new_stats(model),
-        np.zeros((WORK_ROWS, 3)), np.zeros((3, M, 3)),
-    )  # fmt: skip
+    model_forces(model.kernel, s.kernel(), explicit_contact_damping, F, tau, FT, tauT,
+                 new_stats(model))  # fmt: skip
     return F, tau, FT, tauT

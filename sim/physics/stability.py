@@ -16,9 +16,12 @@
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
+
+from sim.physics.model import ContactConstants, ForceModels
 
 DENSE_LIMIT = 800
 
@@ -90,21 +93,24 @@ def tether_mode(
     return omega, ratio * omega / 2.0
 
 
+class ExplicitTerms(NamedTuple):
+    """The masses, levers and stiffness of the terms every method treats explicitly."""
+
+    node_mass_min: float  # kg
+    module_corner_mass: float  # effective mass of a module corner, worst direction, kg
+    module_lever_m: float  # attachment lever, m
+    module_inertia_min: float  # kg m²
+    last_segment_k: float  # stiffness of a module's own segment, N/m
+
+
 def limits(
-    *,
     mass: NDArray[np.float64],
     parent: NDArray[np.int64],
     k: NDArray[np.float64],
     d: NDArray[np.float64],
-    node_mass_min: float,
-    module_corner_mass: float,
-    module_lever_m: float,
-    module_inertia_min: float,
-    last_segment_k: float,
-    contact_on: bool,
-    module_contact_on: bool,
-    friction_on: bool,
-    cparams: dict[str, float],
+    terms: ExplicitTerms,
+    cc: ContactConstants,
+    fm: ForceModels,
     limiting: dict[str, str],
 ) -> dict[str, float]:
     """Step limits (s) for each method and the figures they come from; ``limiting`` is
@@ -113,38 +119,39 @@ def limits(
     out: dict[str, float] = {"tether_omega_max_rad_s": omega, "tether_mode_zeta": zeta}
     expl = []  # (omega, zeta) pairs every method treats explicitly
     names: list[str] = []
-    if module_lever_m > 0.0 and module_inertia_min > 0.0:
-        w_rot = math.sqrt(last_segment_k * module_lever_m**2 / module_inertia_min)
+    if terms.module_lever_m > 0.0 and terms.module_inertia_min > 0.0:
+        w_rot = math.sqrt(terms.last_segment_k * terms.module_lever_m**2 / terms.module_inertia_min)
         out["module_rotation_omega_rad_s"] = w_rot
         expl.append((w_rot, 0.0))
         names.append("module rotation on the tether lever")
     rk4_extra = math.inf
-    delta_b = cparams["max_penetration_m"]
-    n = cparams["exponent"]
-    if contact_on:
-        kc = n * cparams["node_stiffness"] * delta_b ** (n - 1.0)
+    delta_b = cc.max_penetration
+    n = cc.exponent
+    node_mass_min, module_corner_mass = terms.node_mass_min, terms.module_corner_mass
+    if fm.contact:
+        kc = n * cc.node_stiffness * delta_b ** (n - 1.0)
         w_c = math.sqrt(kc / node_mass_min)
         out["node_contact_omega_rad_s"] = w_c
         expl.append((w_c, 0.0))
         names.append("node Hertz contact at the penetration bound")
-        rate = cparams["node_damping"] / node_mass_min
+        rate = cc.node_damping / node_mass_min
         rk4_extra = min(rk4_extra, 2.78 / max(rate, 1e-300))
-        if friction_on:
-            fn = cparams["node_stiffness"] * delta_b**n
-            fr = fn * cparams["mu_static"] * cparams["tanh_gain"] / node_mass_min
+        if fm.friction:
+            fn = cc.node_stiffness * delta_b**n
+            fr = fn * cc.mu_static * cc.tanh_gain / node_mass_min
             out["node_friction_rate_1_s"] = fr
             rk4_extra = min(rk4_extra, 2.78 / fr)
-    if module_contact_on:
-        kc = n * cparams["module_stiffness"] * delta_b ** (n - 1.0)
+    if fm.module_contact:
+        kc = n * cc.module_stiffness * delta_b ** (n - 1.0)
         w_c = math.sqrt(kc / module_corner_mass)
         out["module_contact_omega_rad_s"] = w_c
         expl.append((w_c, 0.0))
         names.append("module Hertz contact at the penetration bound")
-        rate = cparams["module_damping"] / module_corner_mass
+        rate = cc.module_damping / module_corner_mass
         rk4_extra = min(rk4_extra, 2.78 / max(rate, 1e-300))
-        if friction_on:
-            fn = cparams["module_stiffness"] * delta_b**n
-            fr = fn * cparams["mu_static"] * cparams["tanh_gain"] / module_corner_mass
+        if fm.friction:
+            fn = cc.module_stiffness * delta_b**n
+            fr = fn * cc.mu_static * cc.tanh_gain / module_corner_mass
             rk4_extra = min(rk4_extra, 2.78 / fr)
     se = {"tether mode": symplectic_euler_limit(omega, zeta)}
     rk = {"tether mode": rk4_limit(omega, zeta), "explicit contact damping/friction": rk4_extra}

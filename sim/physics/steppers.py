@@ -26,28 +26,19 @@ import math
 import numpy as np
 from numba import njit
 
+from sim.physics import scratch as S  # noqa: N812 (the scratch rows' names)
 from sim.physics.contact.forces import friction_constants
 from sim.physics.contact.segments import (
     self_contact_candidates_kernel,
     self_contact_forces_kernel,
 )
 from sim.physics.kernels import (
-    C_GK,
-    F_CONTACT,
-    F_DAMPING,
-    F_DRAG,
-    F_ELASTIC,
-    F_GRIP,
-    F_MODCONTACT,
-    F_SELF,
-    F_THRUST,
     IMPLICIT_EULER,
     RK4,
     SELF_MARGIN,
     SYMPLECTIC_EULER,
     TARGET_DYNAMIC,
     TARGET_NONE,
-    WORK_ROWS,
     body_rates,
     compute_forces,
     contact_depth,
@@ -110,17 +101,17 @@ def _drift(h, x, v):
 @njit(cache=True)
 def _advance_bodies(h, q, L, hw, inertia_B, tr, tv, tq, tL, tkind, t_inertia, W):
     M = q.shape[0]
-    R = W[40:43]
-    w_B = W[43]
-    w_I = W[44]
+    R = W[S.ADV_R : S.ADV_R + 3]
+    w_B = W[S.ADV_W_B]
+    w_I = W[S.ADV_W_I]
     for b in range(M):
         body_rates(q[b], L[b], hw[b], inertia_B[b], R, w_B, w_I)
         quat_integrate(q[b], w_B, h)
     if tkind != TARGET_NONE:
         for a in range(3):
             tr[a] += h * tv[a]
-        W[45, :] = 0.0
-        body_rates(tq, tL, W[45], t_inertia, R, w_B, w_I)
+        W[S.ADV_H0, :] = 0.0
+        body_rates(tq, tL, W[S.ADV_H0], t_inertia, R, w_B, w_I)
         quat_integrate(tq, w_B, h)
 
 
@@ -156,18 +147,25 @@ def _qdot(q, w_B, out):
 
 
 @njit(cache=True)
-def run_steps(
-    method, nsteps, h,
-    mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, thrust_B, torque_B, wheel_tq_B,
-    drag_factor, air_v, node_radius, tkind, t_mass, t_inertia, normals, offsets, verts, edges, tol,
-    bradius, box_B, cparams, flags, prm_n, prm_m, order,
-    x, v, q, L, hw, tr, tv, tq, tL, n_e, in_c, n_em, in_cm, latch, ccache, stats,
-):  # fmt: skip
-    """Advance the state arrays in place by ``nsteps`` steps of size ``h`` (s).
+def run_steps(method, nsteps, h, m, dat, stats):
+    """Advance ``dat`` (``KernelData``) in place by ``nsteps`` steps of size ``h`` (s) of
+    ``method`` on model ``m`` (``KernelModel``).
 
     Returns (status, steps_done); on a non-zero status the state is the one at the
     failing step and ``stats[4]`` names the point.
     """
+    mass, parent, l0, kk, dd = m.mass, m.parent, m.l0, m.k, m.d
+    point_body, attach_B, inertia_B = m.point_body, m.attach_B, m.inertia_B
+    drag_factor, air_v, node_radius = m.drag_factor, m.air_velocity_I, m.node_radius
+    tkind, t_mass, t_inertia = m.target_kind, m.target_mass, m.target_inertia
+    normals, offsets, verts, edges, tol = m.normals, m.offsets, m.vertices, m.edges, m.contact_tol
+    bradius, box_B, cparams, flags = m.bounding_radius, m.box_B, m.contact, m.forces
+    prm_n, prm_m, order = m.prm_node, m.prm_module, m.elim_order
+    x, v, q, L, hw, tr, tv, tq = dat.x, dat.v, dat.q, dat.L, dat.hw, dat.tr, dat.tv, dat.tq
+    tL = dat.tL
+    n_e, in_c, n_em, in_cm, latch = dat.n_e, dat.in_c, dat.n_em, dat.in_cm, dat.latch
+    ccache = dat.ccache
+    thrust_B, torque_B, wheel_tq_B = dat.thrust_B, dat.torque_B, dat.wheel_torque_B
     P = x.shape[0]
     M = q.shape[0]
     F = np.zeros((P, 3))
@@ -179,14 +177,14 @@ def run_steps(
     rhs = np.zeros((P, 3))
     Bm = np.zeros((P, 6))
     v_prev = np.zeros((P, 3))
-    W = np.zeros((WORK_ROWS, 3))
+    W = np.zeros((S.WORK_ROWS, 3))
     WM = np.zeros((3, M, 3))
     dynamic = tkind == TARGET_DYNAMIC
-    use_contact = tkind != TARGET_NONE and (flags[F_CONTACT] or flags[F_MODCONTACT])
+    use_contact = tkind != TARGET_NONE and (flags.contact or flags.module_contact)
     fc_n = friction_constants(prm_n)  # the friction solver's constants, once per call
     fc_m = friction_constants(prm_m)
     # tether self-contact: capsules of radius node_radius on the node–node segments
-    use_self = flags.shape[0] > F_SELF and flags[F_SELF] and method != RK4
+    use_self = flags.self_contact and method != RK4
     n_seg = P - M - 1 if use_self else 0
     segs = np.empty((n_seg, 2), dtype=np.int64)
     k = 0
@@ -209,7 +207,7 @@ def run_steps(
     if (
         method == SYMPLECTIC_EULER
         and tkind == TARGET_NONE
-        and not (flags[F_DRAG] or flags[F_THRUST] or use_self)
+        and not (flags.drag or flags.thrust or use_self)
     ):
         return _run_tether_se(
             nsteps, h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B, wheel_tq_B,
@@ -217,7 +215,7 @@ def run_steps(
         )  # fmt: skip
     # symplectic Euler with contact (no drag, no self-contact): contact forces first, then
     # the tether forces and the kick in one leaves-first pass
-    fused = method == SYMPLECTIC_EULER and use_contact and not (flags[F_DRAG] or use_self)
+    fused = method == SYMPLECTIC_EULER and use_contact and not (flags.drag or use_self)
     for step in range(nsteps):
         if fused:
             st_c = _contact_forces_first(
@@ -324,18 +322,18 @@ def _tether_se_pass(h, mass, parent, l0, kk, dd, point_body, attach_B, inertia_B
     P = x.shape[0]
     M = q.shape[0]
     N = P - M
-    R = W[0:3]
-    w_B = W[3]
-    w_I = W[4]
-    A = WM[0]
-    vA = WM[1]
-    a_I = WM[2]
+    R = W[S.FORCES_R : S.FORCES_R + 3]
+    w_B = W[S.FORCES_W_B]
+    w_I = W[S.FORCES_W_I]
+    A = WM[S.WM_ATTACH]
+    vA = WM[S.WM_ATTACH_V]
+    a_I = WM[S.WM_LEVER]
     for b in range(M):
         module_attachment(b, N, x, v, q, L, hw, inertia_B, attach_B, R, w_B, w_I, A, vA, a_I)
         for a in range(3):
             tau[b, a] = 0.0
-    use_damp = flags[F_DAMPING]
-    use_el = flags[F_ELASTIC]
+    use_damp = flags.damping
+    use_el = flags.elastic
     smax = stats[0]
     imax = stats[1]
     acc = 0.0
@@ -392,26 +390,26 @@ def _contact_forces_first(
     tau[:] = 0.0
     FT[:] = 0.0
     tauT[:] = 0.0
-    R = W[0:3]
-    w_B = W[3]
-    w_I = W[4]
-    A = WM[0]
-    vA = WM[1]
-    a_I = WM[2]
+    R = W[S.FORCES_R : S.FORCES_R + 3]
+    w_B = W[S.FORCES_W_B]
+    w_I = W[S.FORCES_W_I]
+    A = WM[S.WM_ATTACH]
+    vA = WM[S.WM_ATTACH_V]
+    a_I = WM[S.WM_LEVER]
     for b in range(M):
         module_attachment(b, N, x, v, q, L, hw, inertia_B, attach_B, R, w_B, w_I, A, vA, a_I)
-        if flags[F_THRUST]:
+        if flags.thrust:
             module_thrust(b, N, R, thrust_B, torque_B, F, tau)
-    RT = W[5:8]
+    RT = W[S.TARGET_R : S.TARGET_R + 3]
     quat_to_R(tq, RT)
-    wT_B = W[8]
-    wT_I = W[9]
-    W[11, :] = 0.0
-    body_rates(tq, tL, W[11], t_inertia, RT, wT_B, wT_I)
+    wT_B = W[S.TARGET_W_B]
+    wT_I = W[S.TARGET_W_I]
+    W[S.TARGET_H0, :] = 0.0
+    body_rates(tq, tL, W[S.TARGET_H0], t_inertia, RT, wT_B, wT_I)
     return contact_points(
         x, v, N, M, tr, tv, RT, wT_I, node_radius, normals, offsets, verts, edges, tol, bradius,
         box_B, q, L, hw, inertia_B, cparams, flags, n_e, in_c, n_em, in_cm, latch, ccache,
-        False, True, F, tau, FT, tauT, stats, W[10], W,
+        False, True, F, tau, FT, tauT, stats, W[S.TARGET_P], W,
     )  # fmt: skip
 
 
@@ -424,11 +422,11 @@ def _tether_kick_pass(h, mass, parent, l0, kk, dd, point_body, flags, x, v, v_pr
     every tension reads start-of-step velocities. Positions are not moved (the implicit
     contact pass follows). Returns 2 on the strain guard, else 0."""
     P = x.shape[0]
-    A = WM[0]
-    vA = WM[1]
-    a_I = WM[2]
-    use_damp = flags[F_DAMPING]
-    use_el = flags[F_ELASTIC]
+    A = WM[S.WM_ATTACH]
+    vA = WM[S.WM_ATTACH_V]
+    a_I = WM[S.WM_LEVER]
+    use_damp = flags.damping
+    use_el = flags.elastic
     smax = stats[0]
     imax = stats[1]
     for i in range(P - 1, -1, -1):
@@ -555,7 +553,7 @@ def _run_rk4(
     P = x.shape[0]
     M = q.shape[0]
     ks_x = np.zeros((4, P, 3))
-    W = np.zeros((WORK_ROWS, 3))
+    W = np.zeros((S.WORK_ROWS, 3))
     WM = np.zeros((3, M, 3))
     ks_v = np.zeros((4, P, 3))
     ks_q = np.zeros((4, M, 4))
@@ -636,18 +634,22 @@ def _run_rk4(
 
 
 @njit(cache=True)
-def energy_terms(
-    x, v, q, L, hw, tr, tv, tq, tL,
-    mass, parent, l0, kk, point_body, attach_B, inertia_B, node_radius, tkind, t_mass,
-    t_inertia, normals, offsets, verts, edges, tol, box_B, cparams, flags, n_e, in_c, n_em,
-    in_cm, latch, ccache, out,
-):  # fmt: skip
+def energy_terms(m, dat, out):
     """out = [kinetic (points), rotational (modules + target), tether elastic, contact
     elastic (Hertz potential K δ^{n+1}/(n+1)), target translational] in J.
 
     Wheel kinetic energy is not counted (the wheel inertia is not a scene parameter);
     rotational energy uses the body rate ω_B (which excludes the wheels).
     """
+    mass, parent, l0, kk = m.mass, m.parent, m.l0, m.k
+    point_body, attach_B, inertia_B = m.point_body, m.attach_B, m.inertia_B
+    node_radius = m.node_radius
+    tkind, t_mass, t_inertia = m.target_kind, m.target_mass, m.target_inertia
+    normals, offsets, verts, edges, tol = m.normals, m.offsets, m.vertices, m.edges, m.contact_tol
+    box_B, cparams, flags = m.box_B, m.contact, m.forces
+    x, v, q, L, hw, tr, tv, tq = dat.x, dat.v, dat.q, dat.L, dat.hw, dat.tr, dat.tv, dat.tq
+    tL = dat.tL
+    n_e, in_c, n_em, in_cm, latch = dat.n_e, dat.in_c, dat.n_em, dat.in_cm, dat.latch
     P = x.shape[0]
     M = q.shape[0]
     N = P - M
@@ -665,7 +667,7 @@ def energy_terms(
             A[b, a] = x[N + b, a] + (
                 R[a, 0] * attach_B[b, 0] + R[a, 1] * attach_B[b, 1] + R[a, 2] * attach_B[b, 2]
             )
-    if flags[0]:
+    if flags.elastic:
         for i in range(1, P):
             p = parent[i]
             b = point_body[i]
@@ -678,9 +680,9 @@ def energy_terms(
         for a in range(3):
             out[1] += 0.5 * t_inertia[a] * w_B[a] ** 2
         out[4] = 0.5 * t_mass * (tv[0] ** 2 + tv[1] ** 2 + tv[2] ** 2)
-        expo = cparams[4]
+        expo = cparams.exponent
         pT = np.empty(3)
-        if flags[F_CONTACT]:
+        if flags.contact:
             for i in range(N):
                 if in_c[i] == 0:
                     continue
@@ -700,8 +702,8 @@ def energy_terms(
                     False,
                 )
                 if delta > 0.0:
-                    out[3] += cparams[0] * delta ** (expo + 1.0) / (expo + 1.0)
-        if flags[F_MODCONTACT]:
+                    out[3] += cparams.node_stiffness * delta ** (expo + 1.0) / (expo + 1.0)
+        if flags.module_contact:
             Rm = np.empty((3, 3))
             for b in range(M):
                 quat_to_R(q[b], Rm)
@@ -724,15 +726,15 @@ def energy_terms(
                         False,
                     )
                     if delta > 0.0:
-                        out[3] += cparams[2] * delta ** (expo + 1.0) / (expo + 1.0)
+                        out[3] += cparams.module_stiffness * delta ** (expo + 1.0) / (expo + 1.0)
             rows = np.empty((verts.shape[0] + 2 * edges.shape[0], 7))
-            Wf = np.empty((WORK_ROWS, 3))
+            Wf = np.empty((S.WORK_ROWS, 3))
             for b in range(M):
                 quat_to_R(q[b], Rm)
                 count = module_features_T(x, N, b, tr, R, Rm, box_B, verts, edges, rows, Wf)
                 for r in range(count):
-                    out[3] += cparams[2] * rows[r, 3] ** (expo + 1.0) / (expo + 1.0)
-        if flags[F_GRIP]:
+                    out[3] += cparams.module_stiffness * rows[r, 3] ** (expo + 1.0) / (expo + 1.0)
+        if flags.grip:
             Rm = np.empty((3, 3))
             for b in range(M):
                 if latch[b, 0] == 0.0:
@@ -740,5 +742,5 @@ def energy_terms(
                 quat_to_R(q[b], Rm)
                 c = x[N + b] + Rm @ latch[b, 1:4]
                 a_I = tr + R @ latch[b, 4:7]
-                out[3] += 0.5 * cparams[C_GK] * np.sum((c - a_I) ** 2)
+                out[3] += 0.5 * cparams.grip_stiffness * np.sum((c - a_I) ** 2)
     return out

@@ -27,7 +27,7 @@ def _case(name: str, scene: str, overrides: dict[str, Any], samples: int = 40) -
     row = {
         "case": name,
         "scene": scene,
-        "integrator": model.method_name,
+        "integrator": model.report.method_name,
         "dt_s": model.dt_s,
         "horizon_s": model.horizon_s,
         "sim_s": s["sim_s"],

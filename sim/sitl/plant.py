@@ -17,9 +17,9 @@ reason):
 
 - ``tethered``: the compiled scene (``sim.physics``): tether nodes, modules, target,
   contact, stepped at the scene's ``dt_s`` inside each 50 Hz frame. The actuator inputs of
-  the emulators enter the model's thrust / torque / wheel-torque arrays (a copy of the
-  compiled model with the thruster force model switched on: the scene's own compile
-  leaves thrusters out when the scene has no constant thrust).
+  the emulators enter the data's ``inputs`` (``sim.physics.model.Actuators``) before each
+  frame; the model is the compiled one with the thruster force model switched on (the
+  scene's own compile leaves thrusters out when the scene has no constant thrust).
 - a module **latches** when its gripper is engaged (``sim.sitl.payload``) while any of
   its corners touches the target (checked ``contact_checks`` times per frame); the latch
   time is recorded. ``sim.physics`` has no joint, so until every module has latched a
@@ -49,8 +49,7 @@ from scipy.spatial.transform import Rotation
 
 from sim.devices.plant import target_in_camera
 from sim.physics import run as physics
-from sim.physics.kernels import F_THRUST
-from sim.physics.model import Model, State
+from sim.physics.model import Actuators, Data, Model
 from sim.sitl.environment import Environment
 from sim.sitl.rigid import Body, RigidAssembly, assembly_loads, cross3
 
@@ -87,26 +86,19 @@ class SitlPlant:
     def __init__(
         self,
         model: Model,
-        state: State,
+        state: Data,
         params: PlantParams | None = None,
         coast_s: float = 0.0,
     ) -> None:
         self.p = params or PlantParams()
         M = model.n_modules
-        flags = model.flags.copy()
-        flags[F_THRUST] = True
-        self.model = replace(
-            model,
-            thrust_B=np.zeros((M, 3)),
-            torque_B=np.zeros((M, 3)),
-            wheel_torque_B=np.zeros((M, 3)),
-            flags=flags,
-        )
+        km = model.kernel
+        self.model = replace(model, kernel=km._replace(forces=km.forces._replace(thrust=True)))
+        state.inputs = Actuators.zeros(M)  # the emulators' inputs replace the scene's
         self.state = state
         self.env = Environment(self.p.altitude_m)
         self.inputs = [ModuleInputs() for _ in range(M)]
         self.n_modules = M
-        self.phase = TETHERED
         self.rigid: RigidAssembly | None = None
         self.latched_at: list[float | None] = [None] * M
         self.delta_v_mps = np.zeros(M)
@@ -115,9 +107,11 @@ class SitlPlant:
                 "t_s": 0.0,
                 "model": TETHERED,
                 "what": f"compiled scene {model.name!r}: {model.n_nodes} tether nodes, "
-                f"{M} modules, target; {model.method_name} at dt = {model.dt_s:g} s",
-                "models_on": [*model.models_on, "thrusters (SITL actuator inputs)"],
-                "left_out": [e["model"] for e in model.left_out if e["model"] != "thrusters"],
+                f"{M} modules, target; {model.report.method_name} at dt = {model.dt_s:g} s",
+                "models_on": [*model.report.models_on, "thrusters (SITL actuator inputs)"],
+                "left_out": [
+                    e["model"] for e in model.report.left_out if e["model"] != "thrusters"
+                ],
             }
         ]
         self.lost: set[int] = set()
@@ -152,6 +146,14 @@ class SitlPlant:
         self.coast: list[RigidAssembly] | None = None
         if coast_s > 0.0:
             self._start_coast(coast_s)
+
+    @property
+    def phase(self) -> str:
+        """COAST while the coast assemblies fly, LATCHED once the rigid assembly exists,
+        else TETHERED (held once: by which phase objects exist)."""
+        if self.coast is not None:
+            return COAST
+        return TETHERED if self.rigid is None else LATCHED
 
     # ------------------------------------------------------------------ geometry
     def module_pose(self, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -309,7 +311,6 @@ class SitlPlant:
         self._coast_dx = np.zeros(3)  # formation displacement beyond v0 t
         self._coast_dv = np.zeros(3)
         self._mass_all = float(m.mass.sum())
-        self.phase = COAST
         iso = bool(np.ptp(m.target_inertia) < 1e-9 * m.target_inertia.max())
         self.switches.insert(0, {
             "t_s": 0.0, "model": COAST,
@@ -352,7 +353,6 @@ class SitlPlant:
             st.L[k] = a.H
             st.hw[k] = a.hw[0]
         self.coast = None
-        self.phase = TETHERED
         self.switches.append({
             "t_s": self.t_s, "model": TETHERED,
             "what": "hand-over to the compiled scene (tether, contact, friction stepped); "
@@ -394,23 +394,22 @@ class SitlPlant:
         """Advance by one frame ``dt_s`` with the held actuator inputs."""
         if self.error is not None:
             raise RuntimeError(f"the plant stopped: {self.error}")
-        if self.rigid is not None and self.coast is None:
+        if self.phase == LATCHED:
             self._step_latched(dt_s)
             return
         F, tau, tw = self._actuation()
         self.delta_v_mps += np.abs(F[:, 0]) / self.module_mass * dt_s
-        if self.coast is not None:
+        if self.phase == COAST:
             self._step_coast(dt_s, F, tau, tw)
-        elif self.rigid is None:
-            self._step_tethered(dt_s, F, tau, tw)
         else:
-            self._step_rigid(dt_s, F, tau, tw)
+            self._step_tethered(dt_s, F, tau, tw)
 
     def _step_tethered(self, dt_s: float, F: np.ndarray, tau: np.ndarray, tw: np.ndarray) -> None:
         m = self.model
-        m.thrust_B[:] = F
-        m.torque_B[:] = tau
-        m.wheel_torque_B[:] = tw
+        u = self.state.inputs
+        u.thrust_B[:] = F
+        u.torque_B[:] = tau
+        u.wheel_torque_B[:] = tw
         n = max(1, round(dt_s / m.dt_s))
         chunks = min(self.contact_checks, n)
         done = 0
@@ -467,7 +466,6 @@ class SitlPlant:
             else ""
         )
         self.rigid.X = X  # exact centre of mass of everything (points included)
-        self.phase = LATCHED
         self.switches.append({
             "t_s": self.t_s,
             "model": LATCHED,
@@ -481,7 +479,7 @@ class SitlPlant:
         })  # fmt: skip
 
     def _step_latched(self, dt_s: float) -> None:
-        """``step_frame`` of the latched phase: ``_actuation`` + Δv + ``_step_rigid`` with
+        """``step_frame`` of the latched phase: ``_actuation`` + Δv + the rigid step with
         the same floats, into arrays kept from frame to frame (the loads (M, 3), the
         dipoles) instead of new ones, and no Δv update while every nozzle is shut (it
         would add exact zeros to the non-negative sums)."""
@@ -522,17 +520,6 @@ class SitlPlant:
         n = self._rigid_n.get(key)
         if n is None:
             n = self._rigid_n[key] = max(1, math.ceil(dt_s / self.p.rigid_dt_s - 1e-9))
-        rg.step(n, dt_s / n, F_T, tau_T, tau_I, tw)
-        self.t_s += dt_s
-
-    def _step_rigid(self, dt_s: float, F: np.ndarray, tau: np.ndarray, tw: np.ndarray) -> None:
-        rg = self.rigid
-        assert rg is not None
-        m_B = np.array([u.dipole_B for u in self.inputs])
-        F_T, tau_T, tau_I = assembly_loads(
-            rg.R_IT(), rg.R_TB, rg.p_T, rg.c_T, F, tau, m_B, self.env.b_I_t(self.t_s)
-        )
-        n = max(1, math.ceil(dt_s / self.p.rigid_dt_s - 1e-9))
         rg.step(n, dt_s / n, F_T, tau_T, tau_I, tw)
         self.t_s += dt_s
 
@@ -609,6 +596,7 @@ class ModuleView:
             self._cam = target_in_camera(self._vertices_T, tr, tq, r_B,
                                          Rotation.from_matrix(R_IB).as_quat())  # fmt: skip
             self._cam_key = key
+        assert self._cam is not None
         v, r, q = self._cam
         return v.copy(), r.copy(), q.copy()
 

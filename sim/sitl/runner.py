@@ -75,7 +75,6 @@ def start_latched(plant: SitlPlant) -> None:
     rg.H = R_IT.apply(rg.J_T @ w_T)
     plant.rigid = rg
     plant._points_T = np.array([b.p_T for b in mods])
-    plant.phase = LATCHED
     plant.latched_at = [0.0] * M
     plant.switches.append({
         "t_s": 0.0, "model": LATCHED,

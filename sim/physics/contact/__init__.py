@@ -7,8 +7,6 @@ arrays) live in the submodules for callers that are themselves compiled.
 """
 
 from sim.physics.contact.forces import (
-    friction_force,
-    hertz_normal_force,
     implicit_contact_velocity_update,
 )
 from sim.physics.contact.node_step import NodeContactResult, node_contact_step
@@ -42,8 +40,6 @@ __all__ = [
     "box_vs_polyhedron_persistent",
     "broad_phase_spheres",
     "compile_polyhedron",
-    "friction_force",
-    "hertz_normal_force",
     "implicit_contact_velocity_update",
     "new_box_contact_state",
     "new_contact_state",

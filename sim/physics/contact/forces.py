@@ -50,16 +50,7 @@ from sim.physics.contact.params import ContactParams, validate_contact_params
 _NEWTON_MAX_IT = 60
 
 
-@njit(cache=True)
-def hertz_normal_force_kernel(delta, delta_dot, K, n_exp, d_c):
-    """Scalar ``max(0, K delta^n + d_c delta_dot)`` for delta > 0, else 0 (N)."""
-    if delta <= 0.0:
-        return 0.0
-    f = K * delta**n_exp + d_c * delta_dot
-    return f if f > 0.0 else 0.0
-
-
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def friction_mu_kernel(v, mu_s, mu_d, v_s, p, k_t):
     """Effective coefficient ``g(v) = mu(v) tanh(k_t v)`` for slip speed v >= 0."""
     return (mu_d + (mu_s - mu_d) * math.exp(-((v / v_s) ** p))) * math.tanh(k_t * v)
@@ -372,34 +363,6 @@ def implicit_contact_update_kernel(
         for j in range(3):
             out_f[k, j] = (out_v[k, j] - v_pred[k, j]) / h
         out_fn[k] = fn
-
-
-def hertz_normal_force(
-    delta_m: ArrayLike, delta_dot_m_s: ArrayLike, params: ContactParams
-) -> NDArray[np.float64]:
-    """Normal force magnitudes (N), ``max(0, K delta^n + d_c delta_dot)`` where delta > 0."""
-    d = np.asarray(delta_m, dtype=np.float64)
-    dd = np.broadcast_to(np.asarray(delta_dot_m_s, dtype=np.float64), d.shape)
-    pos = np.maximum(d, 0.0)
-    f = params.K * pos**params.n + params.d_c * dd
-    return np.where(d > 0.0, np.maximum(f, 0.0), 0.0)
-
-
-def friction_force(
-    f_normal_n: ArrayLike, v_slip_m_s: ArrayLike, params: ContactParams
-) -> NDArray[np.float64]:
-    """Explicit Anderson friction force vectors (K, 3), N, opposing the slip velocity (K, 3).
-
-    The reference form of SPEC §3.3; stepping should use the implicit update instead.
-    """
-    fn = np.asarray(f_normal_n, dtype=np.float64)
-    v = np.asarray(v_slip_m_s, dtype=np.float64)
-    speed = np.linalg.norm(v, axis=-1)
-    mu = params.mu_d + (params.mu_s - params.mu_d) * np.exp(-((speed / params.v_s) ** params.p))
-    mag = fn * mu * np.tanh(params.k_t * speed)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        unit = np.where(speed[..., None] > 0.0, v / speed[..., None], 0.0)
-    return -mag[..., None] * unit
 
 
 def implicit_contact_velocity_update(

@@ -56,13 +56,9 @@ def box_vertices(half_extents: ArrayLike) -> NDArray[np.float64]:
 MIN_SIZE_M = 1e-6
 
 
-def compile_polyhedron(vertices_T: ArrayLike) -> Polyhedron:
-    """Build the convex hull of ``vertices_T`` (V, 3), m, and merge coplanar facets.
-
-    Raises ``ValueError`` naming the field when the points are not a finite (V, 3) array of at
-    least 4 points that span 3-D (coplanar or collinear points have no volume) over at least
-    ``MIN_SIZE_M``.
-    """
+def _validated_points(vertices_T: ArrayLike) -> tuple[np.ndarray, float]:
+    """The points as a finite (V, 3) array spanning 3-D, and their bounding radius (m);
+    ``ValueError`` naming the field otherwise (see ``compile_polyhedron``)."""
     pts = np.asarray(vertices_T, dtype=np.float64)
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise ValueError(f"vertices_T: expected an array of shape (V, 3), got shape {pts.shape}")
@@ -87,13 +83,11 @@ def compile_polyhedron(vertices_T: ArrayLike) -> Polyhedron:
             "vertices_T: the points are coplanar or collinear (no volume); singular values "
             f"{sv.tolist()}; expected 4 or more points spanning 3-D"
         )
-    try:
-        hull = ConvexHull(pts)
-    except QhullError as exc:  # pragma: no cover - degenerate input already rejected above
-        raise ValueError(f"vertices_T: qhull could not build a hull: {exc}") from exc
+    return pts, size
 
-    # Merge coplanar triangles: group facets by (normal, offset).
-    eq = hull.equations  # n·x + c <= 0 inside
+
+def _coplanar_groups(eq: np.ndarray, size: float) -> tuple[np.ndarray, list[list[int]]]:
+    """Hull facets grouped by (normal, offset): the face of each facet, each face's facets."""
     face_of = np.full(len(eq), -1, dtype=np.int64)
     groups: list[list[int]] = []
     for i in range(len(eq)):
@@ -106,21 +100,11 @@ def compile_polyhedron(vertices_T: ArrayLike) -> Polyhedron:
         idx = np.flatnonzero(same)
         face_of[idx] = len(groups)
         groups.append(idx.tolist())
+    return face_of, groups
 
-    keep = np.sort(hull.vertices)
-    remap = np.full(len(pts), -1, dtype=np.int64)
-    remap[keep] = np.arange(len(keep))
-    verts = pts[keep].copy()
 
-    normals = np.empty((len(groups), 3))
-    offsets = np.empty(len(groups))
-    for g, members in enumerate(groups):
-        n = eq[members, :3].mean(axis=0)
-        n /= np.linalg.norm(n)
-        face_verts = pts[np.unique(hull.simplices[members])]
-        normals[g] = n
-        offsets[g] = float(np.max(face_verts @ n))
-
+def _face_edges(hull: ConvexHull, face_of: np.ndarray, remap: np.ndarray) -> np.ndarray:
+    """(E, 2) edges between different merged faces, in the kept vertices' numbering."""
     edge_set: set[tuple[int, int]] = set()
     for i, simplex in enumerate(hull.simplices):
         for k in range(3):
@@ -130,23 +114,44 @@ def compile_polyhedron(vertices_T: ArrayLike) -> Polyhedron:
             a, b = (int(simplex[m]) for m in range(3) if m != k)
             a, b = int(remap[a]), int(remap[b])
             edge_set.add((min(a, b), max(a, b)))
-    edges = np.array(sorted(edge_set), dtype=np.int64).reshape(-1, 2)
+    return np.array(sorted(edge_set), dtype=np.int64).reshape(-1, 2)
 
+
+def compile_polyhedron(vertices_T: ArrayLike) -> Polyhedron:
+    """Build the convex hull of ``vertices_T`` (V, 3), m, and merge coplanar facets.
+
+    Raises ``ValueError`` naming the field when the points are not a finite (V, 3) array of at
+    least 4 points that span 3-D (coplanar or collinear points have no volume) over at least
+    ``MIN_SIZE_M``.
+    """
+    pts, size = _validated_points(vertices_T)
+    try:
+        hull = ConvexHull(pts)
+    except QhullError as exc:  # pragma: no cover - degenerate input already rejected above
+        raise ValueError(f"vertices_T: qhull could not build a hull: {exc}") from exc
+    eq = hull.equations  # n·x + c <= 0 inside
+    face_of, groups = _coplanar_groups(eq, size)
+    keep = np.sort(hull.vertices)
+    remap = np.full(len(pts), -1, dtype=np.int64)
+    remap[keep] = np.arange(len(keep))
+    verts = pts[keep].copy()
+    normals = np.empty((len(groups), 3))
+    offsets = np.empty(len(groups))
+    for g, members in enumerate(groups):
+        n = eq[members, :3].mean(axis=0)
+        n /= np.linalg.norm(n)
+        face_verts = pts[np.unique(hull.simplices[members])]
+        normals[g] = n
+        offsets[g] = float(np.max(face_verts @ n))
+    edges = _face_edges(hull, face_of, remap)
     normals, offsets = _flush_subnormals(normals), _flush_subnormals(offsets)
     lo, hi = verts.min(axis=0), verts.max(axis=0)
     center = 0.5 * (lo + hi)
     radius = float(np.max(np.linalg.norm(verts - center, axis=1)))
     return Polyhedron(
-        vertices=verts,
-        normals=normals,
-        offsets=offsets,
-        edges=edges,
-        sphere_center=center,
-        sphere_radius=radius,
-        aabb_min=lo,
-        aabb_max=hi,
-        scale=radius,
-    )
+        vertices=verts, normals=normals, offsets=offsets, edges=edges, sphere_center=center,
+        sphere_radius=radius, aabb_min=lo, aabb_max=hi, scale=radius,
+    )  # fmt: skip
 
 
 def _flush_subnormals(a: np.ndarray) -> np.ndarray:

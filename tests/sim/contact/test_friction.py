@@ -15,15 +15,14 @@ import pytest
 from scipy.optimize import brentq
 
 from sim.physics.contact.forces import (
-    friction_force,
     friction_mu_derivative_kernel,
     friction_mu_kernel,
-    hertz_normal_force,
     implicit_contact_velocity_update,
 )
 from sim.physics.contact.params import ContactParams, validate_contact_params
 from sim.physics.contact.persistence import new_contact_state, update_sphere_contacts
 from sim.physics.contact.polyhedron import box_vertices, compile_polyhedron
+from tests.sim.contact.oracles import friction_force, hertz_normal_force
 
 CUBE = compile_polyhedron(box_vertices([0.575, 0.575, 0.575]))
 PRM = ContactParams(K=1e6, d_c=200.0)  # a stiff, well-damped module contact (assumed values)

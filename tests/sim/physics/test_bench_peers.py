@@ -12,8 +12,10 @@ def test_work_precision_quick(tmp_path: Path) -> None:
     with wall time and error, or a refusal naming the computed limit (RK4 on the contact
     scene: explicit friction), and the work–precision PNG is written."""
     from sim.physics.bench import PLAN, work_precision
+    from sim.viz.plots import work_precision as plot
 
-    res = work_precision(out=tmp_path, quick=True)
+    res = work_precision(quick=True)
+    res["plot"] = str(plot(res["rows"], tmp_path, "work–precision"))
     n_rows = sum(len(d) for plan in PLAN.values() for d in plan["steps"].values())
     assert len(res["rows"]) == n_rows
     for row in res["rows"]:

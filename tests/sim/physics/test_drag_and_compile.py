@@ -75,17 +75,17 @@ def test_drag_left_out_at_500_km_with_its_bound() -> None:
     3 s its displacement bound ½ (F/m) T² is below the capture scene's 0.5 mm tolerance, so
     it is left out and reported with that bound."""
     model, _ = compile_scene(load_scene("capture-spin"))
-    entry = next(e for e in model.left_out if e["model"] == "tether_drag")
+    entry = next(e for e in model.report.left_out if e["model"] == "tether_drag")
     assert 1e-10 < entry["force_per_node_n"] < 1e-8
     m_node = model.mass[1]
     assert entry["error_bound_m"] == pytest.approx(
         0.5 * entry["force_per_node_n"] / m_node * 3.0**2, rel=1e-9
     )
     assert entry["error_bound_m"] < 5e-4 and "auto" in entry["reason"]
-    assert model.drag_factor == 0.0 and "tether_drag" not in model.models_on
+    assert model.drag_factor == 0.0 and "tether_drag" not in model.report.models_on
     # a tighter tolerance compiles it in
     tight, _ = compile_scene(load_scene("capture-spin", {"tolerance_m": 1e-7}))
-    assert "tether_drag" in tight.models_on and tight.drag_factor > 0.0
+    assert "tether_drag" in tight.report.models_on and tight.drag_factor > 0.0
     assert math.isclose(tight.drag_factor, entry["density_kg_m3"] * 1e-3 * 2.2 / 4)
 
 
@@ -93,7 +93,7 @@ def test_models_not_needed_are_not_compiled() -> None:
     """Reference: the scene — tether-free has no target, no damping, no thrust: none of
     those models is in the compiled flags, and each is reported as left out."""
     model, _ = compile_scene(load_scene("tether-free"))
-    assert model.models_on == ["tether_elastic"]
-    out = {e["model"] for e in model.left_out}
+    assert model.report.models_on == ["tether_elastic"]
+    out = {e["model"] for e in model.report.left_out}
     assert {"tether_damping", "node_contact", "module_contact", "friction", "thrusters"} <= out
-    assert not model.flags[1:].any()
+    assert not any(model.forces[1:])  # elastic is ForceModels field 0

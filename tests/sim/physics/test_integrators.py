@@ -89,9 +89,9 @@ def test_implicit_euler_energy_error_is_first_order() -> None:
 def test_step_above_limit_is_refused_with_the_limit() -> None:
     """Reference: the model's computed limit 2(√(1+ζ²) − ζ)/ω_max (stability module)."""
     model, _ = compile_scene(load_scene("tether-snap"))
-    limit = model.limits["symplectic_euler"]
-    omega = model.limits["tether_omega_max_rad_s"]
-    zeta = model.limits["tether_mode_zeta"]
+    limit = model.report.limits["symplectic_euler"]
+    omega = model.report.limits["tether_omega_max_rad_s"]
+    zeta = model.report.limits["tether_mode_zeta"]
     assert limit <= 2 * (math.sqrt(1 + zeta**2) - zeta) / omega * (1 + 1e-12)
     with pytest.raises(StepLimitError) as err:
         compile_scene(load_scene("tether-snap", {"integrator": {"dt_s": 2 * limit}}))
@@ -100,7 +100,7 @@ def test_step_above_limit_is_refused_with_the_limit() -> None:
     sub, _ = compile_scene(
         load_scene("tether-snap", {"integrator": {"dt_s": 2.5 * limit, "substep": True}})
     )
-    assert sub.substeps == 3 and sub.dt_s <= limit
+    assert sub.report.substeps == 3 and sub.dt_s <= limit
 
 
 def test_computed_limit_is_the_real_stability_edge() -> None:
@@ -108,7 +108,7 @@ def test_computed_limit_is_the_real_stability_edge() -> None:
     stably, 1.3× the limit (forced past the refusal) blows up and is caught as NaN or a
     strain guard, never a silent NaN."""
     model, _ = compile_scene(load_scene("tether-free", SMOOTH))
-    lim = model.limits["symplectic_euler"]
+    lim = model.report.limits["symplectic_euler"]
     for factor, stable in ((0.9, True), (1.3, False)):
         m, s = compile_scene(
             load_scene(

@@ -48,7 +48,7 @@ def test_face_pressed_on_a_ridge_is_pushed_back_with_hertz_force() -> None:
     state.x[N + 1] = [ridge[0], ridge[1] - 0.05 + delta, 0.3]
     state.v[:] = 0.0
     F, tau, FT, tauT = run.forces(model, state)
-    K = model.cparams[2]
+    K = model.contact.module_stiffness
     np.testing.assert_allclose(F[N + 1], [0.0, -2 * K * delta**1.5, 0.0], rtol=1e-12, atol=1e-9)
     np.testing.assert_allclose(tau[1], 0.0, atol=1e-9)
     np.testing.assert_allclose(FT, -F[N + 1], rtol=1e-12, atol=1e-9)

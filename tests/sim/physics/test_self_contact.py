@@ -57,7 +57,7 @@ def test_self_contact_pushes_apart_and_conserves_momentum(method: str) -> None:
     approach speed (0.2 m/s) is removed; without self-contact the segments pass through
     each other at unchanged speed."""
     model, s = _crossing(True, method)
-    assert "self_contact" in model.models_on
+    assert "self_contact" in model.report.models_on
     p0, h0 = _momenta(model, s)
     run.step(model, s, 2000)
     p1, h1 = _momenta(model, s)

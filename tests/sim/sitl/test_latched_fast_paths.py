@@ -1,7 +1,7 @@
 """The latched-phase fast paths give the general paths' exact floats.
 
 References: the general code the fast paths stand in for, run side by side on twin
-plants: ``SitlPlant._actuation`` + Δv + ``_step_rigid`` (what ``step_frame`` did for a
+plants: ``SitlPlant._actuation`` + Δv + the general rigid step (what ``step_frame`` did for a
 latched plant) against ``_step_latched``; each ``WheelEmulator.advance`` in turn against
 ``WheelBank.advance``. Compared bit for bit: the SITL's determinism and telemetry hash
 rest on it.
@@ -10,6 +10,7 @@ rest on it.
 from __future__ import annotations
 
 import copy
+import math
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ from hypothesis import strategies as st
 
 from sim.devices.wheel import WheelBank, WheelEmulator
 from sim.sitl.config import SitlConfig
+from sim.sitl.rigid import assembly_loads
 from sim.sitl.runner import SitlRun
 
 
@@ -44,7 +46,14 @@ def _general_step(plant, dt_s: float) -> None:
     """``step_frame`` of a latched plant before the fast path (the general code)."""
     F, tau, tw = plant._actuation()
     plant.delta_v_mps += np.abs(F[:, 0]) / plant.module_mass * dt_s
-    plant._step_rigid(dt_s, F, tau, tw)
+    rg = plant.rigid
+    m_B = np.array([u.dipole_B for u in plant.inputs])
+    F_T, tau_T, tau_I = assembly_loads(
+        rg.R_IT(), rg.R_TB, rg.p_T, rg.c_T, F, tau, m_B, plant.env.b_I_t(plant.t_s)
+    )
+    n = max(1, math.ceil(dt_s / plant.p.rigid_dt_s - 1e-9))
+    rg.step(n, dt_s / n, F_T, tau_T, tau_I, tw)
+    plant.t_s += dt_s
 
 
 def _state(plant) -> list[bytes]:
