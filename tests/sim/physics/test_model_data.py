@@ -74,7 +74,8 @@ def test_actuator_inputs_in_the_data_drive_the_modules() -> None:
     run.step(model, data, n)
     dp = model.mass[N] * data.v[N] - p0
     expect = R @ np.array([2.0, 0.0, 0.0]) * model.dt_s * n
-    assert np.allclose(dp, expect, rtol=1e-3, atol=1e-12)
+    # (the module turns by 4e-4 rad over the steps: its thrust direction with it)
+    assert np.linalg.norm(dp - expect) <= 1e-3 * np.linalg.norm(expect)
 
 
 def test_kernel_view_is_the_data_itself() -> None:
