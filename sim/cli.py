@@ -64,12 +64,14 @@ def cmd_scenes(_args: argparse.Namespace) -> dict[str, Any]:
 def cmd_bench(args: argparse.Namespace) -> dict[str, Any]:
     from sim.physics.bench import work_precision
 
-    return work_precision(
-        out=Path(args.out) if args.out else None,
-        quick=args.quick,
-        accuracy=args.accuracy,
-        members=args.members,
-    )
+    result = work_precision(quick=args.quick, accuracy=args.accuracy, members=args.members)
+    if args.out:
+        from sim.viz.plots import work_precision as plot
+
+        result["plot"] = str(
+            plot(result["rows"], Path(args.out), "work–precision (error vs wall time)")
+        )
+    return result
 
 
 def cmd_stress(args: argparse.Namespace) -> dict[str, Any]:

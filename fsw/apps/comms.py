@@ -33,6 +33,7 @@ import math
 from collections import Counter, deque
 from typing import Any
 
+from fsw.apps.topics import CROSSLINK_TOPIC
 from fsw.core.commands import Arg, CommandArgs, CommandError, NoArgs, command
 from fsw.core.component import Component, global_id
 from fsw.core.events import EventRecord, EventSpec, Severity
@@ -42,7 +43,6 @@ from fsw.core.parameters import ParameterSpec
 from fsw.core.telemetry import TelemetrySpec, TlmType
 from hal.packet_link import CrosslinkMessage, LinkNotice, PacketLink
 
-CROSSLINK_TOPIC = "comms.crosslink"
 #: ``component.NAME`` of the events that go through the security queue
 SECURITY_EVENTS = frozenset(
     {

@@ -31,7 +31,7 @@ import hmac
 import math
 from dataclasses import dataclass, field
 
-from fsw.apps.comms import CROSSLINK_TOPIC
+from fsw.apps.topics import CROSSLINK_TOPIC
 from fsw.core.commands import NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventSpec, Severity

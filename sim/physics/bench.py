@@ -24,7 +24,6 @@ met.
 from __future__ import annotations
 
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -37,7 +36,7 @@ FLOOR_EPS_M = 1e-14
 GOAL_ERROR_M = 1e-3
 LATCH_SAMPLE_S = 5e-4  # latch times are recorded at this resolution (s)
 
-PLAN = {
+PLAN: dict[str, dict[str, Any]] = {
     "tether-snap": {
         "horizon_s": 0.5,
         "quick_horizon_s": 0.02,
@@ -154,12 +153,11 @@ def same_outcome(r: dict[str, Any], ref: dict[str, Any], tol_s: float) -> dict[s
     return {"same": bool(same_set and worst <= tol_s), "latch_time_max_diff_s": worst}
 
 
-def work_precision(
-    out: Path | None = None, quick: bool = False, accuracy: bool = False, members: int = 0
-) -> dict[str, Any]:
+def work_precision(quick: bool = False, accuracy: bool = False, members: int = 0) -> dict[str, Any]:
     """Rows of (scene, integrator, dt, wall, error) plus the reference and goal check;
     with ``accuracy`` also the SPEC §3.8 rows (``sim.accuracy.report``, ``members``
-    ensemble members per configuration when ≥ 2), whose verdict then joins ``ok``."""
+    ensemble members per configuration when ≥ 2), whose verdict then joins ``ok`` (the
+    plot of the rows: ``sim.viz.plots.work_precision``, drawn by ``bolas sim bench``)."""
     rows: list[dict[str, Any]] = []
     refs: dict[str, Any] = {}
     for scene, plan in PLAN.items():
@@ -231,8 +229,4 @@ def work_precision(
 
         result["accuracy"] = spec38(members)
         result["ok"] = bool(result["ok"] and result["accuracy"]["ok"])
-    if out is not None:
-        from sim.viz.plots import work_precision as plot
-
-        result["plot"] = str(plot(rows, out, "work–precision (error vs wall time)"))
     return result

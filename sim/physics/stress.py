@@ -42,7 +42,7 @@ def _case(
     row = {
         "case": name,
         "scene": scene,
-        "integrator": model.method_name,
+        "integrator": model.report.method_name,
         "dt_s": model.dt_s,
         "horizon_s": model.horizon_s,
         "sim_s": s["sim_s"],
