@@ -11,24 +11,43 @@ Layout (``deploy/flight.example.toml``)::
     [devices.<dev>]    port = a [serial.*] name, or bus = a [can.*] name + node (wheels:
                        nodes = [x, y, z]) and the driver's own options; port/bus = "memory":
                        the transport is injected by the caller (SITL, tests)
-    [apps]             rate group of each app task (defaults below)
+    [apps]             enabled = the app set (default: every registered app);
+                       [apps.groups] rate group per app (default: each app's own)
 
-Devices: vision, radio (serial); wheels, battery, valve, nozzle, imu, magnetorquer (CAN);
-optional gripper and tether (CAN, ``drivers/can/payload.dbc``).
+Devices and their fields: the device registry ``drivers.registry.DEVICES``; apps:
+``fsw.flight.apps.APPS``.
 """
 
 from __future__ import annotations
 
 import tomllib
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from drivers.registry import (
+    DEVICES,
+    MEMORY,
+    CanDevice,
+    DeviceConfig,
+    MagnetorquerDevice,
+    SerialDevice,
+    WheelsDevice,
+)
 from drivers.transports.can_bus import CanBusConfig
 from fsw.core.executive import CoreConfig
 
-MEMORY = "memory"
+__all__ = [
+    "MEMORY",
+    "AppsConfig",
+    "CanDevice",
+    "DevicesConfig",
+    "FlightConfig",
+    "MagnetorquerDevice",
+    "SerialDevice",
+    "WheelsDevice",
+]
 
 
 class _Strict(BaseModel):
@@ -51,65 +70,84 @@ class LinkConfig(_Strict):
     max_reads: int = Field(default=64, ge=1)
 
 
-class SerialDevice(_Strict):
-    port: str = Field(description="a [serial.*] name or 'memory'")
+class DevicesConfig(BaseModel):
+    """``[devices.<name>]``: one table per device of the registry (``drivers.registry``),
+    validated with that device's own configuration model. A required device left out is
+    on an injected ('memory') transport with default options; an optional one (gripper,
+    tether) is absent unless given."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _by_registry(cls, data: Any) -> dict[str, Any]:
+        if isinstance(data, DevicesConfig):
+            return data.configs()
+        if not isinstance(data, dict):
+            raise ValueError(f"devices = {data!r}: expected a table of devices")
+        unknown = sorted(set(data) - set(DEVICES))
+        if unknown:
+            raise ValueError(f"devices: unknown device(s) {unknown}; registered: {list(DEVICES)}")
+        out: dict[str, Any] = {}
+        for name, spec in DEVICES.items():
+            value = data.get(name)
+            if value is None:
+                out[name] = None if spec.optional else spec.default_config()
+            elif isinstance(value, spec.config):
+                out[name] = value
+            else:
+                try:
+                    out[name] = spec.config.model_validate(value)
+                except ValidationError as error:
+                    raise ValueError(f"devices.{name}: {_brief(error)}") from None
+        return out
+
+    def configs(self) -> dict[str, DeviceConfig | None]:
+        """Device name → its configuration (None: an absent optional device)."""
+        return dict(self.__pydantic_extra__ or {})
+
+    if TYPE_CHECKING:  # pydantic serves the devices as attributes (its extras)
+
+        def __getattr__(self, name: str) -> Any: ...
 
 
-class CanDevice(_Strict):
-    bus: str = Field(description="a [can.*] name or 'memory'")
-    node: int = Field(default=0, ge=0, le=15)
-
-
-class WheelsDevice(_Strict):
-    bus: str
-    nodes: tuple[int, int, int] = (0, 1, 2)
-    max_speed_radps: float = Field(default=600.0, gt=0.0)
-    max_torque_nm: float = Field(default=0.002, gt=0.0)
-
-    @model_validator(mode="after")
-    def _distinct(self) -> WheelsDevice:
-        if len(set(self.nodes)) != 3 or not all(0 <= n <= 15 for n in self.nodes):
-            raise ValueError(f"nodes = {list(self.nodes)}: expected three distinct nodes 0..15")
-        return self
-
-
-class MagnetorquerDevice(CanDevice):
-    am2_per_a: float = Field(default=0.8, gt=0.0)
-    max_dipole_am2: float = Field(default=0.2, gt=0.0)
-
-
-def _memory_serial() -> SerialDevice:
-    return SerialDevice(port=MEMORY)
-
-
-def _memory_can() -> CanDevice:
-    return CanDevice(bus=MEMORY)
-
-
-class DevicesConfig(_Strict):
-    vision: SerialDevice = Field(default_factory=_memory_serial)
-    radio: SerialDevice = Field(default_factory=_memory_serial)
-    wheels: WheelsDevice = Field(default_factory=lambda: WheelsDevice(bus=MEMORY))
-    battery: CanDevice = Field(default_factory=_memory_can)
-    valve: CanDevice = Field(default_factory=_memory_can)
-    nozzle: CanDevice = Field(default_factory=_memory_can)
-    imu: CanDevice = Field(default_factory=_memory_can)
-    magnetorquer: MagnetorquerDevice = Field(default_factory=lambda: MagnetorquerDevice(bus=MEMORY))
-    gripper: CanDevice | None = None
-    tether: CanDevice | None = None
+def _brief(error: ValidationError) -> str:
+    """A pydantic error as one line: ``field: message`` per error."""
+    return "; ".join(
+        f"{'.'.join(str(p) for p in e['loc']) or 'value'}: {e['msg']}" for e in error.errors()
+    )
 
 
 class AppsConfig(_Strict):
-    """Rate group of each app task (names of ``[core.scheduler] groups``)."""
+    """The app set of this module and the rate group of each app task.
 
-    comms: str = "medium"
-    adcs: str = "medium"
-    propulsion: str = "medium"
-    capture: str = "medium"
-    mapping: str = "medium"
-    swarm: str = "medium"
-    power: str = "slow"
-    disposal: str = "slow"
+    ``enabled``: app names (``fsw.flight.apps.APPS``) to build, default every registered
+    app; an app that needs another (capture needs swarm and mapping) needs it enabled.
+    ``groups``: rate group per app (names of ``[core.scheduler] groups``), overriding the
+    app's declared default."""
+
+    enabled: tuple[str, ...] | None = None
+    groups: dict[str, str] = Field(default_factory=dict)
+
+    def selected(self) -> list[str]:
+        """The enabled apps in registry order (ValueError on an unknown or unmet name)."""
+        from fsw.flight.apps import APPS
+
+        names = list(APPS) if self.enabled is None else list(self.enabled)
+        unknown = sorted(set(names) - set(APPS))
+        if unknown:
+            raise ValueError(f"apps.enabled: unknown app(s) {unknown}; registered: {list(APPS)}")
+        for name in names:
+            missing = [n for n in APPS[name].needs if n not in names]
+            if missing:
+                raise ValueError(f"apps.enabled: {name!r} needs {missing} enabled too")
+        return [n for n in APPS if n in names]
+
+    def group_of(self, name: str) -> str:
+        """Rate group of app ``name``."""
+        from fsw.flight.apps import APPS
+
+        return self.groups.get(name, APPS[name].group)
 
 
 class FlightConfig(_Strict):
@@ -126,12 +164,17 @@ class FlightConfig(_Strict):
     @model_validator(mode="after")
     def _references(self) -> FlightConfig:
         groups = {g.name for g in self.core.scheduler.groups}
-        for app, group in self.apps.model_dump().items():
+        selected = self.apps.selected()
+        unknown = sorted(set(self.apps.groups) - set(selected))
+        if unknown:
+            raise ValueError(f"apps.groups: {unknown} are not enabled apps ({selected})")
+        for app in selected:
+            group = self.apps.group_of(app)
             if group not in groups:
                 raise ValueError(
-                    f"apps.{app} = {group!r}: not a rate group (groups: {sorted(groups)})"
+                    f"apps.groups.{app} = {group!r}: not a rate group (groups: {sorted(groups)})"
                 )
-        for name, dev in self.devices:
+        for name, dev in self.devices.configs().items():
             if dev is None:
                 continue
             if isinstance(dev, SerialDevice):
@@ -140,9 +183,9 @@ class FlightConfig(_Strict):
                         f"devices.{name}.port = {dev.port!r}: no [serial.{dev.port}] "
                         f"(ports: {sorted(self.serial)} or 'memory')"
                     )
-            elif dev.bus != MEMORY and dev.bus not in self.can:
+            elif dev.where != MEMORY and dev.where not in self.can:
                 raise ValueError(
-                    f"devices.{name}.bus = {dev.bus!r}: no [can.{dev.bus}] "
+                    f"devices.{name}.bus = {dev.where!r}: no [can.{dev.where}] "
                     f"(buses: {sorted(self.can)} or 'memory')"
                 )
         return self

@@ -1,10 +1,12 @@
 """The flight composition root: drivers, packet link, FlightCore and apps of one module.
 
 ``build_module(config, transports=None, clock=None, key=None) -> FlightModule``. The only
-place in ``fsw`` that imports ``drivers`` (DESIGN.md). With ``transports`` (device name →
-``hal`` transport endpoint) those endpoints are used instead of opening ports: the SITL
-passes the in-memory pipes of ``sim.devices.rig.InMemoryRig``. Device names:
-:data:`DEVICE_NAMES` (the rig's ten plus the optional ``gripper`` and ``tether``).
+place in ``fsw`` that imports ``drivers`` (DESIGN.md). Devices come from the device
+registry (``drivers.registry.DEVICES``), apps from the app registry
+(``fsw.flight.apps.APPS``), the app set and each device's placement from the flight
+configuration. With ``transports`` (device instance name → ``hal`` transport endpoint)
+those endpoints are used instead of opening ports: the SITL passes the in-memory wires of
+``sim.devices.rig.InMemoryRig`` (``memory_transports``). Names: :func:`device_names`.
 """
 
 from __future__ import annotations
@@ -16,66 +18,33 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from drivers.devices import (
-    BatteryDriver,
-    ImuDriver,
-    MagnetorquerDriver,
-    NozzleDriver,
-    RadioDriver,
-    ReactionWheelDriver,
-    ValveDriver,
-    VisionDriver,
-)
 from drivers.link import LinkPolicy
 from drivers.packet_link import RadioPacketLink
-from drivers.payload_devices import GripperDriver, TetherSensorDriver
-from fsw.apps import (
-    COMPONENTS,
-    Adcs,
-    CaptureSequencer,
-    Comms,
-    Disposal,
-    Power,
-    Propulsion,
-    Swarm,
-)
-from fsw.apps import Mapping as MappingApp
+from drivers.registry import DEVICES, MEMORY, build_drivers, instance_names
 from fsw.core.clock import Clock, SimulatedClock
 from fsw.core.component import Component, global_id
 from fsw.core.executive import CORE_COMPONENTS, FlightCore
 from fsw.core.modes import Mode
-from fsw.flight.config import MEMORY, FlightConfig
-
-DEVICE_NAMES = (
-    "vision", "radio", "wheel0", "wheel1", "wheel2", "battery", "valve", "nozzle", "imu",
-    "magnetorquer", "gripper", "tether",
-)  # fmt: skip
-OPTIONAL_DEVICES = ("gripper", "tether")
+from fsw.flight.apps import APPS, build_apps
+from fsw.flight.config import FlightConfig
 
 
-#: CAN devices of an in-memory rig: one hub node per driver
-RIG_CAN_DEVICES = (
-    "wheel0", "wheel1", "wheel2", "battery", "valve", "nozzle", "imu", "magnetorquer",
-)  # fmt: skip
+def device_names() -> tuple[str, ...]:
+    """Every device wire endpoint name of the registry (``wheel0`` … for the wheels)."""
+    return instance_names()
 
 
 def memory_transports(rig: Any) -> dict[str, Any]:
     """The ``transports`` mapping for an in-memory rig (duck-typed, e.g.
-    ``sim.devices.rig.InMemoryRig``: ``vision_stream``, ``radio_stream``, ``hub``; a true
-    ``has_gripper`` / ``has_tether`` when its hub carries those emulators): one CAN hub node
-    per driver, named ``obc-<device>``. Do not also call ``rig.drivers()``."""
-    out: dict[str, Any] = {"vision": rig.vision_stream, "radio": rig.radio_stream}
-    for name in RIG_CAN_DEVICES:
-        out[name] = rig.hub.node(f"obc-{name}")
-    for name in OPTIONAL_DEVICES:
-        if getattr(rig, f"has_{name}", False):
-            out[name] = rig.hub.node(f"obc-{name}")
-    return out
+    ``sim.devices.rig.InMemoryRig``, whose ``host_transports()`` maps each device it
+    emulates to the host side of its wire). Do not also call ``rig.drivers()``."""
+    return dict(rig.host_transports())
 
 
 def components() -> tuple[type[Component], ...]:
-    """The full declared component set of a module (core + apps), for the dictionary."""
-    return (*CORE_COMPONENTS, *COMPONENTS)
+    """The full declared component set of a module (core + every registered app), for
+    the dictionary."""
+    return (*CORE_COMPONENTS, *(spec.component for spec in APPS.values()))
 
 
 def critical_opcodes() -> frozenset[int]:
@@ -96,7 +65,7 @@ class FlightModule:
     config: FlightConfig
     core: FlightCore
     apps: dict[str, Component]
-    devices: dict[str, Any]
+    devices: Mapping[str, Any]
     link: RadioPacketLink | None
     transports: dict[str, Any] = field(default_factory=dict)
 
@@ -139,16 +108,14 @@ class FlightModule:
         for name, driver in self.devices.items():
             if driver is None:
                 continue
-            if isinstance(driver, tuple):  # the three wheels
-                for i, wheel in enumerate(driver):
-                    last = wheel.last_telemetry
-                    devices[f"wheel{i}"] = {
-                        "health": _health_dict(wheel.health),
-                        "last_speed_radps": None if last is None else last.speed_radps,
-                        "last_t_s": None if last is None else last.t_s,
-                    }
-            else:
-                devices[name] = {"health": _health_dict(driver.health)}
+            units = driver if isinstance(driver, tuple) else (driver,)
+            for instance, unit in zip(DEVICES[name].instances, units, strict=True):
+                entry: dict[str, Any] = {"health": _health_dict(unit.health)}
+                if hasattr(unit, "last_telemetry"):  # the wheels
+                    last = unit.last_telemetry
+                    entry["last_speed_radps"] = None if last is None else last.speed_radps
+                    entry["last_t_s"] = None if last is None else last.t_s
+                devices[instance] = entry
         return {
             "telemetry": self.telemetry(),
             "devices": devices,
@@ -176,36 +143,32 @@ def _open_transports(config: FlightConfig, given: Mapping[str, Any]) -> dict[str
     from drivers.transports.can_bus import PythonCanBus
     from drivers.transports.serial_port import SerialByteStream
 
-    unknown = sorted(set(given) - set(DEVICE_NAMES))
+    names = instance_names()
+    unknown = sorted(set(given) - set(names))
     if unknown:
-        raise ValueError(f"transports: unknown device name(s) {unknown}; expected {DEVICE_NAMES}")
-    d = config.devices
-    table: dict[str, Any] = {
-        "vision": d.vision, "radio": d.radio, "battery": d.battery, "valve": d.valve,
-        "nozzle": d.nozzle, "imu": d.imu, "magnetorquer": d.magnetorquer,
-        "wheel0": d.wheels, "wheel1": d.wheels, "wheel2": d.wheels,
-        "gripper": d.gripper, "tether": d.tether,
-    }  # fmt: skip
+        raise ValueError(f"transports: unknown device name(s) {unknown}; expected {names}")
+    configs = config.devices.configs()
     out: dict[str, Any] = {}
-    for name, dev in table.items():
-        if name in given:
-            out[name] = given[name]
-            continue
-        if dev is None:
-            continue
-        where = getattr(dev, "port", None) or dev.bus
-        if where == MEMORY:
-            if name in OPTIONAL_DEVICES:
+    for kind, spec in DEVICES.items():
+        dev = configs.get(kind)
+        for name in spec.instances:
+            if name in given:
+                out[name] = given[name]
                 continue
-            raise ValueError(
-                f"devices.{name.rstrip('012') if name.startswith('wheel') else name}: "
-                f"transport 'memory' but no endpoint given for {name!r} in transports"
-            )
-        if hasattr(dev, "port"):
-            port = config.serial[dev.port]
-            out[name] = SerialByteStream.open(port.url, port.baudrate)
-        else:  # one socket per driver: its own kernel filters (drivers.link.CanLink)
-            out[name] = PythonCanBus.open(config.can[dev.bus])
+            if dev is None:
+                continue
+            if dev.where == MEMORY:
+                if spec.optional:
+                    continue
+                raise ValueError(
+                    f"devices.{kind}: transport 'memory' but no endpoint given for {name!r} "
+                    "in transports"
+                )
+            if spec.serial:
+                port = config.serial[dev.where]
+                out[name] = SerialByteStream.open(port.url, port.baudrate)
+            else:  # one socket per driver: its own kernel filters (drivers.link.CanLink)
+                out[name] = PythonCanBus.open(config.can[dev.where])
     return out
 
 
@@ -237,63 +200,17 @@ def build_module(
 
     lk = config.link
     policy = LinkPolicy(lk.timeout_s, lk.retries, lk.not_responding_after, lk.max_reads)
-    d = config.devices
-    dev: dict[str, Any] = {
-        "vision": VisionDriver(opened["vision"], now_s, policy),
-        "radio": RadioDriver(opened["radio"], now_s, policy),
-        "wheels": tuple(
-            ReactionWheelDriver(
-                opened[f"wheel{i}"],
-                d.wheels.nodes[i],
-                now_s,
-                policy,
-                max_speed_radps=d.wheels.max_speed_radps,
-                max_torque_nm=d.wheels.max_torque_nm,
-            )
-            for i in range(3)
-        ),
-        "battery": BatteryDriver(opened["battery"], d.battery.node, now_s, policy),
-        "valve": ValveDriver(opened["valve"], d.valve.node, now_s, policy),
-        "nozzle": NozzleDriver(opened["nozzle"], d.nozzle.node, now_s, policy),
-        "imu": ImuDriver(opened["imu"], d.imu.node, now_s, policy),
-        "magnetorquer": MagnetorquerDriver(
-            opened["magnetorquer"],
-            d.magnetorquer.node,
-            now_s,
-            policy,
-            am2_per_a=d.magnetorquer.am2_per_a,
-            max_dipole_am2=d.magnetorquer.max_dipole_am2,
-        ),
-        "gripper": None,
-        "tether": None,
-    }
-    if "gripper" in opened:
-        node = d.gripper.node if d.gripper else 0
-        dev["gripper"] = GripperDriver(opened["gripper"], node, now_s, policy)
-    if "tether" in opened:
-        node = d.tether.node if d.tether else 0
-        dev["tether"] = TetherSensorDriver(opened["tether"], node, now_s, policy)
+    configs: dict[str, Any] = config.devices.configs()
+    for kind, spec in DEVICES.items():  # an optional device wired in but not configured
+        if configs.get(kind) is None and all(i in opened for i in spec.instances):
+            configs[kind] = spec.default_config()
+    dev = build_drivers(configs, opened, now_s, policy)
 
     module_id = config.core.module_id
     link = RadioPacketLink(dev["radio"], module_id, _key(config, key), critical_opcodes())
     core = FlightCore(config.core, clock)
-    swarm = Swarm(core, link)
-    mapping = MappingApp(core, dev["vision"], link)
-    apps: dict[str, Component] = {
-        "comms": Comms(core, link),
-        "mapping": mapping,
-        "capture": CaptureSequencer(core, swarm, dev["tether"], dev["gripper"], mapping.coverage),
-        "adcs": Adcs(core, dev["imu"], dev["wheels"], dev["magnetorquer"]),
-        "propulsion": Propulsion(core, dev["nozzle"]),
-        "swarm": swarm,
-        "power": Power(core, dev["battery"]),
-        "disposal": Disposal(core, dev["valve"], link),
-    }
-    groups = config.apps.model_dump()
-    for priority, (name, app) in enumerate(apps.items()):
-        core.add_component(app)
-        step = app.step  # type: ignore[attr-defined]
-        core.scheduler.add_task(name, step, groups[name], priority=10 * priority, restart="always")
+    names = config.apps.selected()
+    apps = build_apps(core, dev, link, names, {n: config.apps.group_of(n) for n in names})
     module = FlightModule(config, core, apps, dev, link, mine)
     if start:
         core.start()

@@ -16,8 +16,9 @@ Layout (``sim/bench/configs/bench.toml``)::
     [faults.<device>] sim.devices.faults.FaultConfig of one device (drop, corrupt,
                       garbage, delay, dead, stuck, noise, seed)
 
-Devices: vision, radio (serial); wheel0, wheel1, wheel2, battery, valve, nozzle, imu,
-magnetorquer (CAN). Each device on at most one port.
+Devices: those of the device registry (``drivers.registry.DEVICES``) whose emulator runs
+on the bench plant — vision, radio (serial); wheel0, wheel1, wheel2, battery, valve,
+nozzle, imu, magnetorquer (CAN). Each device on at most one port.
 """
 
 from __future__ import annotations
@@ -28,13 +29,36 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from drivers.registry import DEVICES
 from drivers.transports.can_bus import CanBusConfig
 from sim.devices.faults import FaultConfig
 
-SERIAL_DEVICES = ("vision", "radio")
-CAN_DEVICES = ("wheel0", "wheel1", "wheel2", "battery", "valve", "nozzle", "imu", "magnetorquer")
-DEVICES = SERIAL_DEVICES + CAN_DEVICES
 PTY = "pty"
+
+
+def serial_devices() -> tuple[str, ...]:
+    """Serial device instances of the registry the bench can serve."""
+    return tuple(i for s in DEVICES.values() if s.serial and not s.sitl_only for i in s.instances)
+
+
+def can_devices() -> tuple[str, ...]:
+    """CAN device instances of the registry the bench can serve (not those whose
+    emulator needs the SITL plant: gripper, load pin)."""
+    return tuple(
+        i for s in DEVICES.values() if not s.serial and not s.sitl_only for i in s.instances
+    )
+
+
+def bench_devices() -> tuple[str, ...]:
+    """Every device instance the bench can serve."""
+    return serial_devices() + can_devices()
+
+
+# the registry's devices at import (the built-in set; a device registered later is seen
+# by the validators, which call the functions)
+SERIAL_DEVICES = serial_devices()
+CAN_DEVICES = can_devices()
+BENCH_DEVICES = bench_devices()
 
 
 class _Strict(BaseModel):
@@ -73,8 +97,8 @@ class SerialPort(_Strict):
     @field_validator("device")
     @classmethod
     def _serial_device(cls, v: str) -> str:
-        if v not in SERIAL_DEVICES:
-            raise ValueError(f"device = {v!r}: expected a serial device {SERIAL_DEVICES}")
+        if v not in serial_devices():
+            raise ValueError(f"device = {v!r}: expected a serial device {serial_devices()}")
         return v
 
     @property
@@ -85,15 +109,15 @@ class SerialPort(_Strict):
 
 class CanPort(_Strict):
     bus: CanBusConfig
-    devices: tuple[str, ...] = CAN_DEVICES
+    devices: tuple[str, ...] = Field(default_factory=can_devices)
     window_s: float = Field(default=0.1, gt=0.0)
 
     @field_validator("devices")
     @classmethod
     def _can_devices(cls, v: tuple[str, ...]) -> tuple[str, ...]:
-        bad = [d for d in v if d not in CAN_DEVICES]
+        bad = [d for d in v if d not in can_devices()]
         if bad:
-            raise ValueError(f"devices = {list(v)}: {bad} not CAN devices {CAN_DEVICES}")
+            raise ValueError(f"devices = {list(v)}: {bad} not CAN devices {can_devices()}")
         if len(set(v)) != len(v):
             raise ValueError(f"devices = {list(v)}: a device is listed twice")
         return v
@@ -129,9 +153,9 @@ class BenchConfig(_Strict):
                 if d in seen:
                     raise ValueError(f"{where}: device {d!r} is already on {seen[d]}")
                 seen[d] = where
-        unknown = sorted(set(self.faults) - set(DEVICES))
+        unknown = sorted(set(self.faults) - set(bench_devices()))
         if unknown:
-            raise ValueError(f"faults: unknown device(s) {unknown}; expected {DEVICES}")
+            raise ValueError(f"faults: unknown device(s) {unknown}; expected {bench_devices()}")
         absent = sorted(set(self.faults) - set(seen))
         if absent:
             raise ValueError(f"faults: device(s) {absent} are on no port of this bench")

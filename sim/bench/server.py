@@ -27,21 +27,14 @@ from typing import Any
 
 import numpy as np
 
+from drivers.registry import spec_of
 from drivers.transports.can_bus import PythonCanBus
 from drivers.transports.fd_stream import FdByteStream
 from drivers.transports.serial_port import SerialByteStream
 from sim.bench.config import PTY, BenchConfig
 from sim.bench.plant import BenchPlant
 from sim.bench.wire import CanHub, PacedStream
-from sim.devices.battery import BatteryEmulator
-from sim.devices.endpoints import CanEndpoint, CobsEndpoint, KissEndpoint
-from sim.devices.imu import ImuEmulator
-from sim.devices.magnetorquer import MagnetorquerEmulator
-from sim.devices.nozzle import NozzleEmulator
-from sim.devices.radio import RadioEmulator
-from sim.devices.valve import ValveEmulator
-from sim.devices.vision import VisionEmulator
-from sim.devices.wheel import WheelEmulator
+from sim.devices.catalog import make_emulator, make_endpoint
 
 
 def open_pty() -> tuple[int, int, str]:
@@ -90,17 +83,8 @@ class BenchServer:
 
     # ------------------------------------------------------------------ building
     def _emulator(self, name: str) -> Any:
-        plant = self.plant
-        if name == "vision":
-            return VisionEmulator(plant)
-        if name == "radio":
-            return RadioEmulator(plant)
-        if name.startswith("wheel"):
-            return WheelEmulator(plant, int(name[-1]))
-        return {
-            "battery": BatteryEmulator, "valve": ValveEmulator, "nozzle": NozzleEmulator,
-            "imu": ImuEmulator, "magnetorquer": MagnetorquerEmulator,
-        }[name](plant)  # fmt: skip
+        spec, unit = spec_of(name)
+        return make_emulator(spec, self.plant, unit, spec.default_config().node_of(unit))
 
     def _open(self) -> None:
         cfg, faults, clock = self.config, self.config.faults, self.clock
@@ -119,8 +103,8 @@ class BenchServer:
             self._fds.append(fd)
             emu = self._emulator(port.device)
             self.emulators[port.device] = emu
-            kind = CobsEndpoint if port.device == "vision" else KissEndpoint
-            self.endpoints[port.device] = kind(stream, emu, faults.get(port.device))
+            spec, _ = spec_of(port.device)
+            self.endpoints[port.device] = make_endpoint(spec, stream, emu, faults.get(port.device))
             self._ports["serial"][pname] = {
                 "device": port.device, "path": path, "baudrate": port.baudrate,
                 "paced": port.paced,
@@ -141,7 +125,8 @@ class BenchServer:
             for dev in cport.devices:
                 emu = self._emulator(dev)
                 self.emulators[dev] = emu
-                self.endpoints[dev] = CanEndpoint(hub.node(dev), emu, faults.get(dev))
+                spec, _ = spec_of(dev)
+                self.endpoints[dev] = make_endpoint(spec, hub.node(dev), emu, faults.get(dev))
             self._ports["can"][cname] = {
                 **cport.bus.model_dump(mode="json"), "devices": list(cport.devices),
             }  # fmt: skip

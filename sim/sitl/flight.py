@@ -2,7 +2,7 @@
 
 ``make_module`` uses the flight composition root ``fsw.flight.build_module(config,
 transports=…, clock=…)`` — the same apps and drivers as on the module — with the rig's
-host-side transport endpoints (``transports``: device name → hal transport). While that
+host-side transport endpoints (``rig.host_transports()``: device name → hal transport). While that
 root does not exist yet, ``HarnessModule`` stands in: a bare ``FlightCore`` with one
 component that exercises every driver over its wire each frame (IMU and wheels at 50 Hz,
 the rest at 1 Hz) and publishes what it reads. The harness flies no mission: it changes
@@ -16,23 +16,13 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from drivers.registry import DEVICES, DeviceSet
 from fsw.core.clock import SimulatedClock
 from fsw.core.component import Component
 from fsw.core.executive import FlightCore
 from fsw.core.modes import Mode
 from fsw.core.telemetry import TelemetrySpec, TlmType
-from sim.devices.rig import InMemoryRig, ModuleDrivers
-
-
-def rig_transports(rig: InMemoryRig) -> dict[str, Any]:
-    """Host-side endpoints of every device wire of ``rig``, by ``DEVICE_NAMES`` name:
-    byte streams for vision and radio, a node of the in-memory CAN bus for each CAN
-    device (one node per driver, as one socket per driver on socketcan)."""
-    out: dict[str, Any] = {"vision": rig.vision_stream, "radio": rig.radio_stream}
-    for name in ("wheel0", "wheel1", "wheel2", "battery", "valve", "nozzle", "imu"):
-        out[name] = rig.hub.node(f"obc-{name}")
-    out["magnetorquer"] = rig.hub.node("obc-mtq")
-    return out
+from sim.devices.rig import InMemoryRig
 
 
 class DriverProbe(Component):
@@ -50,7 +40,7 @@ class DriverProbe(Component):
     POSE_LOCK = TelemetrySpec(6, TlmType.U64, "", "vision pose lock")
     NOZZLE_TEMP = TelemetrySpec(7, TlmType.F64, "K", "nozzle chip temperature")
 
-    def __init__(self, core: FlightCore, drivers: ModuleDrivers) -> None:
+    def __init__(self, core: FlightCore, drivers: DeviceSet) -> None:
         super().__init__(core.services)
         self.d = drivers
         self.frame = 0
@@ -149,26 +139,22 @@ def make_module(
     module_id: int,
     rig: InMemoryRig,
     key: bytes,
-    payload: dict[str, Any] | None = None,
     params: dict[str, Any] | None = None,
     use_flight: bool = True,
 ) -> FlightHandle:
-    """Module ``module_id`` on ``rig`` (see the module docstring). ``payload``: host-side
-    endpoints of the gripper and load pin (``sim.sitl.payload``); ``params``: flight
-    parameter values to set after boot (``component.NAME`` → value)."""
+    """Module ``module_id`` on ``rig`` (see the module docstring): every device the rig
+    emulates on its in-memory wire (the optional ones, gripper and load pin, configured
+    when the rig has them); ``params``: flight parameter values to set after boot
+    (``component.NAME`` → value)."""
     clock = SimulatedClock()
     build = flight_root() if use_flight else None
     if build is not None:
-        from fsw.flight.config import DevicesConfig, FlightConfig
+        from fsw.flight.config import FlightConfig
 
-        base = FlightConfig.for_module(module_id)
-        devices = DevicesConfig(**{
-            **{name: getattr(base.devices, name) for name in type(base.devices).model_fields},
-            **{name: {"bus": "memory"} for name in (payload or {})},
-        })  # fmt: skip
-        config = base.model_copy(update={"devices": devices})
-        transports = {**rig_transports(rig), **(payload or {})}
-        fm = build(config, transports=transports, clock=clock, key=key)
+        optional = {n: {"bus": "memory"} for n, s in DEVICES.items() if s.optional and rig.has(n)}
+        config = FlightConfig.model_validate({"core": {"module_id": module_id},
+                                              "devices": optional})  # fmt: skip
+        fm = build(config, transports=rig.host_transports(), clock=clock, key=key)
         for name, value in (params or {}).items():
             fm.core.parameters.set(name, value)
         return FlightHandle(module_id, fm.core, clock, "fsw.flight", fm)

@@ -2,8 +2,10 @@
 the micro-spine gripper and the tether load pin, on the module's in-memory CAN bus.
 
 They live here, not in ``sim.devices``, because only the SITL plant knows contact and
-tension; they reuse ``sim.devices.endpoints.CanEndpoint`` with the payload DBC codec, so
-the wire is the same definition the drivers use.
+tension. The device registry (``drivers.registry``: ``gripper``, ``tether``, optional)
+names them; ``sim.devices.rig.InMemoryRig(view, optional=("gripper", "tether"))`` puts
+them on the module's CAN bus with ``sim.devices.endpoints.CanEndpoint`` and the payload
+DBC codec, so the wire is the same definition the drivers use.
 
 Gripper *(assumed behaviour)*: ``Contact`` while any corner of the module touches the
 target (the plant's contact state) or once latched; ENGAGE arms the spines, and the module
@@ -23,9 +25,6 @@ from __future__ import annotations
 from typing import Any
 
 from sim.devices.base import Emulator
-from sim.devices.endpoints import CanEndpoint
-from sim.devices.faults import FaultConfig
-from sim.devices.rig import InMemoryRig
 from sim.sitl.plant import ModuleView
 
 TENSION_MAX_N = 1000.0
@@ -83,25 +82,3 @@ class TetherEmulator(Emulator):
         return [("TETHER_TLM", {
             "Tension": tension, "DeployedLength": plant.arm_length_m, "Fault": 0,
         })]  # fmt: skip
-
-
-def attach_payload(
-    rig: InMemoryRig,
-    view: ModuleView,
-    faults: dict[str, FaultConfig] | None = None,
-    tether: bool = True,
-) -> dict[str, Any]:
-    """Gripper (and, with ``tether``, the load pin) on ``rig``'s CAN bus; returns the
-    host-side endpoints (``{"gripper": node, "tether": node}``) for the flight transports."""
-    from drivers.payload_devices import payload_codec
-
-    faults = faults or {}
-    codec = payload_codec()
-    gripper, load_pin = GripperEmulator(view), TetherEmulator(view)
-    rig.gripper = gripper  # type: ignore[attr-defined]
-    devices = [("gripper", gripper), ("tether", load_pin)] if tether else [("gripper", gripper)]
-    for name, emu in devices:
-        ep = CanEndpoint(rig.hub.node(name), emu, faults.get(name), codec=codec).attach()  # type: ignore[arg-type]
-        rig.can_endpoints[name] = ep
-        rig.emulators.append(emu)
-    return {name: rig.hub.node(f"obc-{name}") for name, _ in devices}

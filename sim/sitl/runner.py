@@ -37,7 +37,7 @@ from sim.scenes.loader import load_scene
 from sim.sitl.config import SitlConfig
 from sim.sitl.flight import FlightHandle, make_module
 from sim.sitl.groundlink import GroundSegment, sitl_key
-from sim.sitl.payload import GripperEmulator, attach_payload
+from sim.sitl.payload import GripperEmulator
 from sim.sitl.plant import LATCHED, TETHERED, PlantParams, SitlPlant
 from sim.sitl.rigid import Body, RigidAssembly
 
@@ -110,24 +110,22 @@ class SitlRun:
         for f in config.faults:
             if f.kind == "nozzle-dead" and f.module is not None:
                 dev_faults[f.module]["nozzle"] = FaultConfig(dead=True)
-        self.rigs = [InMemoryRig(self.plant.view(k), dev_faults[k + 1]) for k in range(M)]
+        # the gripper on every module; the load pin only with a tether (a latched start
+        # has none in the model)
+        optional = ("gripper", "tether") if config.start == "deploy" else ("gripper",)
+        self.rigs = [InMemoryRig(self.plant.view(k), dev_faults[k + 1], optional)
+                     for k in range(M)]  # fmt: skip
         for k, rig in enumerate(self.rigs):  # sensor noise streams from the run's seed
             imu_ss, vis_ss = np.random.SeedSequence([config.seed, k + 1]).spawn(2)
             rig.imu.rng = np.random.default_rng(imu_ss)
             rig.vision.rng = np.random.default_rng(vis_ss)
-        tether = config.start == "deploy"  # a latched start has no tether: no load pin
-        payload = [attach_payload(rig, self.plant.view(k), tether=tether)
-                   for k, rig in enumerate(self.rigs)]  # fmt: skip
         self.flight_params = self._flight_params()
         self.alive = [True] * M
         # emulators whose outputs feed the plant every step advance every frame; the
         # others (battery, valve, sensors, radio: exact or lazy over any interval, and
         # brought up to date before every request by their endpoints) once a second
         self.slow_every = max(1, round(config.frame_hz))
-        self._fast = {
-            id(r): [*r.wheels, r.nozzle, r.magnetorquer, r.gripper]  # type: ignore[attr-defined]
-            for r in self.rigs
-        }
+        self._fast = {id(r): [*r.wheels, r.nozzle, r.magnetorquer, r.gripper] for r in self.rigs}
         # only emulators that override ``prepare`` (the nozzle chip) have work in it
         self._prepare = [e for r in self.rigs for e in r.emulators
                          if type(e).prepare is not Emulator.prepare]  # fmt: skip
@@ -154,7 +152,7 @@ class SitlRun:
         for k, rig in enumerate(self.rigs):
             mid = k + 1
             self.modules.append(make_module(
-                mid, rig, sitl_key(config.seed, mid), payload[k], self.flight_params,
+                mid, rig, sitl_key(config.seed, mid), self.flight_params,
                 use_flight=config.flight == "auto",
             ))  # fmt: skip
         outages = [(f.t_s, float(f.until_s)) for f in config.faults
@@ -262,7 +260,7 @@ class SitlRun:
                 u.dipole_B[:] = 0.0
                 for w in rig.wheels:
                     w.ctrl.mode = 0
-                for ep in (rig.vision_endpoint, rig.radio_endpoint, *rig.can_endpoints.values()):
+                for ep in rig.endpoints.values():
                     ep.faults = FaultInjector(FaultConfig(dead=True))
             elif f.kind == "wheel-stuck":
                 self.plant.inputs[k].stuck_axes.add(f.axis)

@@ -16,7 +16,7 @@ from pydantic import ValidationError
 
 from fsw.flight.config import FlightConfig
 from sim.bench.cli import render_flight_config
-from sim.bench.config import CAN_DEVICES, DEVICES, BenchConfig
+from sim.bench.config import BENCH_DEVICES, CAN_DEVICES, BenchConfig
 
 CONFIGS = Path(__file__).resolve().parents[2] / "sim" / "bench" / "configs"
 CAN_BUS = {"interface": "udp_multicast", "channel": "239.74.0.1", "bitrate": 1000000}
@@ -26,7 +26,7 @@ CAN_BUS = {"interface": "udp_multicast", "channel": "239.74.0.1", "bitrate": 100
 def test_example_benches_validate(name: str) -> None:
     """The shipped benches validate and serve all ten devices, each once."""
     cfg = BenchConfig.from_toml(CONFIGS / name)
-    assert sorted(cfg.devices()) == sorted(DEVICES)
+    assert sorted(cfg.devices()) == sorted(BENCH_DEVICES)
 
 
 @pytest.mark.parametrize("name", ["flight.toml", "flight_faults.toml"])
@@ -62,7 +62,7 @@ def test_device_on_two_ports_rejected() -> None:
         )
 
 
-@given(st.text(min_size=1, max_size=12).filter(lambda s: s not in DEVICES))
+@given(st.text(min_size=1, max_size=12).filter(lambda s: s not in BENCH_DEVICES))
 def test_unknown_device_names_rejected(name: str) -> None:
     """Unknown names in faults, in a CAN device list, or as a serial device are rejected
     and named."""

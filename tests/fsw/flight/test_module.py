@@ -111,8 +111,8 @@ def test_bad_configuration_names_the_field() -> None:
     data["devices"]["imu"]["bus"] = "can7"
     with pytest.raises(ValidationError, match=r"devices.imu.bus = 'can7'"):
         FlightConfig.model_validate(data)
-    with pytest.raises(ValidationError, match=r"apps.adcs = 'turbo'"):
-        FlightConfig.model_validate({"apps": {"adcs": "turbo"}})
+    with pytest.raises(ValidationError, match=r"apps.groups.adcs = 'turbo'"):
+        FlightConfig.model_validate({"apps": {"groups": {"adcs": "turbo"}}})
 
 
 @settings(max_examples=50, deadline=None)

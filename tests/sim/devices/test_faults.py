@@ -60,12 +60,7 @@ def test_dead_device_times_out_then_not_responding_then_recovers(device: str) ->
     assert driver.health.state is LinkState.NOT_RESPONDING
     call()
     assert driver.health.requests == 10  # one attempt only while not responding
-    endpoint = {
-        "imu": rig.can_endpoints["imu"],
-        "vision": rig.vision_endpoint,
-        "radio": rig.radio_endpoint,
-        "wheel1": rig.can_endpoints["wheel1"],
-    }[device]
+    endpoint = rig.endpoints[device]
     endpoint.faults.config.dead = False
     assert call().valid
     assert driver.health.state is LinkState.OK and driver.health.consecutive_failures == 0
