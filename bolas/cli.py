@@ -10,9 +10,15 @@ Each package owns its commands in its own ``cli.py`` with a function::
 heavy modules lazily, so ``bolas --help`` and the flight commands need only the core
 dependencies.
 
-This module adds ``--json`` to every leaf command and renders the result: with
-``--json`` the result goes to stdout as JSON and nothing else does; without it, as
-readable text. Exit status (DESIGN.md): 0 success; 1 when the result says
+This module adds the options every leaf command shares and renders the result:
+``--json`` (the result goes to stdout as JSON and nothing else does; without it, as
+readable text), ``-v``/``--verbose`` (repeatable), ``-q``/``--quiet`` (warnings only, no
+progress: handlers read ``args.quiet``) and ``--log-level``; ``bolas --version``. Messages go
+through stdlib ``logging`` to stderr; a command with an output folder (``--out DIR``) also
+logs everything (DEBUG) to ``DIR/bolas.log``. stdout is line-buffered, so a pipe or a
+log file sees each line as it is written; a closed pipe (``bolas … | head``) ends the
+command quietly. ``bolas completion bash|zsh|tcsh`` prints a shell completion script
+(shtab). Exit status (DESIGN.md): 0 success; 1 when the result says
 ``"ok": false`` (a run that failed what it checked); 2 bad input — a handler raises
 ``ValueError`` (pydantic's ``ValidationError`` is one) or ``FileNotFoundError`` with a
 message naming the field and the value.
@@ -23,10 +29,16 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import logging
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import Any
+
+LOG_LEVELS = ("DEBUG", "INFO", "WARNING", "ERROR")
+LOG_FILE = "bolas.log"
 
 #: Package command modules, in the order their groups appear in ``--help``.
 COMMAND_MODULES: tuple[str, ...] = (
@@ -50,6 +62,7 @@ EXTRA_OF_LIBRARY: dict[str, str] = {
     "mujoco": "bench",
     "Basilisk": "bench",
     "coal": "dev",
+    "shtab": "ground",
     "distributed": "sim",
     "dask": "sim",
 }
@@ -63,6 +76,8 @@ def build_parser() -> argparse.ArgumentParser:
         prog="bolas",
         description="Bolas: flight software and plant simulation for tethered CubeSat swarms.",
     )
+    parser.add_argument("--version", action="version", version=f"bolas {version()}",
+                        help="print the version and exit")  # fmt: skip
     top = parser.add_subparsers(dest="group", metavar="COMMAND")
     bench_parser = top.add_parser("bench", help="benchmarks: run time against error, peers")
     bench = bench_parser.add_subparsers(dest="bench", metavar="BENCHMARK")
@@ -77,8 +92,30 @@ def build_parser() -> argparse.ArgumentParser:
     bench_all = bench.add_parser("all", help="run every registered benchmark")
     bench_all.add_argument("--out", default=None, help="folder for plots and JSON")
     bench_all.set_defaults(handler=_make_bench_all(bench))
+    completion = top.add_parser("completion", help="print a shell completion script")
+    completion.add_argument("shell", choices=("bash", "zsh", "tcsh"), help="the shell")
+    completion.set_defaults(handler=_completion(parser))
     _add_json_flags(parser)
     return parser
+
+
+def version() -> str:
+    """The installed distribution's version (the source tree's when not installed)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("bolas")
+    except metadata.PackageNotFoundError:
+        return "0+unknown"
+
+
+def _completion(parser: argparse.ArgumentParser) -> Handler:
+    def run(args: argparse.Namespace) -> None:
+        import shtab
+
+        sys.stdout.write(shtab.complete(parser, shell=args.shell))
+
+    return run
 
 
 def _make_bench_all(bench: argparse._SubParsersAction) -> Handler:
@@ -101,13 +138,24 @@ def _has_out(parser: argparse.ArgumentParser) -> bool:
 
 
 def _add_json_flags(parser: argparse.ArgumentParser) -> None:
-    """Give every leaf command a ``--json`` flag (reporting is uniform by construction)."""
+    """Give every leaf command ``--json`` and the logging options (uniform by
+    construction: one name per flag across groups)."""
     subactions = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
     if not subactions:
-        if not any("--json" in a.option_strings for a in parser._actions):
+        have = {o for a in parser._actions for o in a.option_strings}
+        if "--json" not in have:
             parser.add_argument(
                 "--json", action="store_true", help="machine-readable results on stdout"
             )
+        if "--verbose" not in have:
+            parser.add_argument("-v", "--verbose", action="count", default=0,
+                                help="more messages on stderr (-vv: debug)")  # fmt: skip
+        if "--quiet" not in have:
+            parser.add_argument("-q", "--quiet", action="store_true",
+                                help="warnings and errors only; no progress")  # fmt: skip
+        if "--log-level" not in have:
+            parser.add_argument("--log-level", choices=LOG_LEVELS, default=None,
+                                help="stderr log level (overrides -v / -q)")  # fmt: skip
         return
     for action in subactions:
         for child in set(action.choices.values()):
@@ -157,7 +205,68 @@ def _fmt(value: Any) -> str:
     return str(value)
 
 
+class _FolderLog(logging.FileHandler):
+    """A log file whose folder and file appear with the first record (bad input, which
+    is refused before anything is logged, leaves no folder behind)."""
+
+    def __init__(self, path: Path) -> None:
+        super().__init__(path, mode="w", encoding="utf-8", delay=True)
+
+    def emit(self, record: logging.LogRecord) -> None:
+        if self.stream is None:
+            try:
+                Path(self.baseFilename).parent.mkdir(parents=True, exist_ok=True)
+            except OSError:
+                return
+        super().emit(record)
+
+
+def setup_logging(args: argparse.Namespace) -> Path | None:
+    """stderr at the level ``-v``/``-q``/``--log-level`` ask for (default INFO); with an
+    output folder, ``DIR/bolas.log`` at DEBUG. Returns the log file, if any."""
+    level = args.log_level or (
+        "WARNING" if args.quiet else ("DEBUG" if args.verbose >= 2 else "INFO")
+    )
+    root = logging.getLogger()
+    for h in list(root.handlers):
+        if getattr(h, "_bolas", False):
+            root.removeHandler(h)
+            h.close()
+    console = logging.StreamHandler(sys.stderr)
+    fmt = "%(levelname)s %(name)s: %(message)s" if args.verbose else "%(message)s"
+    console.setFormatter(logging.Formatter(fmt))
+    console.setLevel(level)
+    console._bolas = True  # type: ignore[attr-defined]
+    root.addHandler(console)
+    root.setLevel(logging.DEBUG)
+    for noisy in ("numba", "matplotlib", "PIL", "distributed", "asyncio", "can"):
+        logging.getLogger(noisy).setLevel(logging.WARNING)
+    out = getattr(args, "out", None)
+    if not isinstance(out, str) or Path(out).suffix:
+        return None  # no output folder (or --out names a file)
+    folder = Path(out)
+    handler = _FolderLog(folder / LOG_FILE)
+    handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(name)s: %(message)s"))
+    handler.setLevel(logging.DEBUG)
+    handler._bolas = True  # type: ignore[attr-defined]
+    root.addHandler(handler)
+    return folder / LOG_FILE
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one ``bolas`` command (see the module docstring); returns the exit status."""
+    try:
+        return _main(argv)
+    except BrokenPipeError:
+        # the reader went away (``| head``): no traceback, no second error at exit
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
+
+
+def _main(argv: Sequence[str] | None) -> int:
+    if hasattr(sys.stdout, "reconfigure"):
+        sys.stdout.reconfigure(line_buffering=True)
     parser = build_parser()
     args = parser.parse_args(argv)
     handler: Handler | None = getattr(args, "handler", None)
@@ -165,6 +274,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0 if args.group is None else 2
     try:
+        setup_logging(args)
         result = handler(args)
     except ModuleNotFoundError as error:
         extra = EXTRA_OF_LIBRARY.get((error.name or "").split(".")[0])
@@ -187,6 +297,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stdout.write("\n")
     else:
         print(render_text(data))
+    sys.stdout.flush()
     return 1 if isinstance(data, dict) and data.get("ok") is False else 0
 
 

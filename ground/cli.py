@@ -19,6 +19,11 @@ from pathlib import Path
 from typing import Any
 
 DEFAULT_SEQ_FILE = "~/.local/state/bolas/tc_sequence.json"
+ARCHIVE_HELP = "telemetry archive (SQLite; the SITL writes OUT/telemetry.sqlite)"
+DICTIONARY_HELP = "flight dictionary JSON (default $BOLAS_DICTIONARY)"
+MODULE_HELP = "module number (1, 2, 3)"
+MODULE_FILTER_HELP = "only this module (default: all)"
+SINCE_HELP = "only from this on-board time t_s, s"
 
 
 def register(top: Any, bench: Any) -> None:
@@ -27,7 +32,8 @@ def register(top: Any, bench: Any) -> None:
 
     p = sub.add_parser("keygen", help="write new per-module HMAC keys (mode 0600)")
     p.add_argument("--out", required=True, help="folder for module_<m>.key (outside git)")
-    p.add_argument("--modules", type=int, nargs="+", default=[1, 2, 3])
+    p.add_argument("--modules", type=int, nargs="+", default=[1, 2, 3],
+                   help="module numbers to write keys for (default 1 2 3)")  # fmt: skip
     p.add_argument("--force", action="store_true", help="replace existing key files")
     p.set_defaults(handler=_keygen)
 
@@ -44,56 +50,61 @@ def register(top: Any, bench: Any) -> None:
         help="where the frame goes: a pyserial URL (/dev/ttyUSB0, socket://h:p, "
         "loop://) or file:PATH (appends)",
     )
-    p.add_argument("--baud", type=int, default=9600)
+    p.add_argument("--baud", type=int, default=9600, help="serial link bit rate (default 9600)")
     p.add_argument("--arm", action="store_true", help="send the arm of a critical command")
     p.add_argument("--dry-run", action="store_true", help="print the frame as hex, send nothing")
     p.set_defaults(handler=_send)
 
     p = sub.add_parser("ingest", help="archive a received downlink byte stream (KISS)")
     p.add_argument("input", help="file holding the bytes received from the radio")
-    p.add_argument("--module", type=int, required=True)
-    p.add_argument("--archive", required=True)
-    p.add_argument("--dictionary", default=None)
+    p.add_argument("--module", type=int, required=True, help=MODULE_HELP)
+    p.add_argument("--archive", required=True, help=ARCHIVE_HELP)
+    p.add_argument("--dictionary", default=None, help=DICTIONARY_HELP)
     p.add_argument("--rx-t", type=float, default=0.0, help="receive time stamp, s")
     p.set_defaults(handler=_ingest)
 
     p = sub.add_parser("tlm", help="samples of one telemetry channel from the archive")
-    p.add_argument("channel")
-    p.add_argument("--archive", required=True)
-    p.add_argument("--module", type=int, default=None)
+    p.add_argument("channel", help="channel name, e.g. power.SOC (see: bolas ground channels)")
+    p.add_argument("--archive", required=True, help=ARCHIVE_HELP)
+    p.add_argument("--module", type=int, default=None, help=MODULE_FILTER_HELP)
     p.add_argument("--since", type=float, default=None, help="on-board t_s from, s")
     p.add_argument("--limit", type=int, default=50, help="last N samples (0: all)")
     p.set_defaults(handler=_tlm)
 
     p = sub.add_parser("events", help="event reports from the archive")
-    p.add_argument("--archive", required=True)
-    p.add_argument("--module", type=int, default=None)
-    p.add_argument("--since", type=float, default=None)
+    p.add_argument("--archive", required=True, help=ARCHIVE_HELP)
+    p.add_argument("--module", type=int, default=None, help=MODULE_FILTER_HELP)
+    p.add_argument("--since", type=float, default=None, help=SINCE_HELP)
     p.set_defaults(handler=_events)
 
     p = sub.add_parser("gaps", help="sequence-count gaps recorded in the archive")
-    p.add_argument("--archive", required=True)
-    p.add_argument("--module", type=int, default=None)
+    p.add_argument("--archive", required=True, help=ARCHIVE_HELP)
+    p.add_argument("--module", type=int, default=None, help=MODULE_FILTER_HELP)
     p.set_defaults(handler=_gaps)
 
-    p = sub.add_parser("plot", help="plot telemetry channels to a PNG")
-    p.add_argument("channels", nargs="+")
-    p.add_argument("--archive", required=True)
-    p.add_argument("--out", required=True)
-    p.add_argument("--module", type=int, default=None)
-    p.add_argument("--since", type=float, default=None)
+    p = sub.add_parser("plot", help="plot telemetry channels to a PNG (vectors per component)")
+    p.add_argument("channels", nargs="+", help="channel names (see: bolas ground channels)")
+    p.add_argument("--archive", required=True, help=ARCHIVE_HELP)
+    p.add_argument("--out", required=True, help="PNG file to write")
+    p.add_argument("--module", type=int, default=None, help=MODULE_FILTER_HELP)
+    p.add_argument("--since", type=float, default=None, help=SINCE_HELP)
     p.set_defaults(handler=_plot)
+
+    p = sub.add_parser("channels", help="list the archived telemetry channels")
+    p.add_argument("--archive", required=True, help=ARCHIVE_HELP)
+    p.add_argument("--module", type=int, default=None, help=MODULE_FILTER_HELP)
+    p.set_defaults(handler=_channels)
 
     p = sub.add_parser("export", help="export archived samples")
     p.add_argument("--csv", required=True, help="output CSV path")
-    p.add_argument("--archive", required=True)
+    p.add_argument("--archive", required=True, help=ARCHIVE_HELP)
     p.add_argument("--channel", action="append", default=None, help="only these channels")
     p.set_defaults(handler=_export)
 
     p = sub.add_parser("xtce", help="export the dictionary as XTCE XML")
-    p.add_argument("--dictionary", default=None)
-    p.add_argument("--out", required=True)
-    p.add_argument("--system", default="Bolas")
+    p.add_argument("--dictionary", default=None, help=DICTIONARY_HELP)
+    p.add_argument("--out", required=True, help="XTCE XML file to write")
+    p.add_argument("--system", default="Bolas", help="XTCE space system name (default Bolas)")
     p.set_defaults(handler=_xtce)
 
     b = bench.add_parser("ground", help="packet layer, acceptor and archive costs; link capacity")
@@ -102,7 +113,7 @@ def register(top: Any, bench: Any) -> None:
     b.set_defaults(handler=_bench)
 
     p = sub.add_parser("procedure", help="validate an operator procedure (TOML)")
-    p.add_argument("file")
+    p.add_argument("file", help="procedure TOML file")
     p.add_argument("--dictionary", default=None, help="also check names and arguments")
     p.set_defaults(handler=_procedure)
 
@@ -247,6 +258,23 @@ def _gaps(args: argparse.Namespace) -> dict[str, Any]:
         return {"count": len(gaps), "missing": archive.missing_total(args.module), "gaps": gaps}
 
 
+def _components(rows: list[dict[str, Any]], channel: str) -> int:
+    """0 for a numeric scalar channel, n for a vector of n numbers (ValueError for text
+    or a mixture, which cannot be plotted)."""
+    sizes = set()
+    for r in rows:
+        v = r["value"]
+        if isinstance(v, bool | int | float) or v is None:
+            sizes.add(0)
+        elif isinstance(v, list) and all(isinstance(x, int | float) or x is None for x in v):
+            sizes.add(len(v))
+        else:
+            raise ValueError(f"channel {channel!r}: value {v!r} is not a number or a vector")
+    if len(sizes) != 1:
+        raise ValueError(f"channel {channel!r}: samples of different sizes {sorted(sizes)}")
+    return sizes.pop()
+
+
 def _plot(args: argparse.Namespace) -> dict[str, Any]:
     import matplotlib
 
@@ -260,27 +288,57 @@ def _plot(args: argparse.Namespace) -> dict[str, Any]:
     empty = [c for c, rows in series.items() if not rows]
     if empty:
         raise ValueError(f"channels {empty} have no samples in {args.archive!r}")
+    widths = {c: _components(rows, c) for c, rows in series.items()}
     fig, axes = plt.subplots(
         len(series), 1, sharex=True, figsize=(8, 2.5 * len(series)), squeeze=False
     )
     for ax, (channel, rows) in zip(axes[:, 0], series.items(), strict=True):
+        n = widths[channel]
         for module in sorted({r["module"] for r in rows}):
-            pts = [
-                (r["t_s"], r["value"])
-                for r in rows
-                if r["module"] == module and isinstance(r["value"], int | float)
-            ]
-            if pts:
-                ax.plot(*zip(*pts, strict=True), ".-", ms=3, label=f"module {module}")
+            mine = [r for r in rows if r["module"] == module]
+            t = [r["t_s"] for r in mine]
+            for i in range(max(n, 1)):
+                y = [float("nan") if (v := (r["value"][i] if n else r["value"])) is None
+                     else float(v) for r in mine]  # fmt: skip
+                label = f"module {module}" + (f" [{i}]" if n else "")
+                ax.plot(t, y, ".-", ms=3, label=label)
         units = rows[0]["units"]
         ax.set_ylabel(f"{channel}" + (f" [{units}]" if units else ""))
         ax.grid(True, alpha=0.3)
         ax.legend(loc="best", fontsize=8)
+    axes[0, 0].set_title(f"{args.archive}: {', '.join(series)}", fontsize=9)
     axes[-1, 0].set_xlabel("on-board time t_s [s]")
     fig.tight_layout()
     fig.savefig(args.out, dpi=110)
     plt.close(fig)
-    return {"ok": True, "out": args.out, "samples": {c: len(r) for c, r in series.items()}}
+    return {
+        "ok": True,
+        "out": args.out,
+        "samples": {c: len(r) for c, r in series.items()},
+        "components": {c: max(n, 1) for c, n in widths.items()},
+    }
+
+
+def _channels(args: argparse.Namespace) -> dict[str, Any]:
+    """Every archived channel: units, kind (number, vector[n], text), samples, modules."""
+    table = []
+    with _archive(args.archive) as archive:
+        for name in archive.channels():
+            rows = archive.samples(name, module=args.module)
+            if not rows:
+                continue
+            try:
+                n = _components(rows, name)
+                kind = f"vector[{n}]" if n else "number"
+            except ValueError:
+                kind = "text"
+            table.append({
+                "channel": name, "units": rows[0]["units"] or "", "kind": kind,
+                "samples": len(rows), "modules": ",".join(str(m) for m in
+                                                         sorted({r["module"] for r in rows})),
+                "t_first_s": rows[0]["t_s"], "t_last_s": rows[-1]["t_s"],
+            })  # fmt: skip
+    return {"archive": args.archive, "count": len(table), "channels": table}
 
 
 def _export(args: argparse.Namespace) -> dict[str, Any]:

@@ -69,7 +69,7 @@ def cmd_campaign(args: argparse.Namespace) -> dict[str, Any]:
     try:
         return engine.run_campaign(
             spec, folder, workers=args.workers, scheduler=args.scheduler,
-            progress=not args.no_progress,
+            progress=not args.quiet,
         )  # fmt: skip
     except KeyboardInterrupt as interrupt:
         done = len(store.load_cases(folder))
@@ -132,7 +132,6 @@ def register(top: Any, bench: Any) -> None:
         default="sim.campaign.runners:physics_case",
         help="case runner 'module:function' (default: the plant physics)",
     )
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(handler=cmd_campaign)
 
     b = bench.add_parser("campaign", help="campaign throughput: cases per minute, 1 and 2 workers")

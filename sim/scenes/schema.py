@@ -14,7 +14,7 @@ Validation errors name the field (pydantic's ``loc``), the value and what was ex
 from __future__ import annotations
 
 import math
-from typing import Literal
+from typing import Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
@@ -211,6 +211,25 @@ class CaptureSpec(_Strict):
     hold_distance_m: float | None = Field(None, gt=0.0)  # None: arm length + circumradius
 
 
+class FlightSpec(_Strict):
+    """What the flight software is told by this scene, through its configuration and
+    parameters (the SITL passes them on; the flight code never reads a scene):
+    ``params`` flight parameter values (``component.NAME`` → value, e.g.
+    ``"capture.CAPTURE_RANGE_M" = 3.0``), checked against their declared type and range
+    when the modules boot; ``apps``: the app set (``[apps] enabled``), default all."""
+
+    params: dict[str, float | int | bool] = Field(default_factory=dict)
+    apps: tuple[str, ...] | None = None
+
+    @field_validator("params")
+    @classmethod
+    def _names(cls, value: dict[str, Any]) -> dict[str, Any]:
+        bad = [k for k in value if k.count(".") != 1 or not all(k.split("."))]
+        if bad:
+            raise ValueError(f"flight.params {bad}: expected component.NAME")
+        return value
+
+
 class Scene(_Strict):
     name: str = Field(min_length=1, max_length=80)
     description: str = ""
@@ -228,6 +247,7 @@ class Scene(_Strict):
     integrator: IntegratorSpec = IntegratorSpec()
     output: OutputSpec = OutputSpec()
     capture: CaptureSpec = CaptureSpec()
+    flight: FlightSpec = FlightSpec()
 
     @field_validator("tolerance_m", "horizon_s")
     @classmethod

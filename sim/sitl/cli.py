@@ -34,14 +34,37 @@ def cmd_sitl(args: argparse.Namespace) -> dict[str, Any]:
         procedure=procedure,
         plots=not args.no_plots,
         flight="harness" if args.harness else "auto",
+        flight_params=parse_params(args.param),
     )
     out = Path(args.out)
     summary = SitlRun(cfg, out, progress=not args.quiet).run()
-    keep = ("ok", "failures", "end_reason", "flight_software", "captured", "latched_modules",
+    keep = ("ok", "failures", "end_reason", "scene", "scene_name", "scene_sha256",
+            "flight_software", "captured", "latched_modules", "peak_tension_n",
             "lost_modules", "map_coverage", "inflated_modules", "ballistic_coefficient_after",
             "predicted_lifetime_years", "phases", "safe_reasons", "sim_s", "wall_s",
             "real_time_factor")  # fmt: skip
     return {**{k: summary[k] for k in keep}, "out": str(out)}
+
+
+def parse_params(items: list[str]) -> dict[str, Any]:
+    """``NAME=VALUE`` flags → ``{NAME: value}`` (VALUE as JSON: a number or true/false);
+    ValueError naming the flag otherwise. Range and type are checked by the flight
+    software's parameter table when the modules boot."""
+    import json
+
+    out: dict[str, Any] = {}
+    for item in items:
+        name, sep, raw = item.partition("=")
+        if not sep or name.count(".") != 1 or not all(name.split(".")):
+            raise ValueError(f"--param {item!r}: expected component.NAME=VALUE")
+        try:
+            value = json.loads(raw)
+        except json.JSONDecodeError:
+            raise ValueError(f"--param {item!r}: VALUE must be a number, true or false") from None
+        if not isinstance(value, int | float | bool):
+            raise ValueError(f"--param {item!r}: VALUE must be a number, true or false")
+        out[name] = value
+    return out
 
 
 def cmd_bench(args: argparse.Namespace) -> dict[str, Any]:
@@ -64,8 +87,12 @@ def register(top: argparse._SubParsersAction, bench: argparse._SubParsersAction)
     p.add_argument("scene", nargs="?", default="capture-spin",
                    help="built-in scene or TOML (default capture-spin)")  # fmt: skip
     p.add_argument("--out", required=True, help="output folder")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0,
+                   help="seed of every random stream (noise, link loss); default 0")  # fmt: skip
     p.add_argument("--procedure", default=None, help="ground procedure (TOML) to run")
+    p.add_argument("--param", action="append", default=[], metavar="NAME=VALUE",
+                   help="flight parameter for every module, e.g. capture.CAPTURE_RANGE_M=3 "
+                   "(over the scene's [flight] params; repeatable)")  # fmt: skip
     p.add_argument(
         "--fault",
         action="append",
@@ -87,15 +114,14 @@ def register(top: argparse._SubParsersAction, bench: argparse._SubParsersAction)
     p.add_argument("--max-s", type=float, default=3600.0, help="cap on the run, s")
     p.add_argument("--capture-timeout", type=float, default=10.0,
                    help="s after the hand-over to latch every module")  # fmt: skip
-    p.add_argument("--no-plots", action="store_true")
+    p.add_argument("--no-plots", action="store_true", help="write no PNG plots (faster)")
     p.add_argument("--harness", action="store_true",
                    help="driver harness instead of the flight apps (plumbing check)")  # fmt: skip
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(handler=cmd_sitl)
 
     b = bench.add_parser("sitl", help="SITL tether-free phases: real-time factor vs Basilisk")
     b.add_argument("--seconds", type=float, default=60.0, help="simulated seconds per run")
-    b.add_argument("--repeats", type=int, default=1)
-    b.add_argument("--no-basilisk", action="store_true")
-    b.add_argument("--out", default=None)
+    b.add_argument("--repeats", type=int, default=1, help="runs of each side (best is kept)")
+    b.add_argument("--no-basilisk", action="store_true", help="ours only (no bsk installed)")
+    b.add_argument("--out", default=None, help="folder for sitl_bench.json")
     b.set_defaults(handler=cmd_bench)

@@ -135,3 +135,8 @@ class SitlConfig(BaseModel):
     plots: bool = True
     inflated_fraction: float = Field(default=0.5, gt=0.0, le=1.0)
     flight_params: dict[str, float | int | bool] = Field(default_factory=dict)
+    progress_every_s: float = Field(
+        default=10.0,
+        gt=0.0,
+        description="wall s between progress lines when stderr is not a terminal",
+    )

@@ -141,11 +141,13 @@ def make_module(
     key: bytes,
     params: dict[str, Any] | None = None,
     use_flight: bool = True,
+    apps: tuple[str, ...] | None = None,
 ) -> FlightHandle:
     """Module ``module_id`` on ``rig`` (see the module docstring): every device the rig
     emulates on its in-memory wire (the optional ones, gripper and load pin, configured
     when the rig has them); ``params``: flight parameter values to set after boot
-    (``component.NAME`` → value)."""
+    (``component.NAME`` → value), refused with the name and the value if out of range;
+    ``apps``: the app set (default every registered app)."""
     clock = SimulatedClock()
     build = flight_root() if use_flight else None
     if build is not None:
@@ -153,10 +155,14 @@ def make_module(
 
         optional = {n: {"bus": "memory"} for n, s in DEVICES.items() if s.optional and rig.has(n)}
         config = FlightConfig.model_validate({"core": {"module_id": module_id},
-                                              "devices": optional})  # fmt: skip
+                                              "devices": optional,
+                                              "apps": {"enabled": apps}})  # fmt: skip
         fm = build(config, transports=rig.host_transports(), clock=clock, key=key)
         for name, value in (params or {}).items():
-            fm.core.parameters.set(name, value)
+            try:
+                fm.core.parameters.set(name, value)
+            except (ValueError, KeyError) as error:
+                raise ValueError(f"flight parameter {name}={value!r}: {error}") from None
         return FlightHandle(module_id, fm.core, clock, "fsw.flight", fm)
     core = FlightCore({"module_id": module_id}, clock=clock)
     drivers = rig.drivers(clock=lambda: clock.now_ns() * 1e-9)

@@ -90,8 +90,40 @@ def _plain(v: Any) -> Any:
     return v
 
 
+def version() -> str:
+    """The installed bolas version (for titles)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version("bolas")
+    except metadata.PackageNotFoundError:
+        return "0+unknown"
+
+
+def title(run: SitlRun) -> str:
+    """``scene · seed · bolas version`` for plot titles."""
+    return f"{run.cfg.scene} · seed {run.cfg.seed} · bolas {version()}"
+
+
+def plotted_series(run: SitlRun) -> dict[str, Any]:
+    """What the plots draw, as arrays (the report and the tests read the same data):
+    ``t`` (R,), ``tension`` (R, 3) per-arm peak since the previous record [N],
+    ``tension_peak`` (R,) every-step peak [N], and ``capture`` (F, 7) per tethered frame
+    [t, tension arm 1..3, peak, strain, penetration]."""
+    r = run.records
+    cap = np.array(run.capture_series, dtype=float).reshape(-1, 7)
+    return {
+        "t": np.array(r["t"], dtype=float),
+        "tension": np.array(r["tension"], dtype=float).reshape(-1, 3),
+        "tension_peak": np.array(r["tension_peak"], dtype=float),
+        "capture": cap,
+    }
+
+
 def plots(run: SitlRun, out: Path) -> list[str]:
-    """Time series, 3D capture snapshots and the capture GIF; the file names written."""
+    """Time series, the capture window, 3D capture snapshots and the capture GIF; the
+    file names written. Every tension drawn is a peak since the previous sample (the
+    plant's every-step maximum as well), so no spike falls between samples."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -101,39 +133,79 @@ def plots(run: SitlRun, out: Path) -> list[str]:
     t = np.array(r["t"])
     files = []
     series = [
-        ("tether_tension.png", "tension", "max segment tension per arm (N)"),
+        ("tether_tension.png", "tension", "max segment tension per arm [N]"),
         ("state_of_charge.png", "soc", "battery state of charge"),
-        ("delta_v.png", "dv", "Δv used (m/s)"),
-        ("drag_device_pressure.png", "pressure", "drag device pressure (Pa)"),
+        ("delta_v.png", "dv", "Δv used [m/s]"),
+        ("drag_device_pressure.png", "pressure", "drag device pressure [Pa]"),
     ]
+    styles = ("-", "--", ":")
     for name, key, label in series:
         y = np.array(r[key], dtype=float)
-        fig, ax = plt.subplots(figsize=(6, 3.2))
+        fig, ax = plt.subplots(figsize=(6.4, 3.4))
         for k in range(y.shape[1]):
-            ax.plot(t, y[:, k], label=f"module {k + 1}")
-        ax.set_xlabel("t (s)")
+            ax.plot(t, y[:, k], styles[k % 3], lw=1.6 - 0.4 * k, label=f"module {k + 1}")
+        if key == "tension":
+            peak = np.array(r["tension_peak"], dtype=float)
+            i = int(np.argmax(peak)) if peak.size else 0
+            if peak.size and peak[i] > 0:
+                ax.plot(t, peak, "k.", ms=3, label="peak at any step")
+                ax.annotate(f"peak {peak[i]:.4g} N at t = {t[i]:.1f} s", (t[i], peak[i]),
+                            fontsize=7, xytext=(5, -10), textcoords="offset points")  # fmt: skip
+        ax.set_title(f"{label}\n{title(run)}", fontsize=8)
+        ax.set_xlabel("t [s]")
         ax.set_ylabel(label)
-        ax.legend(fontsize=8)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
         fig.tight_layout()
         fig.savefig(out / name, dpi=110)
         plt.close(fig)
         files.append(name)
     cov = np.array([[np.nan if c is None else c for c in row] for row in r["coverage"]])
-    fig, ax = plt.subplots(figsize=(6, 3.2))
+    fig, ax = plt.subplots(figsize=(6.4, 3.4))
     for k in range(cov.shape[1]):
-        ax.plot(t, cov[:, k], label=f"module {k + 1}")
-    ax.set_xlabel("t (s)")
+        ax.plot(t, cov[:, k], styles[k % 3], label=f"module {k + 1}")
+    ax.set_title(f"map coverage (flight telemetry)\n{title(run)}", fontsize=8)
+    ax.set_xlabel("t [s]")
     ax.set_ylabel("map coverage (from flight telemetry)")
     if np.all(np.isnan(cov)):
         ax.text(0.5, 0.5, "no coverage channel in the flight telemetry", ha="center",
                 transform=ax.transAxes)  # fmt: skip
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=7)
     fig.tight_layout()
     fig.savefig(out / "map_coverage.png", dpi=110)
     plt.close(fig)
     files.append("map_coverage.png")
+    files += _capture_window(run, out, plt)
     files += _capture_figures(run, out, plt)
     return files
+
+
+def _capture_window(run: SitlRun, out: Path, plt: Any) -> list[str]:
+    """The tethered phase alone (a spike on the whole mission's axis): tension per arm
+    and at any step, tether strain, contact penetration, per frame."""
+    cap = plotted_series(run)["capture"]
+    if not len(cap):
+        return []
+    fig, axes = plt.subplots(3, 1, sharex=True, figsize=(6.4, 6.0))
+    tc = cap[:, 0]
+    for k in range(3):
+        axes[0].plot(tc, cap[:, 1 + k], ("-", "--", ":")[k], label=f"module {k + 1}")
+    axes[0].plot(tc, cap[:, 4], "k.", ms=3, label="peak at any step")
+    axes[0].set_ylabel("tension [N]")
+    axes[1].plot(tc, cap[:, 5], "-")
+    axes[1].set_ylabel("max strain")
+    axes[2].plot(tc, 1e3 * cap[:, 6], "-")
+    axes[2].set_ylabel("max penetration [mm]")
+    axes[2].set_xlabel("t [s]")
+    for ax in axes:
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=7)
+    axes[0].set_title(f"capture window (tethered phase, per 20 ms frame)\n{title(run)}",
+                      fontsize=8)  # fmt: skip
+    fig.tight_layout()
+    fig.savefig(out / "capture_window.png", dpi=110)
+    plt.close(fig)
+    return ["capture_window.png"]
 
 
 def _box_edges(run: SitlRun, tr: np.ndarray, tq: np.ndarray) -> list[np.ndarray]:
@@ -158,6 +230,9 @@ def _draw(ax: Any, run: SitlRun, x: np.ndarray, pose: np.ndarray, title: str) ->
         setter(c[i] - 2.2, c[i] + 2.2)
     ax.set_box_aspect((1, 1, 1))
     ax.tick_params(labelsize=5)
+    ax.set_xlabel("x_I [m]", fontsize=6)
+    ax.set_ylabel("y_I [m]", fontsize=6)
+    ax.set_zlabel("z_I [m]", fontsize=6)
 
 
 def _capture_figures(run: SitlRun, out: Path, plt: Any) -> list[str]:

@@ -148,6 +148,10 @@ class SitlPlant:
         self._tension = np.zeros(model.n_points)
         #: peak attachment tension of each module since its load pin was last read, N
         self._peak_load = np.zeros(M)
+        #: since the last ``take_record_peaks``: per arm the largest segment tension at the
+        #: contact checks, N; and the kernels' every-step strain maximum (``new_stats``)
+        self._record_arm_peak = np.zeros(M)
+        self._record_stats = physics.new_stats(self.model)
         physics.warm_up(self.model, self.state)
         self.coast: list[RigidAssembly] | None = None
         if coast_s > 0.0:
@@ -257,8 +261,44 @@ class SitlPlant:
 
     def _note_attachment_tensions(self) -> None:
         """Tethered: the attachment tensions now enter each module's peak."""
-        t = self._tensions()[self.model.n_nodes :]
+        tensions = self._tensions()
+        t = tensions[self.model.n_nodes :]
         np.maximum(self._peak_load, t, out=self._peak_load)
+        for a in range(self.n_modules):
+            arm = tensions[self.model.arm_points(a)[1:]].max()
+            self._record_arm_peak[a] = max(self._record_arm_peak[a], arm)
+
+    def _merge_record_stats(self) -> None:
+        """The record interval's kernel statistics into the run's (maxima and their
+        segment / point)."""
+        s, r = self._stats, self._record_stats
+        if r[0] > s[0]:
+            s[0], s[1] = r[0], r[1]
+        if r[2] > s[2]:
+            s[2], s[3] = r[2], r[3]
+        if r[4] >= 0:
+            s[4] = r[4]
+
+    def peak_tension_n(self, stats: np.ndarray | None = None) -> float:
+        """Largest elastic segment tension k (l − l0) = k l0 · strain at any force
+        evaluation of the kernels, N, over the run (or the given ``new_stats`` array)."""
+        st = self._stats if stats is None else stats
+        seg = int(st[1])
+        if seg < 1 or not np.isfinite(st[0]):
+            return 0.0
+        return float(self.model.k[seg] * self.model.l0[seg] * max(st[0], 0.0))
+
+    def take_record_peaks(self) -> tuple[np.ndarray, float, float, float]:
+        """Since the last call: per arm the largest segment tension at the contact checks
+        and now (M,) [N]; the largest tension at any step [N], strain and penetration [m]
+        at any step; all restart."""
+        arm = np.maximum(self._record_arm_peak, self.tether_tension_n())
+        r = self._record_stats
+        peak = max(self.peak_tension_n(r), float(arm.max(initial=0.0)))
+        strain, penetration = max(float(r[0]), 0.0), float(r[2])
+        self._record_arm_peak[:] = 0.0
+        r[0], r[1], r[2], r[3] = -np.inf, -1, 0.0, -1
+        return arm, peak, strain, penetration
 
     def take_peak_tension_n(self, k: int) -> float:
         """Largest attachment tension of module ``k`` since the last call (or now), N; the
@@ -417,8 +457,10 @@ class SitlPlant:
         for c in range(chunks):  # contact (and a latch) is checked after each chunk
             steps = (n * (c + 1)) // chunks - done
             try:
-                physics.step(m, self.state, steps, self._stats)
+                physics.step(m, self.state, steps, self._record_stats)
+                self._merge_record_stats()
             except physics.PhysicsGuardError as err:
+                self._merge_record_stats()
                 self.error = err
                 self.t_s = self.t0_scene + float(self.state.t_s)
                 self.switches.append(

@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import math
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -33,6 +33,7 @@ from sim.devices.faults import FaultConfig, FaultInjector
 from sim.devices.rig import InMemoryRig
 from sim.devices.wheel import WheelBank
 from sim.physics.compile import compile_scene
+from sim.progress import Progress
 from sim.scenes.loader import load_scene
 from sim.sitl.config import SitlConfig
 from sim.sitl.flight import FlightHandle, make_module
@@ -42,6 +43,15 @@ from sim.sitl.plant import LATCHED, TETHERED, PlantParams, SitlPlant
 from sim.sitl.rigid import Body, RigidAssembly
 
 DISPOSAL, SAFE = "DISPOSAL", "SAFE"
+log = logging.getLogger("bolas.sitl")
+
+
+def scene_sha256(scene: Any) -> str:
+    """Content hash of a validated scene: SHA-256 of its canonical JSON (every field,
+    defaults included, keys sorted), so two files that say the same thing hash alike and
+    any change of a value changes it."""
+    data = json.dumps(scene.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(data.encode()).hexdigest()
 
 
 def start_latched(plant: SitlPlant) -> None:
@@ -91,6 +101,9 @@ class SitlRun:
         self.cfg = config
         self.out = out
         self.progress = progress
+        self.bar: Progress | None = None
+        if progress:
+            self.bar = Progress(config.max_s, "sim s", "sitl", every_s=config.progress_every_s)
         self.wall0 = time.perf_counter()
         scene = load_scene(config.scene, {"seed": config.seed})
         model, state = compile_scene(scene)
@@ -153,7 +166,7 @@ class SitlRun:
             mid = k + 1
             self.modules.append(make_module(
                 mid, rig, sitl_key(config.seed, mid), self.flight_params,
-                use_flight=config.flight == "auto",
+                use_flight=config.flight == "auto", apps=scene.flight.apps,
             ))  # fmt: skip
         outages = [(f.t_s, float(f.until_s)) for f in config.faults
                    if f.kind == "radio-outage" and f.until_s is not None]  # fmt: skip
@@ -173,9 +186,14 @@ class SitlRun:
             h.core.modes.on_change(self._make_mode_listener(h.module_id))
         self.pending_faults = sorted(config.faults, key=lambda f: f.t_s)
         self.fault_log: list[dict[str, Any]] = []
-        keys = ("t", "soc", "pressure", "dv", "wheel", "rate", "tension", "mode", "coverage")
+        keys = ("t", "soc", "pressure", "dv", "wheel", "rate", "tension", "tension_peak",
+                "mode", "coverage")  # fmt: skip
         self.records: dict[str, list[Any]] = {k: [] for k in keys}
         self.capture_frames: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
+        #: tethered frames: [t_s, tension arm 1..3 N, peak N, strain, penetration m]
+        self.capture_series: list[list[float]] = []
+        self._acc_arm = np.zeros(3)
+        self._acc_peak = 0.0
         self.tlm_hash = hashlib.sha256()
         self.t = 0.0
         self.frame = 0
@@ -200,7 +218,7 @@ class SitlRun:
             # the latched start has no tether in the model (nothing to spread and tension,
             # no load pin): SEPARATION is a phase the scenario skipped, not one to wait for
             params["capture.SEPARATION_MAX_S"] = 0.0
-        return {**params, **self.cfg.flight_params}
+        return {**params, **self.scene.flight.params, **self.cfg.flight_params}
 
     # ------------------------------------------------------------------ hooks
     def _make_tx(self, mid: int):
@@ -234,8 +252,25 @@ class SitlRun:
 
     def _say(self, line: str) -> None:
         self.log.append(line)
-        if self.progress:
-            print(line, file=sys.stderr, flush=True)
+        if self.bar is not None:
+            self.bar.message(line)
+        else:
+            log.info(line)
+
+    def _expected_end_s(self) -> float:
+        """The run's end as now expected (for the ETA): hand-over + capture timeout, then
+        the mapping and the disposal watch, from the phases reached so far; max_s caps it."""
+        cfg, entered = self.cfg, list(self.phases.values())
+        disposal = [p[DISPOSAL] for p in entered if DISPOSAL in p]
+        mapping = [p["MAPPING"] for p in entered if "MAPPING" in p]
+        if disposal:
+            end = max(disposal) + cfg.disposal_s
+        elif mapping:
+            end = max(mapping) + cfg.mapping_s + cfg.disposal_s
+        else:
+            end = max(self.t, cfg.coast_s) + cfg.capture_timeout_s + cfg.mapping_s
+            end += cfg.disposal_s
+        return float(min(cfg.max_s, max(end, self.t)))
 
     def _set_live(self) -> None:
         """The live modules' handles (and with their radios), in module order; called
@@ -332,7 +367,11 @@ class SitlRun:
         r["dv"].append(self.plant.delta_v_mps.tolist())
         r["wheel"].append([self.plant.wheel_momentum(k).tolist() for k in range(3)])
         r["rate"].append([float(np.linalg.norm(self.plant.module_w_B(k))) for k in range(3)])
-        r["tension"].append(self.plant.tether_tension_n().tolist())
+        self._take_peaks()
+        r["tension"].append(self._acc_arm.tolist())
+        r["tension_peak"].append(self._acc_peak)
+        self._acc_arm = np.zeros(3)
+        self._acc_peak = 0.0
         r["mode"].append([h.mode for h in self.modules])
         snaps = [h.core.telemetry.snapshot() for h in self.modules]  # one per module
         r["coverage"].append([_snapshot_coverage(snap) for snap in snaps])
@@ -340,6 +379,19 @@ class SitlRun:
             self.tlm_hash.update(_hash_json(snap).encode())
         for x in (self.plant.points_I(), *self.plant.target_pose_I()):
             self.tlm_hash.update(np.ascontiguousarray(x).tobytes())
+
+    def _take_peaks(self) -> tuple[np.ndarray, float, float, float]:
+        """The plant's peaks since the last take, also kept for the next record."""
+        arm, peak, strain, pen = self.plant.take_record_peaks()
+        np.maximum(self._acc_arm, arm, out=self._acc_arm)
+        self._acc_peak = max(self._acc_peak, peak)
+        return arm, peak, strain, pen
+
+    def _capture_sample(self) -> None:
+        """One frame of the capture window (tethered phase): per-arm tension peak, the
+        every-step tension peak, strain and penetration of that frame."""
+        arm, peak, strain, pen = self._take_peaks()
+        self.capture_series.append([self.t, *arm.tolist(), peak, strain, pen])
 
     def _done(self) -> str:
         live = self._live
@@ -375,7 +427,7 @@ class SitlRun:
         self._say(f"sitl: scene {cfg.scene!r} seed {cfg.seed} start {cfg.start}, flight "
                   f"software: {kind}, plant: {self.plant.phase}")  # fmt: skip
         record_every = max(1, round(cfg.frame_hz / cfg.record_hz))
-        bar = _progress_bar(cfg.max_s, self.progress)
+        bar = self.bar
         last_phase = self.plant.phase
         n_switch = len(self.plant.switches)
         closed = False
@@ -389,6 +441,7 @@ class SitlRun:
                 n_switch = len(self.plant.switches)
             if self.plant.phase == TETHERED and self.plant.error is None:
                 self._capture_frame()
+                self._capture_sample()
             elif self.plant.phase == LATCHED and self.capture_frames and not closed:
                 self._capture_frame()  # the first latched frame closes the capture
                 closed = True
@@ -396,13 +449,15 @@ class SitlRun:
                 self._record()
                 last_phase = self.plant.phase
             if bar is not None and self.frame % 50 == 0:
-                bar.update(self.t - bar.n)
+                bar.set_total(self._expected_end_s())
+                bar.update(self.t, f"t = {self.t:.0f} s  {self.plant.phase}")
             reason = self._done()
             if reason:
                 self.end_reason = reason
                 break
         if bar is not None:
-            bar.close()
+            bar.set_total(self.t)
+            bar.close(self.end_reason)
         self._record()
         self._say(f"t = {self.t:9.2f} s  end: {self.end_reason}")
         summary = self.summary()
@@ -446,6 +501,9 @@ class SitlRun:
             "ok": not failures,
             "failures": failures,
             "scene": self.cfg.scene,
+            "scene_name": self.scene.name,
+            "scene_description": self.scene.description,
+            "scene_sha256": scene_sha256(self.scene),
             "seed": self.cfg.seed,
             "start": self.cfg.start,
             "flight_software": self.modules[0].kind,
@@ -470,6 +528,7 @@ class SitlRun:
             "plant_switches": self.plant.switches,
             "faults": self.fault_log,
             "ground": self.ground.report(),
+            "peak_tension_n": self.plant.peak_tension_n(),
             "telemetry_sha256": self.tlm_hash.hexdigest(),
             "frames": self.frame,
             "sim_s": self.t,
@@ -507,11 +566,3 @@ _hash_json = json.JSONEncoder(sort_keys=True, default=repr).encode
 def _safe_reason(h: FlightHandle) -> str:
     recs = [r for r in h.core.events.records() if "SAFE" in r.name.upper() or "safe" in r.text]
     return recs[-1].text if recs else "SAFE (no event text)"
-
-
-def _progress_bar(total: float, on: bool):
-    if not on or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="sim s", file=sys.stderr, leave=False)

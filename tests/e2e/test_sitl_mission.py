@@ -140,3 +140,21 @@ def test_determinism_through_the_capture() -> None:
     assert {k: v for k, v in a.items() if k not in drop} == {
         k: v for k, v in b.items() if k not in drop
     }
+
+
+def test_plotted_tension_keeps_the_plant_peak(flown: tuple[SitlRun, dict[str, Any]]) -> None:
+    """Plotted = simulated: the tension the plots draw (whole mission and capture window)
+    peaks within 1 % of the plant's peak over every integration step (the kernels' strain
+    maximum × EA), and not below the largest load-pin reading the flight software
+    downlinked (a 1 Hz sample of the tension once plotted 0.10 N against 586 N)."""
+    from sim.sitl.outputs import plotted_series
+
+    run, s = flown
+    plant_peak = run.plant.peak_tension_n()
+    assert plant_peak == s["peak_tension_n"] and plant_peak > 1.0
+    drawn = plotted_series(run)
+    for peak in (drawn["tension_peak"].max(), drawn["capture"][:, 4].max()):
+        assert abs(peak - plant_peak) <= 0.01 * plant_peak
+    pin = [r["value"] for r in run.ground.archive.samples("capture.TENSION")]
+    assert pin and max(pin) <= 1.01 * plant_peak
+    assert drawn["tension"].max() >= 0.99 * max(pin)

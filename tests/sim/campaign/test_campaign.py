@@ -175,7 +175,7 @@ def test_cli_campaign_rerun_and_bad_input(tmp_path, capsys: pytest.CaptureFixtur
     out = tmp_path / "cli"
     args = ["campaign", SCENE, "--vary", VARY[0], "--vary", VARY[1], "--runs", "4",
             "--seed", "9", "--workers", "1", "--set", json.dumps(TINY), "--out", str(out),
-            "--no-progress", "--json"]  # fmt: skip
+            "--quiet", "--json"]  # fmt: skip
     assert main(args) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["cases_done"] == 4 and result["success"]["cases"] == 4
@@ -215,7 +215,7 @@ def test_ctrl_c_on_the_command_then_resume(tmp_path) -> None:
     runs = 60
     args = [sys.executable, "-m", "bolas.cli", "campaign", SCENE, "--vary", VARY[1],
             "--runs", str(runs), "--seed", "4", "--workers", "2", "--set", json.dumps(TINY),
-            "--out", str(out), "--no-progress", "--json"]  # fmt: skip
+            "--out", str(out), "--quiet", "--json"]  # fmt: skip
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     log = out / store.CASES_FILE
     deadline = time.monotonic() + 120
