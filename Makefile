@@ -9,7 +9,7 @@ BENCH_STAMP := $(VENV)/.installed-bench
 OUT    ?= out/sitl
 PYTEST_ARGS ?=
 
-.PHONY: setup setup-bench test sitl bench lint hil arm-check clean
+.PHONY: setup setup-bench browser test sitl bench lint hil arm-check clean
 
 setup: $(STAMP)
 
@@ -26,9 +26,16 @@ $(BENCH_STAMP): $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[sim,ground,dev,bench]'
 	touch $@
 
-test: setup
+# Headless Chromium for the report test (tests/e2e: report.html in a real browser).
+browser:
+	command -v chromium >/dev/null && command -v chromedriver >/dev/null || \
+	  { apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y \
+	    --no-install-recommends chromium chromium-driver; }
+
+test: setup browser
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
 
+# writes $(OUT)/report.html (open it in a browser), summary.json, PNGs, bolas.log
 sitl: setup
 	$(BIN)/bolas sitl --out $(OUT)
 

@@ -63,6 +63,8 @@ EXTRA_OF_LIBRARY: dict[str, str] = {
     "Basilisk": "bench",
     "coal": "dev",
     "shtab": "ground",
+    "plotly": "sim",
+    "selenium": "dev",
     "distributed": "sim",
     "dask": "sim",
 }

@@ -8,23 +8,26 @@ A procedure file::
     [[steps]]
     action = "wait"                 # wait for a telemetry condition, with a timeout
     module = 1
-    channel = "power.battery_v"
+    channel = "power.SOC"
     op = ">="                       # one of < <= == != >= >
-    value = 7.0
+    value = 0.5
     timeout_s = 60.0
 
     [[steps]]
     action = "send"                 # send a command (validated against the dictionary)
     module = 1
-    command = "disposal.INFLATE"
-    args = { valve = 1 }
-    arm = true                      # critical command: this step sends the arm
+    command = "disposal.ARM"        # the app's own arm (disposal.INFLATE needs it)
 
     [[steps]]
     action = "send"
     module = 1
     command = "disposal.INFLATE"
-    args = { valve = 1 }
+    arm = true                      # critical command: this step sends the link's arm
+
+    [[steps]]
+    action = "send"
+    module = 1
+    command = "disposal.INFLATE"
 
     [[steps]]
     action = "delay"                # let simulated time pass
@@ -33,7 +36,7 @@ A procedure file::
     [[steps]]
     action = "check"                # the latest value must satisfy this now
     module = 1
-    channel = "disposal.pressure_pa"
+    channel = "disposal.PRESSURE"
     op = ">"
     value = 1000.0
 

@@ -1,6 +1,7 @@
 """What a SITL run writes: ``summary.json``, ``timeline.json`` (phases per module, plant
 switches, faults), ``run.log``, the ground archive ``telemetry.sqlite`` (written by the
-run), plots and a short GIF of the capture.
+run), ``report.html`` (``sim.viz.report``: everything below in one self-contained page
+with a 3D replay), PNG plots and a short GIF of the capture.
 
 Ballistic coefficient after disposal *(assumed areas)*: the target tumbles, so its mean
 projected area is a quarter of its surface (Cauchy's formula for a convex body), with
@@ -73,8 +74,11 @@ def write_outputs(run: SitlRun, summary: dict[str, Any]) -> None:
     (out / "timeline.json").write_text(json.dumps(timeline, indent=2, default=str))
     (out / "run.log").write_text("\n".join(run.log) + "\n")
     if run.cfg.plots:
+        from sim.viz.report import sitl_report
+
         files = plots(run, out)
         summary["plots"] = files
+        summary["report"] = str(sitl_report(run, summary, out / "report.html"))
     (out / "summary.json").write_text(json.dumps(_plain(summary), indent=2))
 
 

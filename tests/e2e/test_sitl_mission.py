@@ -7,6 +7,7 @@ the scene's initial state, 10 s of mapping, 2 s of watched disposal.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -158,3 +159,70 @@ def test_plotted_tension_keeps_the_plant_peak(flown: tuple[SitlRun, dict[str, An
     pin = [r["value"] for r in run.ground.archive.samples("capture.TENSION")]
     assert pin and max(pin) <= 1.01 * plant_peak
     assert drawn["tension"].max() >= 0.99 * max(pin)
+
+
+CHROME_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                "--no-first-run", "--window-size=1200,900")  # fmt: skip
+ARTIFACTS = Path(__file__).resolve().parents[2] / "out" / "test"
+
+
+def _browser() -> Any:
+    import shutil
+
+    from selenium import webdriver
+
+    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
+    assert chromium and driver, (
+        "Debian chromium + chromium-driver missing: `make test` installs them"
+    )
+    opts = webdriver.ChromeOptions()
+    for flag in CHROME_FLAGS:
+        opts.add_argument(flag)
+    opts.binary_location = chromium
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    return webdriver.Chrome(options=opts, service=webdriver.ChromeService(executable_path=driver))
+
+
+def test_report_in_a_real_browser(flown: tuple[SitlRun, dict[str, Any]], tmp_path: Path) -> None:
+    """report.html in headless Chromium: renders with no console error, the replay steps
+    (frame index and time advance, the drawn tether moves), and the peak tension shown is
+    summary.json's; a screenshot is kept in out/test/."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    from sim.viz.report import sitl_report
+
+    run, summary = flown
+    page = sitl_report(run, summary, tmp_path / "report.html")
+    text = page.read_text()
+    assert "<script src" not in text and "<link " not in text  # everything inline
+    browser = _browser()
+    try:
+        browser.get(page.as_uri())
+        ready = "var d = document.getElementById('replay'); return !!(d && d._fullLayout);"
+        WebDriverWait(browser, 120).until(lambda b: b.execute_script(ready))
+        shown = browser.find_element(By.ID, "peak-tension-n")
+        assert float(shown.get_attribute("data-value")) == summary["peak_tension_n"]
+        assert float(shown.text) == pytest.approx(summary["peak_tension_n"], rel=1e-5)
+        x0 = browser.execute_script("return document.getElementById('replay').data[1].x.slice()")
+        t0 = browser.find_element(By.ID, "replay-time").text
+        for _ in range(5):
+            browser.find_element(By.ID, "replay-next").click()
+        WebDriverWait(browser, 60).until(
+            lambda b: b.find_element(By.ID, "replay-index").text == "5"
+        )
+        assert browser.find_element(By.ID, "replay-time").text != t0
+        x5 = browser.execute_script("return document.getElementById('replay').data[1].x.slice()")
+        assert x5 != x0
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        shot = ARTIFACTS / f"report_{summary['scene']}.png"
+        browser.save_screenshot(str(shot))
+        fetched = browser.execute_script(
+            "return performance.getEntriesByType('resource').map(e => e.name)"
+        )
+        assert fetched == [], fetched  # self-contained: the page loads nothing
+        errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
+        assert not errors, errors
+    finally:
+        browser.quit()
+    assert shot.stat().st_size > 10_000

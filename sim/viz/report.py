@@ -1,0 +1,410 @@
+"""One self-contained HTML report per run: ``report.html`` (plotly.js embedded, no network).
+
+``sitl_report(run, summary, path)`` for a SITL run: the summary (scene, content hash,
+seed, version, result, peak tension), a per-module phase timeline, titled plots (tension
+with its every-step peak; the zoomed capture window: tension, strain, penetration;
+angular rates; wheel momentum; battery; link: packets per 10 s and sequence gaps; map
+coverage), and an interactive 3D replay of the capture (tether nodes, modules, target
+box), steppable with the ``◀ step`` / ``step ▶`` buttons (ids ``replay-prev``,
+``replay-next``; the frame time shown in ``#replay-time``) or the slider.
+
+Every value drawn is one the run computed (``sim.sitl.outputs.plotted_series``); the
+peak tension shown (``#peak-tension-n``, its ``data-value``) is ``summary.json``'s.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+STYLES = ("solid", "dash", "dot")
+CSS = """
+body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:1100px;color:#222}
+h1{font-size:1.4em} h2{font-size:1.1em;margin-top:1.6em;border-bottom:1px solid #ccc}
+table{border-collapse:collapse} td,th{padding:2px 10px;border-bottom:1px solid #eee;
+text-align:left;font-size:.9em} .ok{color:#070} .bad{color:#a00}
+button{margin:4px} code{font-size:.85em}
+"""
+
+
+def _fig_html(fig: Any, div_id: str) -> str:
+    import plotly.io as pio
+
+    return str(
+        pio.to_html(
+            fig,
+            include_plotlyjs=False,
+            full_html=False,
+            div_id=div_id,
+            config={"displaylogo": False},
+        )
+    )
+
+
+def _page(title: str, body: list[str]) -> str:
+    from plotly.offline import get_plotlyjs
+
+    return (
+        "<!DOCTYPE html>\n<html lang='en'><head><meta charset='utf-8'>"
+        f"<title>{html.escape(title)}</title><style>{CSS}</style>"
+        f"<script>{get_plotlyjs()}</script></head><body>\n" + "\n".join(body) + "\n</body></html>\n"
+    )
+
+
+def _table(rows: list[tuple[str, Any]], ids: dict[str, str] | None = None) -> str:
+    ids = ids or {}
+    out = ["<table>"]
+    for key, value in rows:
+        attr = ""
+        if key in ids:
+            attr = f" id='{ids[key]}' data-value='{html.escape(json.dumps(value))}'"
+        shown = f"{value:.6g}" if isinstance(value, float) else str(value)
+        out.append(f"<tr><th>{html.escape(key)}</th><td{attr}>{html.escape(shown)}</td></tr>")
+    out.append("</table>")
+    return "".join(out)
+
+
+def _lines(title: str, t: np.ndarray, ys: dict[str, np.ndarray], y_label: str) -> Any:
+    import plotly.graph_objects as go
+
+    fig = go.Figure()
+    for i, (name, y) in enumerate(ys.items()):
+        fig.add_trace(go.Scatter(x=t, y=y, name=name, mode="lines", line={"dash": STYLES[i % 3]}))
+    fig.update_layout(
+        title=title, xaxis_title="t [s]", yaxis_title=y_label, height=330, margin={"t": 60, "b": 40}
+    )
+    return fig
+
+
+def _timeline(run: Any, subtitle: str) -> Any:
+    """Per-module mode intervals as horizontal bars."""
+    import plotly.graph_objects as go
+
+    fig = go.Figure()
+    seen: set[str] = set()
+    for mid in run.ids:
+        changes = sorted((p, n) for n, p in run.phases[mid].items())
+        for i, (t0, name) in enumerate(changes):
+            t1 = changes[i + 1][0] if i + 1 < len(changes) else run.t
+            fig.add_trace(
+                go.Bar(
+                    x=[max(t1 - t0, 1e-3)],
+                    y=[f"module {mid}"],
+                    base=[t0],
+                    orientation="h",
+                    name=name,
+                    legendgroup=name,
+                    showlegend=name not in seen,
+                    hovertemplate=f"{name}: %{{base:.2f}} s … {t1:.2f} s<extra></extra>",
+                )
+            )
+            seen.add(name)
+    fig.update_layout(
+        barmode="stack",
+        title=f"phases per module<br><sub>{subtitle}</sub>",
+        xaxis_title="t [s] (log scale: the capture is seconds, mapping minutes)",
+        xaxis_type="log",
+        height=300,
+    )
+    return fig
+
+
+def _replay(run: Any, subtitle: str, max_frames: int = 90) -> tuple[Any, list[float]]:
+    """3D replay of the capture: tether nodes per arm, modules, target box per frame."""
+    import plotly.graph_objects as go
+    from scipy.spatial.transform import Rotation
+
+    frames = run.capture_frames
+    pick = np.unique(np.linspace(0, len(frames) - 1, min(max_frames, len(frames))).round())
+    m = run.plant.model
+
+    def traces(i: int) -> list[Any]:
+        _, x, pose, _ = frames[i]
+        v = Rotation.from_quat(pose[3:]).apply(m.vertices) + pose[:3]
+        ex, ey, ez = [], [], []
+        for a, b in m.edges:
+            for arr, c in ((ex, 0), (ey, 1), (ez, 2)):
+                arr += [v[a, c], v[b, c], None]
+        out = [
+            go.Scatter3d(
+                x=ex, y=ey, z=ez, mode="lines", name="target", line={"color": "#666", "width": 3}
+            )
+        ]
+        for k in range(m.n_modules):
+            idx = m.arm_points(k)
+            out.append(
+                go.Scatter3d(
+                    x=x[idx, 0],
+                    y=x[idx, 1],
+                    z=x[idx, 2],
+                    mode="lines+markers",
+                    name=f"arm {k + 1}",
+                    marker={"size": 2},
+                    line={"width": 4},
+                )
+            )
+        return out
+
+    times = [float(frames[int(i)][0]) for i in pick]
+    c = frames[0][2][:3]
+    rng = [[c[j] - 2.5, c[j] + 2.5] for j in range(3)]
+    fig = go.Figure(
+        data=traces(int(pick[0])),
+        frames=[go.Frame(data=traces(int(i)), name=f"{times[j]:.3f}") for j, i in enumerate(pick)],
+    )
+    steps = [
+        {
+            "args": [
+                [f"{tt:.3f}"],
+                {
+                    "mode": "immediate",
+                    "frame": {"duration": 0, "redraw": True},
+                    "transition": {"duration": 0},
+                },
+            ],
+            "label": f"{tt:.2f}",
+            "method": "animate",
+        }
+        for tt in times
+    ]
+    fig.update_layout(
+        title=f"capture replay (inertial frame I)<br><sub>{subtitle}</sub>",
+        height=560,
+        scene={
+            "xaxis": {"range": rng[0], "title": "x_I [m]"},
+            "yaxis": {"range": rng[1], "title": "y_I [m]"},
+            "zaxis": {"range": rng[2], "title": "z_I [m]"},
+            "aspectmode": "cube",
+        },
+        sliders=[{"steps": steps, "currentvalue": {"prefix": "t = ", "suffix": " s"}}],
+        updatemenus=[
+            {
+                "type": "buttons",
+                "buttons": [
+                    {
+                        "label": "play",
+                        "method": "animate",
+                        "args": [None, {"frame": {"duration": 80, "redraw": True}}],
+                    }
+                ],
+            }
+        ],
+    )
+    return fig, times
+
+
+REPLAY_JS = """
+<div><button id='replay-prev'>◀ step</button><button id='replay-next'>step ▶</button>
+frame <span id='replay-index'>0</span> of <span id='replay-count'>%(n)d</span>,
+t = <span id='replay-time'>%(t0)s</span> s</div>
+<script>
+(function(){
+  var times = %(times)s, i = 0, div = document.getElementById('replay');
+  function show(j){
+    i = Math.max(0, Math.min(times.length - 1, j));
+    var name = times[i].toFixed(3);
+    // an animation interrupted by the next click rejects its promise: not an error
+    Plotly.animate(div, [name], {mode:'immediate', frame:{duration:0, redraw:true},
+                                 transition:{duration:0}}).then(function(){
+      document.getElementById('replay-index').textContent = String(i);
+      document.getElementById('replay-time').textContent = name;
+    }, function(){});
+  }
+  document.getElementById('replay-next').onclick = function(){ show(i + 1); };
+  document.getElementById('replay-prev').onclick = function(){ show(i - 1); };
+})();
+</script>
+"""
+
+
+def _link(run: Any, subtitle: str) -> Any:
+    """Packets received per 10 s per module and the sequence gaps the ground saw."""
+    import plotly.graph_objects as go
+
+    fig = go.Figure()
+    packets = run.ground.archive.packets()
+    edges = np.arange(0.0, run.t + 10.0, 10.0)
+    for i, mid in enumerate(run.ids):
+        rx = np.array([p["rx_t_s"] for p in packets if p["module"] == mid], dtype=float)
+        counts, _ = np.histogram(rx, bins=edges)
+        fig.add_trace(
+            go.Scatter(
+                x=edges[:-1],
+                y=counts,
+                mode="lines",
+                name=f"module {mid}",
+                line={"dash": STYLES[i % 3], "shape": "hv"},
+            )
+        )
+    gaps = run.ground.archive.gaps()
+    if gaps:
+        fig.add_trace(
+            go.Scatter(
+                x=[g.get("rx_t_s", g.get("t_s", 0.0)) for g in gaps],
+                y=[g.get("missing", 1) for g in gaps],
+                mode="markers",
+                name="gap (missing)",
+            )
+        )
+    fig.update_layout(
+        title=f"downlink: packets received per 10 s, gaps<br><sub>{subtitle}</sub>",
+        xaxis_title="ground receive time [s]",
+        yaxis_title="packets",
+        height=330,
+    )
+    return fig
+
+
+def sitl_report(run: Any, summary: dict[str, Any], path: Path) -> Path:
+    """Write the SITL run's report (see the module docstring); returns ``path``."""
+    from sim.sitl.outputs import plotted_series, title
+
+    sub = title(run)
+    drawn = plotted_series(run)
+    t = drawn["t"]
+    r = run.records
+    ok = summary["ok"]
+    body = [
+        f"<h1>Bolas SITL — {html.escape(str(summary['scene_name']))}</h1>",
+        f"<p class='{'ok' if ok else 'bad'}' id='result'>{'ok' if ok else 'FAILED'}: "
+        f"{html.escape(summary['end_reason'])}"
+        + "".join(f"<br>{html.escape(f)}" for f in summary["failures"])
+        + "</p>",
+    ]
+    rows = [
+        ("scene", summary["scene"]),
+        ("scene sha256", summary["scene_sha256"]),
+        ("description", summary["scene_description"]),
+        ("seed", summary["seed"]),
+        ("start", summary["start"]),
+        ("bolas", sub.rsplit("bolas ", 1)[-1]),
+        ("captured", summary["captured"]),
+        ("latched modules", summary["latched_modules"]),
+        ("peak tension [N]", summary["peak_tension_n"]),
+        ("map coverage", summary["map_coverage"]),
+        ("inflated modules", summary["inflated_modules"]),
+        ("ballistic coefficient after [kg/m²]", summary["ballistic_coefficient_after"]),
+        ("predicted lifetime [years]", summary["predicted_lifetime_years"]),
+        ("simulated [s]", summary["sim_s"]),
+        ("wall [s]", summary["wall_s"]),
+        ("telemetry sha256", summary["telemetry_sha256"]),
+    ]
+    body += ["<h2>Summary</h2>", _table(rows, {"peak tension [N]": "peak-tension-n"})]
+    body += ["<h2>Phases</h2>", _fig_html(_timeline(run, sub), "timeline")]
+    tension = {f"module {k + 1}": drawn["tension"][:, k] for k in range(3)}
+    tension["peak at any step"] = drawn["tension_peak"]
+    figs = [
+        (
+            "tension",
+            _lines(
+                f"tether tension (peak since previous sample)<br><sub>{sub}</sub>",
+                t,
+                tension,
+                "tension [N]",
+            ),
+        )
+    ]
+    cap = drawn["capture"]
+    if len(cap):
+        import plotly.graph_objects as go
+        from plotly.subplots import make_subplots
+
+        fig = make_subplots(
+            rows=3,
+            cols=1,
+            shared_xaxes=True,
+            subplot_titles=("tension [N]", "max strain", "max penetration [mm]"),
+        )
+        for k in range(3):
+            fig.add_trace(
+                go.Scatter(
+                    x=cap[:, 0], y=cap[:, 1 + k], name=f"module {k + 1}", line={"dash": STYLES[k]}
+                ),
+                row=1,
+                col=1,
+            )
+        fig.add_trace(
+            go.Scatter(
+                x=cap[:, 0],
+                y=cap[:, 4],
+                name="peak at any step",
+                mode="markers",
+                marker={"size": 4},
+            ),
+            row=1,
+            col=1,
+        )
+        fig.add_trace(go.Scatter(x=cap[:, 0], y=cap[:, 5], name="strain"), row=2, col=1)
+        fig.add_trace(go.Scatter(x=cap[:, 0], y=1e3 * cap[:, 6], name="penetration"), row=3, col=1)
+        fig.update_layout(
+            title=f"capture window (tethered phase, per 20 ms frame)<br><sub>{sub}</sub>",
+            height=620,
+        )
+        fig.update_xaxes(title_text="t [s]", row=3, col=1)
+        figs.append(("capture-window", fig))
+    rate = np.array(r["rate"], dtype=float)
+    figs.append(
+        (
+            "rates",
+            _lines(
+                f"body angular rate |ω_B|<br><sub>{sub}</sub>",
+                t,
+                {f"module {k + 1}": rate[:, k] for k in range(3)},
+                "rad/s",
+            ),
+        )
+    )
+    wheel = np.linalg.norm(np.array(r["wheel"], dtype=float), axis=2)
+    figs.append(
+        (
+            "wheels",
+            _lines(
+                f"reaction wheel momentum |h_w|<br><sub>{sub}</sub>",
+                t,
+                {f"module {k + 1}": wheel[:, k] for k in range(3)},
+                "N·m·s",
+            ),
+        )
+    )
+    soc = np.array(r["soc"], dtype=float)
+    figs.append(
+        (
+            "power",
+            _lines(
+                f"battery state of charge<br><sub>{sub}</sub>",
+                t,
+                {f"module {k + 1}": soc[:, k] for k in range(3)},
+                "SoC",
+            ),
+        )
+    )
+    figs.append(("link", _link(run, sub)))
+    cov = np.array([[np.nan if c is None else c for c in row] for row in r["coverage"]])
+    figs.append(
+        (
+            "map",
+            _lines(
+                f"map coverage (flight telemetry)<br><sub>{sub}</sub>",
+                t,
+                {f"module {k + 1}": cov[:, k] for k in range(3)},
+                "coverage",
+            ),
+        )
+    )
+    body.append("<h2>Plots</h2>")
+    body += [_fig_html(f, name) for name, f in figs]
+    if run.capture_frames:
+        fig, times = _replay(run, sub)
+        body += [
+            "<h2>Capture replay</h2>",
+            _fig_html(fig, "replay"),
+            REPLAY_JS % {"n": len(times), "t0": f"{times[0]:.3f}", "times": json.dumps(times)},
+        ]
+    else:
+        body.append("<h2>Capture replay</h2><p>No tethered phase in this run (latched start).</p>")
+    path.write_text(_page(f"Bolas SITL {summary['scene_name']}", body), encoding="utf-8")
+    return path
