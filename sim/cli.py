@@ -29,13 +29,19 @@ def cmd_run(args: argparse.Namespace) -> dict[str, Any]:
     model, state = compile_scene(scene)
     result = simulate(model, state, samples=scene.output.samples, raise_on_guard=False)
     summary: dict[str, Any] = dict(result.summary)
+    seg = int(result.stats[1])
+    summary["peak_tension_n"] = (
+        float(model.k[seg] * model.l0[seg] * max(float(result.stats[0]), 0.0)) if seg > 0 else 0.0
+    )  # the kernels' strain maximum over every step (the samples may miss a spike)
     if args.out:
         from sim.viz import plots
+        from sim.viz.report import physics_report
 
         out = Path(args.out)
         files = [*plots.snapshots(result, out, scene.output.snapshots)]
         files += plots.tension_energy(result, out)
         files.append(plots.animation(result, out, scene.output.gif_frames))
+        files.append(physics_report(result, scene, summary, out / "report.html"))
         (out / "summary.json").write_text(json.dumps(_plain(summary), indent=2))
         summary["files"] = [str(f) for f in files]
     ok = result.error is None and summary["captured"] is not False

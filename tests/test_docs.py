@@ -141,6 +141,6 @@ def test_write_a_scene_guide(tmp_path: Path) -> None:
     assert summary["scene_name"] == "tutorial-heavy-spin"
     assert summary["flight_params_set_by_sitl"]["mapping.DOWNLINK_PERIOD_S"] == 5.0
     from sim.scenes import load_scene
-    from sim.sitl.runner import scene_sha256
+    from sim.scenes.loader import scene_sha256
 
     assert summary["scene_sha256"] == scene_sha256(load_scene(tmp_path / "tutorial.toml"))

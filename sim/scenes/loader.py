@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
 import tomllib
 from pathlib import Path
 from typing import Any
@@ -51,3 +53,11 @@ def load_scene(name_or_path: str | Path, overrides: dict[str, Any] | None = None
     if overrides:
         data = _merge(data, overrides)
     return Scene.model_validate(data)
+
+
+def scene_sha256(scene: Any) -> str:
+    """Content hash of a validated scene: SHA-256 of its canonical JSON (every field,
+    defaults included, keys sorted), so two files that say the same thing hash alike and
+    any change of a value changes it."""
+    data = json.dumps(scene.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(data.encode()).hexdigest()

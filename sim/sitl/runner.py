@@ -34,7 +34,7 @@ from sim.devices.rig import InMemoryRig
 from sim.devices.wheel import WheelBank
 from sim.physics.compile import compile_scene
 from sim.progress import Progress
-from sim.scenes.loader import load_scene
+from sim.scenes.loader import load_scene, scene_sha256
 from sim.sitl.config import SitlConfig
 from sim.sitl.flight import FlightHandle, make_module
 from sim.sitl.groundlink import GroundSegment, sitl_key
@@ -44,14 +44,6 @@ from sim.sitl.rigid import Body, RigidAssembly
 
 DISPOSAL, SAFE = "DISPOSAL", "SAFE"
 log = logging.getLogger("bolas.sitl")
-
-
-def scene_sha256(scene: Any) -> str:
-    """Content hash of a validated scene: SHA-256 of its canonical JSON (every field,
-    defaults included, keys sorted), so two files that say the same thing hash alike and
-    any change of a value changes it."""
-    data = json.dumps(scene.model_dump(mode="json"), sort_keys=True, separators=(",", ":"))
-    return hashlib.sha256(data.encode()).hexdigest()
 
 
 def start_latched(plant: SitlPlant) -> None:

@@ -113,40 +113,38 @@ def _timeline(run: Any, subtitle: str) -> Any:
     return fig
 
 
-def _replay(run: Any, subtitle: str, max_frames: int = 90) -> tuple[Any, list[float]]:
-    """3D replay of the capture: tether nodes per arm, modules, target box per frame."""
+def _replay(
+    frames: list[tuple[float, np.ndarray, np.ndarray]],
+    model: Any,
+    subtitle: str,
+    what: str = "capture",
+    max_frames: int = 90,
+) -> tuple[Any, list[float]]:
+    """3D replay: ``frames`` of (t_s, point positions (P, 3), target pose [r_I, q_IT] (7,)):
+    tether nodes per arm, modules, the target's edges, one plotly frame each."""
     import plotly.graph_objects as go
     from scipy.spatial.transform import Rotation
 
-    frames = run.capture_frames
     pick = np.unique(np.linspace(0, len(frames) - 1, min(max_frames, len(frames))).round())
-    m = run.plant.model
+    m = model
 
     def traces(i: int) -> list[Any]:
-        _, x, pose, _ = frames[i]
+        _, x, pose = frames[i]
         v = Rotation.from_quat(pose[3:]).apply(m.vertices) + pose[:3]
-        ex, ey, ez = [], [], []
+        ex: list[float | None] = []
+        ey: list[float | None] = []
+        ez: list[float | None] = []
         for a, b in m.edges:
             for arr, c in ((ex, 0), (ey, 1), (ez, 2)):
-                arr += [v[a, c], v[b, c], None]
-        out = [
-            go.Scatter3d(
-                x=ex, y=ey, z=ez, mode="lines", name="target", line={"color": "#666", "width": 3}
-            )
-        ]
+                arr += [float(v[a, c]), float(v[b, c]), None]
+        out = [go.Scatter3d(x=ex, y=ey, z=ez, mode="lines", name="target",
+                            line={"color": "#666", "width": 3})]  # fmt: skip
         for k in range(m.n_modules):
             idx = m.arm_points(k)
-            out.append(
-                go.Scatter3d(
-                    x=x[idx, 0],
-                    y=x[idx, 1],
-                    z=x[idx, 2],
-                    mode="lines+markers",
-                    name=f"arm {k + 1}",
-                    marker={"size": 2},
-                    line={"width": 4},
-                )
-            )
+            out.append(go.Scatter3d(x=x[idx, 0].tolist(), y=x[idx, 1].tolist(),
+                                    z=x[idx, 2].tolist(), mode="lines+markers",
+                                    name=f"arm {k + 1}", marker={"size": 2},
+                                    line={"width": 4}))  # fmt: skip
         return out
 
     times = [float(frames[int(i)][0]) for i in pick]
@@ -156,45 +154,26 @@ def _replay(run: Any, subtitle: str, max_frames: int = 90) -> tuple[Any, list[fl
         data=traces(int(pick[0])),
         frames=[go.Frame(data=traces(int(i)), name=f"{times[j]:.3f}") for j, i in enumerate(pick)],
     )
-    steps = [
-        {
-            "args": [
-                [f"{tt:.3f}"],
-                {
-                    "mode": "immediate",
-                    "frame": {"duration": 0, "redraw": True},
-                    "transition": {"duration": 0},
-                },
-            ],
-            "label": f"{tt:.2f}",
-            "method": "animate",
-        }
-        for tt in times
-    ]
+    steps = [{"args": [[f"{tt:.3f}"], {"mode": "immediate", "frame": {"duration": 0,
+              "redraw": True}, "transition": {"duration": 0}}], "label": f"{tt:.2f}",
+              "method": "animate"} for tt in times]  # fmt: skip
     fig.update_layout(
-        title=f"capture replay (inertial frame I)<br><sub>{subtitle}</sub>",
-        height=560,
-        scene={
-            "xaxis": {"range": rng[0], "title": "x_I [m]"},
-            "yaxis": {"range": rng[1], "title": "y_I [m]"},
-            "zaxis": {"range": rng[2], "title": "z_I [m]"},
-            "aspectmode": "cube",
-        },
+        title=f"{what} replay (inertial frame I)<br><sub>{subtitle}</sub>", height=560,
+        scene={"xaxis": {"range": rng[0], "title": "x_I [m]"},
+               "yaxis": {"range": rng[1], "title": "y_I [m]"},
+               "zaxis": {"range": rng[2], "title": "z_I [m]"}, "aspectmode": "cube"},
         sliders=[{"steps": steps, "currentvalue": {"prefix": "t = ", "suffix": " s"}}],
-        updatemenus=[
-            {
-                "type": "buttons",
-                "buttons": [
-                    {
-                        "label": "play",
-                        "method": "animate",
-                        "args": [None, {"frame": {"duration": 80, "redraw": True}}],
-                    }
-                ],
-            }
-        ],
-    )
+        updatemenus=[{"type": "buttons", "buttons": [{"label": "play", "method": "animate",
+                      "args": [None, {"frame": {"duration": 80, "redraw": True}}]}]}],
+    )  # fmt: skip
     return fig, times
+
+
+def _replay_html(fig: Any, times: list[float]) -> list[str]:
+    return [
+        _fig_html(fig, "replay"),
+        REPLAY_JS % {"n": len(times), "t0": f"{times[0]:.3f}", "times": json.dumps(times)},
+    ]
 
 
 REPLAY_JS = """
@@ -398,13 +377,49 @@ def sitl_report(run: Any, summary: dict[str, Any], path: Path) -> Path:
     body.append("<h2>Plots</h2>")
     body += [_fig_html(f, name) for name, f in figs]
     if run.capture_frames:
-        fig, times = _replay(run, sub)
-        body += [
-            "<h2>Capture replay</h2>",
-            _fig_html(fig, "replay"),
-            REPLAY_JS % {"n": len(times), "t0": f"{times[0]:.3f}", "times": json.dumps(times)},
-        ]
+        frames = [(t, x, pose) for t, x, pose, _ in run.capture_frames]
+        fig, times = _replay(frames, run.plant.model, sub)
+        body += ["<h2>Capture replay</h2>", *_replay_html(fig, times)]
     else:
         body.append("<h2>Capture replay</h2><p>No tethered phase in this run (latched start).</p>")
     path.write_text(_page(f"Bolas SITL {summary['scene_name']}", body), encoding="utf-8")
+    return path
+
+
+def physics_report(result: Any, scene: Any, summary: dict[str, Any], path: Path) -> Path:
+    """``bolas sim run``'s report: summary, the sampled maximum tension with the run's
+    every-step peak, energy, nodes in contact, and the 3D replay of the samples."""
+    from sim.physics.run import ENERGY_NAMES
+    from sim.scenes.loader import scene_sha256
+    from sim.sitl.outputs import version
+
+    sub = f"{scene.name} · seed {scene.seed} · bolas {version()}"
+    t = np.asarray(result.t, dtype=float)
+    rows = [("scene", scene.name), ("scene sha256", scene_sha256(scene)),
+            ("description", scene.description), ("captured", summary.get("captured")),
+            ("peak tension [N]", summary["peak_tension_n"]),
+            ("simulated [s]", float(t[-1]) if len(t) else 0.0),
+            ("wall [s]", result.wall_s), ("steps", result.steps)]  # fmt: skip
+    body = [f"<h1>Bolas plant run — {html.escape(scene.name)}</h1>", "<h2>Summary</h2>",
+            _table(rows, {"peak tension [N]": "peak-tension-n"})]  # fmt: skip
+    peak = np.full(len(t), summary["peak_tension_n"])
+    energy = np.asarray(result.energy)
+    figs = [
+        _lines(f"largest segment tension at each sample, and the run's every-step peak"
+               f"<br><sub>{sub}</sub>", t,
+               {"at the sample": np.asarray(result.tension_max), "peak at any step": peak},
+               "tension [N]"),
+        _lines(f"energy<br><sub>{sub}</sub>", t,
+               {name: energy[:, i] for i, name in enumerate(ENERGY_NAMES)},
+               "J"),
+        _lines(f"tether nodes in contact<br><sub>{sub}</sub>", t,
+               {"nodes": np.asarray(result.in_contact, dtype=float)}, "count"),
+    ]  # fmt: skip
+    body.append("<h2>Plots</h2>")
+    body += [_fig_html(f, f"plot-{i}") for i, f in enumerate(figs)]
+    frames = [(float(t[i]), result.x[i], np.concatenate([result.tr[i], result.tq[i]]))
+              for i in range(len(t))]  # fmt: skip
+    fig, times = _replay(frames, result.model, sub, what="plant run")
+    body += ["<h2>Replay</h2>", *_replay_html(fig, times)]
+    path.write_text(_page(f"Bolas plant run {scene.name}", body), encoding="utf-8")
     return path

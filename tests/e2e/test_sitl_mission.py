@@ -204,7 +204,8 @@ def test_report_in_a_real_browser(flown: tuple[SitlRun, dict[str, Any]], tmp_pat
         shown = browser.find_element(By.ID, "peak-tension-n")
         assert float(shown.get_attribute("data-value")) == summary["peak_tension_n"]
         assert float(shown.text) == pytest.approx(summary["peak_tension_n"], rel=1e-5)
-        x0 = browser.execute_script("return document.getElementById('replay').data[1].x.slice()")
+        arm1_x = "return Array.from(document.getElementById('replay')._fullData[1].x)"
+        x0 = browser.execute_script(arm1_x)
         t0 = browser.find_element(By.ID, "replay-time").text
         for _ in range(5):
             browser.find_element(By.ID, "replay-next").click()
@@ -212,7 +213,7 @@ def test_report_in_a_real_browser(flown: tuple[SitlRun, dict[str, Any]], tmp_pat
             lambda b: b.find_element(By.ID, "replay-index").text == "5"
         )
         assert browser.find_element(By.ID, "replay-time").text != t0
-        x5 = browser.execute_script("return document.getElementById('replay').data[1].x.slice()")
+        x5 = browser.execute_script(arm1_x)
         assert x5 != x0
         ARTIFACTS.mkdir(parents=True, exist_ok=True)
         shot = ARTIFACTS / f"report_{summary['scene']}.png"

@@ -21,7 +21,9 @@ def test_run_summary_and_outputs(tmp_path: Path, capsys) -> None:
         assert key in data
     assert data["steps"] == 1000 and data["integrator"] == "symplectic_euler"
     names = {Path(f).name for f in data["files"]}
-    assert {"tension.png", "energy.png", "capture.gif"} <= names
+    assert {"tension.png", "energy.png", "capture.gif", "report.html"} <= names
+    page = (tmp_path / "report.html").read_text()
+    assert f"id='peak-tension-n' data-value='{json.dumps(data['peak_tension_n'])}'" in page
     assert sum(n.startswith("snapshot_") for n in names) >= 2
     assert all((tmp_path / n).stat().st_size > 0 for n in names)
 

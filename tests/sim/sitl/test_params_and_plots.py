@@ -11,10 +11,10 @@ import pytest
 
 from bolas.cli import main
 from sim.scenes import load_scene
-from sim.scenes.loader import BUILTIN_DIR
+from sim.scenes.loader import BUILTIN_DIR, scene_sha256
 from sim.sitl.cli import parse_params
 from sim.sitl.config import SitlConfig
-from sim.sitl.runner import SitlRun, scene_sha256
+from sim.sitl.runner import SitlRun
 
 
 def test_param_flags_parse_and_bad_ones_name_the_flag() -> None:
