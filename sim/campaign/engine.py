@@ -177,7 +177,7 @@ def report(
     if records:
         files.append(rep.write_table(folder, rep.rows(records, names)))
         files += rep.plot_envelopes(folder, records, envelopes)
-    return {
+    out = {
         "campaign": str(folder),
         "scene": spec.scene,
         "runner": spec.runner,
@@ -191,6 +191,11 @@ def report(
         "envelope": envelopes,
         "files": [str(f) for f in files],
     }
+    if records:
+        from sim.viz.report import campaign_report
+
+        out["files"].append(str(campaign_report(out, records, names, folder / "report.html")))
+    return out
 
 
 def _outcomes(records: list[dict[str, Any]]) -> list[str]:

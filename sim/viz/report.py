@@ -423,3 +423,47 @@ def physics_report(result: Any, scene: Any, summary: dict[str, Any], path: Path)
     body += ["<h2>Replay</h2>", *_replay_html(fig, times)]
     path.write_text(_page(f"Bolas plant run {scene.name}", body), encoding="utf-8")
     return path
+
+
+def campaign_report(
+    summary: dict[str, Any], records: list[dict[str, Any]], names: list[str], path: Path
+) -> Path:
+    """``bolas campaign``'s report: the summary (success rate, outcomes, failure causes),
+    each dispersed parameter against each case's outcome, and the case table."""
+    import plotly.graph_objects as go
+
+    from sim.sitl.outputs import version
+
+    sub = f"{summary['scene']} · seed {summary['seed']} · bolas {version()}"
+    success = summary.get("success") or {}
+    rows = [("scene", summary["scene"]), ("runner", summary["runner"]),
+            ("cases done", f"{summary['cases_done']} of {summary['runs']}"),
+            ("success", json.dumps(success)), ("outcomes", json.dumps(summary["outcomes"])),
+            ("failure causes", json.dumps(summary["failure_causes"]))]  # fmt: skip
+    body = [f"<h1>Bolas campaign — {html.escape(str(summary['scene']))}</h1>",
+            "<h2>Summary</h2>", _table(rows)]  # fmt: skip
+    outcomes = sorted({r["outcome"] for r in records})
+    for name in names:
+        fig = go.Figure()
+        for o in outcomes:
+            mine = [r for r in records if r["outcome"] == o]
+            x = [r["params"].get(name) for r in mine]
+            y = [r["index"] for r in mine]
+            fig.add_trace(go.Scatter(x=x, y=y, mode="markers", name=o))
+        fig.update_layout(title=f"{name} per case, by outcome<br><sub>{sub}</sub>",
+                          xaxis_title=name, yaxis_title="case", height=330)  # fmt: skip
+        body.append(_fig_html(fig, f"param-{name}"))
+    table = ["<h2>Cases</h2><table><tr><th>case</th><th>outcome</th><th>cause</th>",
+             *[f"<th>{html.escape(n)}</th>" for n in names], "</tr>"]  # fmt: skip
+    for r in sorted(records, key=lambda r: r["index"]):
+        cells = [
+            r["index"],
+            r["outcome"],
+            r.get("cause") or "",
+            *(r["params"].get(n) for n in names),
+        ]
+        table.append("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in cells) + "</tr>")
+    table.append("</table>")
+    body += table
+    path.write_text(_page(f"Bolas campaign {summary['scene']}", body), encoding="utf-8")
+    return path

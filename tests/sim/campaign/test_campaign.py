@@ -179,6 +179,8 @@ def test_cli_campaign_rerun_and_bad_input(tmp_path, capsys: pytest.CaptureFixtur
     assert main(args) == 0
     result = json.loads(capsys.readouterr().out)
     assert result["cases_done"] == 4 and result["success"]["cases"] == 4
+    page = (out / "report.html").read_text()  # one row per case, plotly inline
+    assert page.count("<tr><td>") == 4 and str(out / "report.html") in result["files"]
     assert main([*args, "--case", "2"]) == 0
     assert json.loads(capsys.readouterr().out)["reproduced"] is True
     assert main(["campaign", "rerun", str(out), "--case", "2", "--json"]) == 0
