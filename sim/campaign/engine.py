@@ -177,7 +177,7 @@ def report(
     if records:
         files.append(rep.write_table(folder, rep.rows(records, names)))
         files += rep.plot_envelopes(folder, records, envelopes)
-    out = {
+    out: dict[str, Any] = {
         "campaign": str(folder),
         "scene": spec.scene,
         "runner": spec.runner,
