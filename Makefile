@@ -24,7 +24,8 @@ $(STAMP): pyproject.toml
 # `make sitl` needs none of them.
 test-deps:
 	command -v java >/dev/null && command -v chromium >/dev/null && command -v chromedriver >/dev/null || \
-	  (apt-get update && apt-get install -y --no-install-recommends openjdk-17-jre-headless chromium chromium-driver)
+	  (apt-get update && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+	    openjdk-17-jre-headless chromium chromium-driver)
 
 setup-bench: $(BENCH_STAMP)
 
@@ -35,6 +36,7 @@ $(BENCH_STAMP): $(STAMP)
 test: setup test-deps
 	$(BIN)/python -m pytest -q $(PYTEST_ARGS)
 
+# writes $(OUT)/report.html (open it in a browser), summary.json, PNGs, bolas.log
 sitl: setup
 	$(BIN)/bolas sitl --out $(OUT)
 

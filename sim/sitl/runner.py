@@ -19,8 +19,8 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import math
-import sys
 import time
 from pathlib import Path
 from typing import Any
@@ -33,15 +33,17 @@ from sim.devices.faults import FaultConfig, FaultInjector
 from sim.devices.rig import InMemoryRig
 from sim.devices.wheel import WheelBank
 from sim.physics.compile import compile_scene
-from sim.scenes.loader import load_scene
+from sim.progress import Progress
+from sim.scenes.loader import load_scene, scene_sha256
 from sim.sitl.config import SitlConfig
 from sim.sitl.flight import FlightHandle, make_module
 from sim.sitl.groundlink import GroundSegment, sitl_key
-from sim.sitl.payload import GripperEmulator, attach_payload
+from sim.sitl.payload import GripperEmulator
 from sim.sitl.plant import LATCHED, TETHERED, PlantParams, SitlPlant
 from sim.sitl.rigid import Body, RigidAssembly
 
 DISPOSAL, SAFE = "DISPOSAL", "SAFE"
+log = logging.getLogger("bolas.sitl")
 
 
 def start_latched(plant: SitlPlant) -> None:
@@ -90,6 +92,9 @@ class SitlRun:
         self.cfg = config
         self.out = out
         self.progress = progress
+        self.bar: Progress | None = None
+        if progress:
+            self.bar = Progress(config.max_s, "sim s", "sitl", every_s=config.progress_every_s)
         self.wall0 = time.perf_counter()
         scene = load_scene(config.scene, {"seed": config.seed})
         model, state = compile_scene(scene)
@@ -109,24 +114,22 @@ class SitlRun:
         for f in config.faults:
             if f.kind == "nozzle-dead" and f.module is not None:
                 dev_faults[f.module]["nozzle"] = FaultConfig(dead=True)
-        self.rigs = [InMemoryRig(self.plant.view(k), dev_faults[k + 1]) for k in range(M)]
+        # the gripper on every module; the load pin only with a tether (a latched start
+        # has none in the model)
+        optional = ("gripper", "tether") if config.start == "deploy" else ("gripper",)
+        self.rigs = [InMemoryRig(self.plant.view(k), dev_faults[k + 1], optional)
+                     for k in range(M)]  # fmt: skip
         for k, rig in enumerate(self.rigs):  # sensor noise streams from the run's seed
             imu_ss, vis_ss = np.random.SeedSequence([config.seed, k + 1]).spawn(2)
             rig.imu.rng = np.random.default_rng(imu_ss)
             rig.vision.rng = np.random.default_rng(vis_ss)
-        tether = config.start == "deploy"  # a latched start has no tether: no load pin
-        payload = [attach_payload(rig, self.plant.view(k), tether=tether)
-                   for k, rig in enumerate(self.rigs)]  # fmt: skip
         self.flight_params = self._flight_params()
         self.alive = [True] * M
         # emulators whose outputs feed the plant every step advance every frame; the
         # others (battery, valve, sensors, radio: exact or lazy over any interval, and
         # brought up to date before every request by their endpoints) once a second
         self.slow_every = max(1, round(config.frame_hz))
-        self._fast = {
-            id(r): [*r.wheels, r.nozzle, r.magnetorquer, r.gripper]  # type: ignore[attr-defined]
-            for r in self.rigs
-        }
+        self._fast = {id(r): [*r.wheels, r.nozzle, r.magnetorquer, r.gripper] for r in self.rigs}
         # only emulators that override ``prepare`` (the nozzle chip) have work in it
         self._prepare = [e for r in self.rigs for e in r.emulators
                          if type(e).prepare is not Emulator.prepare]  # fmt: skip
@@ -153,8 +156,9 @@ class SitlRun:
         for k, rig in enumerate(self.rigs):
             mid = k + 1
             self.modules.append(make_module(
-                mid, rig, sitl_key(config.seed, mid), payload[k], self.flight_params,
-                use_flight=config.flight == "auto", swarm_key=sitl_key(config.seed, 0),
+                mid, rig, sitl_key(config.seed, mid), self.flight_params,
+                use_flight=config.flight == "auto", apps=scene.flight.apps,
+                swarm_key=sitl_key(config.seed, 0),
             ))  # fmt: skip
         outages = [(f.t_s, float(f.until_s)) for f in config.faults
                    if f.kind == "radio-outage" and f.until_s is not None]  # fmt: skip
@@ -174,9 +178,14 @@ class SitlRun:
             h.core.modes.on_change(self._make_mode_listener(h.module_id))
         self.pending_faults = sorted(config.faults, key=lambda f: f.t_s)
         self.fault_log: list[dict[str, Any]] = []
-        keys = ("t", "soc", "pressure", "dv", "wheel", "rate", "tension", "mode", "coverage")
+        keys = ("t", "soc", "pressure", "dv", "wheel", "rate", "tension", "tension_peak",
+                "mode", "coverage")  # fmt: skip
         self.records: dict[str, list[Any]] = {k: [] for k in keys}
         self.capture_frames: list[tuple[float, np.ndarray, np.ndarray, np.ndarray]] = []
+        #: tethered frames: [t_s, tension arm 1..3 N, peak N, strain, penetration m]
+        self.capture_series: list[list[float]] = []
+        self._acc_arm = np.zeros(3)
+        self._acc_peak = 0.0
         self.tlm_hash = hashlib.sha256()
         self.t = 0.0
         self.frame = 0
@@ -201,7 +210,7 @@ class SitlRun:
             # the latched start has no tether in the model (nothing to spread and tension,
             # no load pin): SEPARATION is a phase the scenario skipped, not one to wait for
             params["capture.SEPARATION_MAX_S"] = 0.0
-        return {**params, **self.cfg.flight_params}
+        return {**params, **self.scene.flight.params, **self.cfg.flight_params}
 
     # ------------------------------------------------------------------ hooks
     def _make_tx(self, mid: int):
@@ -235,8 +244,25 @@ class SitlRun:
 
     def _say(self, line: str) -> None:
         self.log.append(line)
-        if self.progress:
-            print(line, file=sys.stderr, flush=True)
+        if self.bar is not None:
+            self.bar.message(line)
+        else:
+            log.info(line)
+
+    def _expected_end_s(self) -> float:
+        """The run's end as now expected (for the ETA): hand-over + capture timeout, then
+        the mapping and the disposal watch, from the phases reached so far; max_s caps it."""
+        cfg, entered = self.cfg, list(self.phases.values())
+        disposal = [p[DISPOSAL] for p in entered if DISPOSAL in p]
+        mapping = [p["MAPPING"] for p in entered if "MAPPING" in p]
+        if disposal:
+            end = max(disposal) + cfg.disposal_s
+        elif mapping:
+            end = max(mapping) + cfg.mapping_s + cfg.disposal_s
+        else:
+            end = max(self.t, cfg.coast_s) + cfg.capture_timeout_s + cfg.mapping_s
+            end += cfg.disposal_s
+        return float(min(cfg.max_s, max(end, self.t)))
 
     def _set_live(self) -> None:
         """The live modules' handles (and with their radios), in module order; called
@@ -261,7 +287,7 @@ class SitlRun:
                 u.dipole_B[:] = 0.0
                 for w in rig.wheels:
                     w.ctrl.mode = 0
-                for ep in (rig.vision_endpoint, rig.radio_endpoint, *rig.can_endpoints.values()):
+                for ep in rig.endpoints.values():
                     ep.faults = FaultInjector(FaultConfig(dead=True))
             elif f.kind == "wheel-stuck":
                 self.plant.inputs[k].stuck_axes.add(f.axis)
@@ -333,7 +359,11 @@ class SitlRun:
         r["dv"].append(self.plant.delta_v_mps.tolist())
         r["wheel"].append([self.plant.wheel_momentum(k).tolist() for k in range(3)])
         r["rate"].append([float(np.linalg.norm(self.plant.module_w_B(k))) for k in range(3)])
-        r["tension"].append(self.plant.tether_tension_n().tolist())
+        self._take_peaks()
+        r["tension"].append(self._acc_arm.tolist())
+        r["tension_peak"].append(self._acc_peak)
+        self._acc_arm = np.zeros(3)
+        self._acc_peak = 0.0
         r["mode"].append([h.mode for h in self.modules])
         snaps = [h.core.telemetry.snapshot() for h in self.modules]  # one per module
         r["coverage"].append([_snapshot_coverage(snap) for snap in snaps])
@@ -341,6 +371,19 @@ class SitlRun:
             self.tlm_hash.update(_hash_json(snap).encode())
         for x in (self.plant.points_I(), *self.plant.target_pose_I()):
             self.tlm_hash.update(np.ascontiguousarray(x).tobytes())
+
+    def _take_peaks(self) -> tuple[np.ndarray, float, float, float]:
+        """The plant's peaks since the last take, also kept for the next record."""
+        arm, peak, strain, pen = self.plant.take_record_peaks()
+        np.maximum(self._acc_arm, arm, out=self._acc_arm)
+        self._acc_peak = max(self._acc_peak, peak)
+        return arm, peak, strain, pen
+
+    def _capture_sample(self) -> None:
+        """One frame of the capture window (tethered phase): per-arm tension peak, the
+        every-step tension peak, strain and penetration of that frame."""
+        arm, peak, strain, pen = self._take_peaks()
+        self.capture_series.append([self.t, *arm.tolist(), peak, strain, pen])
 
     def _done(self) -> str:
         live = self._live
@@ -376,7 +419,7 @@ class SitlRun:
         self._say(f"sitl: scene {cfg.scene!r} seed {cfg.seed} start {cfg.start}, flight "
                   f"software: {kind}, plant: {self.plant.phase}")  # fmt: skip
         record_every = max(1, round(cfg.frame_hz / cfg.record_hz))
-        bar = _progress_bar(cfg.max_s, self.progress)
+        bar = self.bar
         last_phase = self.plant.phase
         n_switch = len(self.plant.switches)
         closed = False
@@ -390,6 +433,7 @@ class SitlRun:
                 n_switch = len(self.plant.switches)
             if self.plant.phase == TETHERED and self.plant.error is None:
                 self._capture_frame()
+                self._capture_sample()
             elif self.plant.phase == LATCHED and self.capture_frames and not closed:
                 self._capture_frame()  # the first latched frame closes the capture
                 closed = True
@@ -397,13 +441,15 @@ class SitlRun:
                 self._record()
                 last_phase = self.plant.phase
             if bar is not None and self.frame % 50 == 0:
-                bar.update(self.t - bar.n)
+                bar.set_total(self._expected_end_s())
+                bar.update(self.t, f"t = {self.t:.0f} s  {self.plant.phase}")
             reason = self._done()
             if reason:
                 self.end_reason = reason
                 break
         if bar is not None:
-            bar.close()
+            bar.set_total(self.t)
+            bar.close(self.end_reason)
         self._record()
         self._say(f"t = {self.t:9.2f} s  end: {self.end_reason}")
         summary = self.summary()
@@ -447,6 +493,9 @@ class SitlRun:
             "ok": not failures,
             "failures": failures,
             "scene": self.cfg.scene,
+            "scene_name": self.scene.name,
+            "scene_description": self.scene.description,
+            "scene_sha256": scene_sha256(self.scene),
             "seed": self.cfg.seed,
             "start": self.cfg.start,
             "flight_software": self.modules[0].kind,
@@ -471,6 +520,7 @@ class SitlRun:
             "plant_switches": self.plant.switches,
             "faults": self.fault_log,
             "ground": self.ground.report(),
+            "peak_tension_n": self.plant.peak_tension_n(),
             "telemetry_sha256": self.tlm_hash.hexdigest(),
             "frames": self.frame,
             "sim_s": self.t,
@@ -508,11 +558,3 @@ _hash_json = json.JSONEncoder(sort_keys=True, default=repr).encode
 def _safe_reason(h: FlightHandle) -> str:
     recs = [r for r in h.core.events.records() if "SAFE" in r.name.upper() or "safe" in r.text]
     return recs[-1].text if recs else "SAFE (no event text)"
-
-
-def _progress_bar(total: float, on: bool):
-    if not on or not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-
-    return tqdm(total=total, unit="sim s", file=sys.stderr, leave=False)

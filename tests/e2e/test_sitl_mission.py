@@ -7,6 +7,7 @@ the scene's initial state, 10 s of mapping, 2 s of watched disposal.
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import pytest
@@ -140,3 +141,89 @@ def test_determinism_through_the_capture() -> None:
     assert {k: v for k, v in a.items() if k not in drop} == {
         k: v for k, v in b.items() if k not in drop
     }
+
+
+def test_plotted_tension_keeps_the_plant_peak(flown: tuple[SitlRun, dict[str, Any]]) -> None:
+    """Plotted = simulated: the tension the plots draw (whole mission and capture window)
+    peaks within 1 % of the plant's peak over every integration step (the kernels' strain
+    maximum × EA), and not below the largest load-pin reading the flight software
+    downlinked (a 1 Hz sample of the tension once plotted 0.10 N against 586 N)."""
+    from sim.sitl.outputs import plotted_series
+
+    run, s = flown
+    plant_peak = run.plant.peak_tension_n()
+    assert plant_peak == s["peak_tension_n"] and plant_peak > 1.0
+    drawn = plotted_series(run)
+    for peak in (drawn["tension_peak"].max(), drawn["capture"][:, 4].max()):
+        assert abs(peak - plant_peak) <= 0.01 * plant_peak
+    pin = [r["value"] for r in run.ground.archive.samples("capture.TENSION")]
+    assert pin and max(pin) <= 1.01 * plant_peak
+    assert drawn["tension"].max() >= 0.99 * max(pin)
+
+
+CHROME_FLAGS = ("--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                "--no-first-run", "--window-size=1200,900")  # fmt: skip
+ARTIFACTS = Path(__file__).resolve().parents[2] / "out" / "test"
+
+
+def _browser() -> Any:
+    import shutil
+
+    from selenium import webdriver
+
+    chromium, driver = shutil.which("chromium"), shutil.which("chromedriver")
+    assert chromium and driver, (
+        "Debian chromium + chromium-driver missing: `make test` installs them"
+    )
+    opts = webdriver.ChromeOptions()
+    for flag in CHROME_FLAGS:
+        opts.add_argument(flag)
+    opts.binary_location = chromium
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    return webdriver.Chrome(options=opts, service=webdriver.ChromeService(executable_path=driver))
+
+
+def test_report_in_a_real_browser(flown: tuple[SitlRun, dict[str, Any]], tmp_path: Path) -> None:
+    """report.html in headless Chromium: renders with no console error, the replay steps
+    (frame index and time advance, the drawn tether moves), and the peak tension shown is
+    summary.json's; a screenshot is kept in out/test/."""
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import WebDriverWait
+
+    from sim.viz.report import sitl_report
+
+    run, summary = flown
+    page = sitl_report(run, summary, tmp_path / "report.html")
+    text = page.read_text()
+    assert "<script src" not in text and "<link " not in text  # everything inline
+    browser = _browser()
+    try:
+        browser.get(page.as_uri())
+        ready = "var d = document.getElementById('replay'); return !!(d && d._fullLayout);"
+        WebDriverWait(browser, 120).until(lambda b: b.execute_script(ready))
+        shown = browser.find_element(By.ID, "peak-tension-n")
+        assert float(shown.get_attribute("data-value")) == summary["peak_tension_n"]
+        assert float(shown.text) == pytest.approx(summary["peak_tension_n"], rel=1e-5)
+        arm1_x = "return Array.from(document.getElementById('replay')._fullData[1].x)"
+        x0 = browser.execute_script(arm1_x)
+        t0 = browser.find_element(By.ID, "replay-time").text
+        for _ in range(5):
+            browser.find_element(By.ID, "replay-next").click()
+        WebDriverWait(browser, 60).until(
+            lambda b: b.find_element(By.ID, "replay-index").text == "5"
+        )
+        assert browser.find_element(By.ID, "replay-time").text != t0
+        x5 = browser.execute_script(arm1_x)
+        assert x5 != x0
+        ARTIFACTS.mkdir(parents=True, exist_ok=True)
+        shot = ARTIFACTS / f"report_{summary['scene']}.png"
+        browser.save_screenshot(str(shot))
+        fetched = browser.execute_script(
+            "return performance.getEntriesByType('resource').map(e => e.name)"
+        )
+        assert fetched == [], fetched  # self-contained: the page loads nothing
+        errors = [e for e in browser.get_log("browser") if e["level"] == "SEVERE"]
+        assert not errors, errors
+    finally:
+        browser.quit()
+    assert shot.stat().st_size > 10_000
