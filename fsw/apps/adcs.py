@@ -27,6 +27,12 @@ inertial frame ``I``; wheels 0, 1, 2 spin about body x, y, z; a wheel motor torq
   stops answering, makes the ADCS fall back to magnetic-only control (wheels idle,
   B-dot) with ``WHEELS_FALLBACK`` until ``RESET_WHEELS``. ``IMU_SAFE_COUNT`` invalid IMU
   readings in a row put the module in SAFE (``IMU_LOST``): no attitude knowledge.
+* **Stuck wheel** — each wheel reading is checked against the torque commanded since the
+  last one (``fsw.apps.wheel_fdir``: residual test, threshold ``STUCK_SIGMA`` σ on
+  ``STUCK_COUNT`` readings in a row; false-alarm rate and detection delay stated there).
+  A stuck wheel is isolated (``WHEEL_STUCK``: idled, no longer commanded) and the other
+  two carry on; the lost axis' torque goes to the coils (``m = b × τ / |b|²``, whose
+  torque ``m × b`` is the part of ``τ`` across the field) until ``RESET_WHEELS``.
 
 Modes by mission phase: STOWED off; DEPLOYED and SAFE detumble; SEPARATION, APPROACH,
 CAPTURE point; LATCHED, MAPPING, DISPOSAL hold (estimation only, every
@@ -49,6 +55,7 @@ import numpy as np
 
 from fsw.apps import quat
 from fsw.apps.mapping import POSE_TOPIC
+from fsw.apps.wheel_fdir import WheelFdirParams, WheelResidualTest
 from fsw.core.commands import Arg, CommandArgs, CommandError, NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventSpec, Severity
@@ -126,6 +133,15 @@ class Adcs(Component):
     IMU_SAFE_COUNT = ParameterSpec(
         17, 50, ge=1, le=100000, description="consecutive invalid IMU readings before SAFE"
     )
+    STUCK_SIGMA = ParameterSpec(
+        18, 4.0, ge=1.0, le=100.0, description="stuck-wheel residual threshold, in sigma"
+    )
+    STUCK_COUNT = ParameterSpec(
+        19, 2, ge=1, le=100, description="same-sign exceedances in a row for a stuck wheel"
+    )
+    WHEEL_FRICTION_NM = ParameterSpec(
+        20, 1.0e-5, ge=0.0, le=1e-2, units="N·m", description="wheel Coulomb friction (assumed)"
+    )
 
     Q_IB = TelemetrySpec(1, TlmType.RECORD, "", "estimated attitude q_IB (x, y, z, w)")
     RATE = TelemetrySpec(2, TlmType.F64, "rad/s", "body rate magnitude (gyro)")
@@ -137,6 +153,8 @@ class Adcs(Component):
     SATURATIONS = TelemetrySpec(8, TlmType.U64, "", "wheel saturation episodes")
     IMU_FAILURES = TelemetrySpec(9, TlmType.U64, "", "invalid IMU readings")
     DETUMBLED = TelemetrySpec(10, TlmType.BOOL, "", "body rate below DETUMBLED_RADPS")
+    WHEELS_ISOLATED = TelemetrySpec(11, TlmType.U64, "", "bit i: wheel i isolated (stuck)")
+    WHEEL_RESIDUAL = TelemetrySpec(12, TlmType.RECORD, "", "stuck-wheel residuals, sigma")
 
     MODE_CHANGED = EventSpec(1, Severity.INFO, "ADCS mode {old} -> {new}")
     WHEEL_SATURATED = EventSpec(2, Severity.WARNING, "wheel {axis} saturated at {speed:.1f} rad/s")
@@ -146,6 +164,10 @@ class Adcs(Component):
     IMU_INVALID = EventSpec(4, Severity.WARNING, "IMU reading invalid: {fault}")
     IMU_LOST = EventSpec(6, Severity.ERROR, "IMU invalid {count} times in a row: SAFE")
     MOMENTUM_DUMP = EventSpec(5, Severity.INFO, "momentum dump started at |h| = {h:.2e} N·m·s")
+    WHEEL_STUCK = EventSpec(
+        7, Severity.WARNING, "wheel {axis} stuck (residual {z:.1f} sigma): isolated, "
+        "two wheels and the coils carry on",
+    )  # fmt: skip
 
     def __init__(
         self,
@@ -180,6 +202,8 @@ class Adcs(Component):
         self.saturations = 0
         self.imu_failures = 0
         self._imu_streak = 0
+        self.isolated: set[int] = set()
+        self.fdir: WheelResidualTest | None = None
         self._poses = core.bus.subscribe(core.bus.topic(POSE_TOPIC, PoseReading), depth=1)
         self.set_tlm(self.ADCS_MODE, self.mode.name)
 
@@ -213,6 +237,9 @@ class Adcs(Component):
         self.wheels_failed = False
         self._wheel_failures = 0
         self._sat_since = None
+        self.isolated.clear()
+        self.fdir = None
+        self.set_tlm(self.WHEELS_ISOLATED, 0)
         return "wheels enabled"
 
     # ---------------------------------------------------------------- helpers
@@ -233,6 +260,7 @@ class Adcs(Component):
                 self.q_target = self.q_IB.copy()
         elif mode in (AdcsMode.HOLD, AdcsMode.OFF, AdcsMode.DETUMBLE):
             self._idle_wheels()
+        self.fdir = None  # the residual test starts afresh in each pointing spell
         if mode in (AdcsMode.OFF, AdcsMode.HOLD):
             self._command_dipole(np.zeros(3))
 
@@ -341,15 +369,30 @@ class Adcs(Component):
             self._point(now, w, b)
         self.set_tlm(self.Q_IB, self.q_IB.tolist())
 
+    def _residual_test(self) -> WheelResidualTest:
+        if self.fdir is None:
+            params = WheelFdirParams(
+                inertia_kgm2=self.param(self.WHEEL_INERTIA),
+                friction_nm=self.param(self.WHEEL_FRICTION_NM),
+                threshold=self.param(self.STUCK_SIGMA),
+                count=self.param(self.STUCK_COUNT),
+            )
+            self.fdir = WheelResidualTest(params, len(self.wheels))
+        return self.fdir
+
     def _point(self, now: float, w: np.ndarray, b: np.ndarray) -> None:
         tau = self.pd_torque(w)
         limit = self.param(self.WHEEL_MAX_TORQUE)
         cmd = np.clip(-tau, -limit, limit)
+        fdir = self._residual_test()
         for i, wheel in enumerate(self.wheels):
+            if i in self.isolated:
+                continue
             result = wheel.set_torque_nm(float(cmd[i]))
             if not result.ok:
                 self._wheel_failure(f"wheel {i}: {result.fault.value}")
                 return
+            fdir.command(i, now, float(cmd[i]))
         assert self.q_target is not None
         self.set_tlm(self.POINTING_ERROR, quat.error_angle(self.q_target, self.q_IB))
         if now - self._last_wheel_tlm >= self.param(self.WHEEL_TLM_PERIOD_S):
@@ -358,14 +401,22 @@ class Adcs(Component):
         h = self.param(self.WHEEL_INERTIA) * self.wheel_speed
         capacity = self.param(self.WHEEL_INERTIA) * self.param(self.WHEEL_MAX_SPEED)
         hmax = float(np.max(np.abs(h)))
+        m = np.zeros(3)
+        if self.isolated:  # the lost axes' torque across the field, from the coils
+            lost = np.zeros(3)
+            for i in self.isolated:
+                lost[i] = tau[i]
+            nb2 = float(b @ b)
+            if nb2 > 0.0:
+                m = quat.cross(b, lost) / nb2
         if hmax > self.param(self.DUMP_START) * capacity:
             if not self._dumping:
                 self._dumping = True
                 self.emit(self.MOMENTUM_DUMP, h=float(np.linalg.norm(h)))
-            self._command_dipole(self.dump_dipole(h, b))
-        elif self._dumping:
+            self._command_dipole(m + self.dump_dipole(h, b))
+        elif self._dumping or self.isolated:
             self._dumping = False
-            self._command_dipole(np.zeros(3))
+            self._command_dipole(m)
 
     def _wheel_telemetry(self, now: float) -> None:
         max_speed = self.param(self.WHEEL_MAX_SPEED)
@@ -376,9 +427,17 @@ class Adcs(Component):
                 self._wheel_failure(f"wheel {i}: {t.fault.value}")
                 return
             self.wheel_speed[i] = t.speed_radps
+            if i in self.isolated:
+                continue
+            limited = t.speed_limited or t.torque_limited
+            if self._residual_test().measure(i, t.t_s, t.speed_radps, limited):
+                self._isolate(i)
+                continue
             if t.speed_limited or abs(t.speed_radps) >= self.param(self.SAT_FRACTION) * max_speed:
                 saturated = (i, t.speed_radps)
         self._wheel_failures = 0
+        if self.fdir is not None:
+            self.set_tlm(self.WHEEL_RESIDUAL, [round(z, 3) for z in self.fdir.z])
         self.set_tlm(self.WHEEL_SPEED, self.wheel_speed.tolist())
         self.set_tlm(
             self.WHEEL_MOMENTUM,
@@ -394,6 +453,15 @@ class Adcs(Component):
             self.emit(self.WHEEL_SATURATED, axis=saturated[0], speed=saturated[1])
         elif now - self._sat_since >= self.param(self.SAT_TIMEOUT_S):
             self._fallback(f"wheel {saturated[0]} saturated for {now - self._sat_since:.1f} s")
+
+    def _isolate(self, i: int) -> None:
+        self.isolated.add(i)
+        z = self.fdir.z[i] if self.fdir is not None else math.nan
+        self.wheels[i].idle()
+        self.emit(self.WHEEL_STUCK, axis=i, z=z)
+        self.set_tlm(self.WHEELS_ISOLATED, sum(1 << k for k in self.isolated))
+        if len(self.isolated) >= 2:
+            self._fallback(f"wheels {sorted(self.isolated)} stuck")
 
     def _wheel_failure(self, reason: str) -> None:
         self._wheel_failures += 1

@@ -43,6 +43,13 @@ range from the vision app's ``vision.pose``. The tether is read every step in
 SEPARATION, APPROACH and CAPTURE (the load pin reports the peak since its last sample),
 the gripper in APPROACH and CAPTURE (and each ``LATCH_CHECK_S`` in LATCHED and after, to
 notice a lost latch: SAFE).
+
+Tether FDIR (``fsw.apps.tether_fdir``): every load-pin sample goes to the tether monitor —
+over-tension at or above ``OVER_TENSION_N`` in any phase (the pin is also read each
+``LATCH_CHECK_S`` once latched); in APPROACH, where the tether is kept taut, a tensioning
+pulse (``propulsion.FIRINGS`` grew) answered below ``BREAK_FLOOR_N`` is a break, and
+``SLACK_PULSES`` answered below ``TAUT_TENSION_N`` in a row are slack. Each fault puts
+the module in SAFE with its reason (``TETHER_FAULT``, telemetry ``TETHER_STATE``).
 """
 
 from __future__ import annotations
@@ -54,6 +61,7 @@ import numpy as np
 from fsw.apps.mapping import POSE_TOPIC
 from fsw.apps.propulsion import TENSION_TOPIC
 from fsw.apps.swarm import Swarm
+from fsw.apps.tether_fdir import TetherFdirParams, TetherMonitor, TetherState
 from fsw.core.commands import NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventSpec, Severity
@@ -98,6 +106,15 @@ class CaptureSequencer(Component):
     TAUT_WINDOW_S = ParameterSpec(
         19, 2.0, ge=0.0, le=600.0, units="s", description="window of the TAUT_RESPONSES"
     )
+    OVER_TENSION_N = ParameterSpec(
+        20, 500.0, ge=0.0, le=1000.0, units="N", description="tether safe load (assumed)"
+    )
+    BREAK_FLOOR_N = ParameterSpec(
+        21, 0.01, ge=0.0, le=10.0, units="N", description="a pulse answered below: break"
+    )
+    SLACK_PULSES = ParameterSpec(
+        22, 3, ge=1, le=1000, description="pulses answered below TAUT_TENSION_N: slack"
+    )
 
     PHASE_TIME = TelemetrySpec(1, TlmType.F64, "s", "time in the current phase")
     TENSION = TelemetrySpec(2, TlmType.F64, "N", "tether tension (load pin)")
@@ -105,6 +122,9 @@ class CaptureSequencer(Component):
     WRAPPED = TelemetrySpec(4, TlmType.BOOL, "", "wrap detected")
     LATCHED_FLAG = TelemetrySpec(5, TlmType.BOOL, "", "gripper latched")
     CONTACT = TelemetrySpec(6, TlmType.BOOL, "", "contact detected")
+    TETHER_STATE = TelemetrySpec(
+        7, TlmType.STR, "", "tether monitor: OK, SLACK, OVER_TENSION, BROKEN"
+    )
 
     PHASE_DONE = EventSpec(1, Severity.INFO, "{phase} complete: {why}")
     CONTACT_EVT = EventSpec(2, Severity.INFO, "contact: {why}")
@@ -112,6 +132,7 @@ class CaptureSequencer(Component):
     CAPTURE_ABORT = EventSpec(4, Severity.WARNING, "no latch after {t:.0f} s: back to APPROACH")
     LATCH_LOST = EventSpec(5, Severity.ERROR, "gripper latch lost: SAFE")
     GRIPPER_FAILED = EventSpec(6, Severity.WARNING, "gripper command failed: {reason}")
+    TETHER_FAULT = EventSpec(7, Severity.ERROR, "{reason}: SAFE")
 
     def __init__(
         self,
@@ -143,6 +164,9 @@ class CaptureSequencer(Component):
         self._tension_topic = core.bus.topic(TENSION_TOPIC, float)
         self._poses = core.bus.subscribe(core.bus.topic(POSE_TOPIC, PoseReading), depth=1)
         self._deploy = False
+        self.tether_monitor: TetherMonitor | None = None
+        self._firings = 0
+        self._last_pin_check = -math.inf
 
     @command(1, NoArgs)
     def deploy(self, args: NoArgs) -> str:
@@ -175,10 +199,43 @@ class CaptureSequencer(Component):
                 self.core.bus.publish(self._tension_topic, float(r.tension_n))
                 if r.tension_n >= self.param(self.CONTACT_TENSION_N):
                     self._spike_s = now
+                self._watch_tether(r.tension_n, mode is Mode.APPROACH)
+        elif (
+            self.tether is not None
+            and mode in _LATCHED_MODES
+            and now - self._last_pin_check >= self.param(self.LATCH_CHECK_S)
+        ):
+            self._last_pin_check = now
+            r = self.tether.read()
+            if r.valid:
+                self.set_tlm(self.TENSION, r.tension_n)
+                self._watch_tether(r.tension_n, False)
         if self.gripper is not None and mode in (Mode.APPROACH, Mode.CAPTURE):
             g = self.gripper.read_telemetry()
             if g.valid:
                 self.gripper_contact = bool(g.contact)
+
+    def _watch_tether(self, tension_n: float, expect_taut: bool) -> None:
+        """One load-pin sample to the tether monitor; a fault: SAFE with its reason."""
+        if self.tether_monitor is None:
+            p = self.param
+            self.tether_monitor = TetherMonitor(TetherFdirParams(
+                over_n=p(self.OVER_TENSION_N), floor_n=p(self.BREAK_FLOOR_N),
+                taut_n=p(self.TAUT_TENSION_N), slack_pulses=p(self.SLACK_PULSES),
+            ))  # fmt: skip
+        try:
+            firings = int(self.core.telemetry.channel("propulsion.FIRINGS").value or 0)
+        except ValueError:  # no propulsion app: no pulses to judge by
+            firings = self._firings
+        pulsed, self._firings = firings > self._firings, firings
+        mon = self.tether_monitor
+        if mon.state is not TetherState.OK:
+            return
+        state = mon.sample(tension_n, pulsed, expect_taut)
+        self.set_tlm(self.TETHER_STATE, state.name)
+        if state is not TetherState.OK:
+            self.emit(self.TETHER_FAULT, reason=mon.reason)
+            self.core.modes.request(Mode.SAFE, f"capture: {mon.reason}")
 
     def step(self) -> None:
         """Sense, then check the exit condition of the current phase."""
