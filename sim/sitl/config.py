@@ -11,7 +11,9 @@ Fault flags (``--fault``, repeatable), times in seconds of scene time:
   until the propellant is gone;
 - ``nozzle-dead=ID``: the nozzle chip of module ID answers nothing;
 - ``battery-cell=ID[@T]``: one of the two series cells of module ID shorts at T: half the
-  voltage and half the stored energy.
+  voltage and half the stored energy;
+- ``tether-break=ID@T``: module ID's tether parts at its attachment at T (its load pin
+  reads 0 from then on).
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 MODULE_IDS = (1, 2, 3)
 FAULT_KINDS = (
     "lose-module", "radio-outage", "wheel-stuck", "nozzle-stuck-open", "nozzle-dead",
-    "battery-cell",
+    "battery-cell", "tether-break",
 )  # fmt: skip
 
 _NUM = r"([0-9]+(?:\.[0-9]*)?(?:[eE][-+]?[0-9]+)?)"
@@ -38,7 +40,7 @@ class Fault(BaseModel):
 
     kind: Literal[
         "lose-module", "radio-outage", "wheel-stuck", "nozzle-stuck-open", "nozzle-dead",
-        "battery-cell",
+        "battery-cell", "tether-break",
     ]  # fmt: skip
     module: int | None = Field(default=None, ge=1, le=3)
     axis: int = Field(default=0, ge=0, le=2)
@@ -71,6 +73,7 @@ def parse_fault(text: str) -> Fault:
         "nozzle-stuck-open": "nozzle-stuck-open=ID[@T]",
         "nozzle-dead": "nozzle-dead=ID",
         "battery-cell": "battery-cell=ID[@T]",
+        "tether-break": "tether-break=ID@T",
     }
     if kind not in forms or not sep:
         raise ValueError(
@@ -83,6 +86,7 @@ def parse_fault(text: str) -> Fault:
         "nozzle-stuck-open": rf"^([123])(?:@{_NUM})?$",
         "nozzle-dead": r"^([123])$",
         "battery-cell": rf"^([123])(?:@{_NUM})?$",
+        "tether-break": rf"^([123])@{_NUM}$",
     }
     m = re.match(patterns[kind], value)
     if m is None:
@@ -93,7 +97,7 @@ def parse_fault(text: str) -> Fault:
     fields: dict[str, object]
     if kind == "radio-outage":
         fields = {"t_s": float(g[0]), "until_s": float(g[1])}
-    elif kind == "lose-module":
+    elif kind in ("lose-module", "tether-break"):
         fields = {"module": int(g[0]), "t_s": float(g[1])}
     elif kind == "wheel-stuck":
         fields = {"module": int(g[0]), "axis": int(g[1] or 0), "t_s": float(g[2] or 0.0)}

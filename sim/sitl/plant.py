@@ -123,6 +123,8 @@ class SitlPlant:
         self.lost: set[int] = set()
         #: modules whose gripper spines are engaged (set by the gripper emulator)
         self.engaged: set[int] = set()
+        #: modules whose tether is cut at the attachment (fault ``tether-break``)
+        self.cut: set[int] = set()
         #: contact checks per frame in the tethered phase (a bounce lasts milliseconds)
         self.contact_checks = 10
         #: first check with a module corner touching the target, and how many checks
@@ -232,7 +234,7 @@ class SitlPlant:
         Coast: quasi-static load of a taut, massless tether on an unspun formation — the
         module's thrust component along its arm (outward), while the nozzles fire; 0
         otherwise (between pulses a free module is not pulled by anything)."""
-        if self.rigid is not None:
+        if self.rigid is not None or k in self.cut:
             return 0.0
         if self.coast is not None:
             return self._coast_load(k, self.inputs[k].nozzle_thrust)
@@ -251,7 +253,7 @@ class SitlPlant:
     def note_thrust(self, k: int, nozzle_thrust: np.ndarray) -> None:
         """A nozzle command of module ``k`` took effect now (the emulator's instantaneous
         thrust, before the frame's mean is held): in coast its load enters the peak."""
-        if self.coast is not None and self.rigid is None:
+        if self.coast is not None and self.rigid is None and k not in self.cut:
             load = self._coast_load(k, nozzle_thrust)
             self._peak_load[k] = max(self._peak_load[k], load)
 
@@ -270,6 +272,20 @@ class SitlPlant:
         peak = max(float(self._peak_load[k]), self.attachment_tension_n(k))
         self._peak_load[k] = 0.0
         return peak
+
+    def cut_tether(self, k: int) -> None:
+        """Fault: module ``k``'s tether parts at its attachment now — its last segment loses
+        stiffness and damping (tethered), its load pin reads 0 from now on. In coast the
+        formation still translates as one body (the free module's drift over the second
+        the fault lasts there is left out); once latched the tether carries no load anyway."""
+        self.cut.add(k)
+        i = self.model.n_nodes + k
+        self.model.k[i] = 0.0
+        self.model.d[i] = 0.0
+        self._tension_t = -1.0
+        self._peak_load[k] = 0.0
+        what = f"module {k + 1}'s tether cut at its attachment"
+        self.switches.append({"t_s": self.t_s, "model": "tether-break", "what": what})
 
     def in_contact(self, k: int) -> bool:
         """Whether a corner of module ``k`` touches the target now."""

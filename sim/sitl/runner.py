@@ -275,6 +275,8 @@ class SitlRun:
                 self.plant.inputs[k].stuck_open = True
                 if k not in self._stuck_open:
                     self._stuck_open.append(k)
+            elif f.kind == "tether-break":
+                self.plant.cut_tether(k)
             elif f.kind == "battery-cell":
                 bm = rig.battery.model
                 bm.p = bm.p.model_copy(update={"cells_series": max(1, bm.p.cells_series - 1)})
@@ -471,6 +473,7 @@ class SitlRun:
             },
             "plant_switches": self.plant.switches,
             "faults": self.fault_log,
+            "fdir": _fdir_report(self.modules, self.fault_log),
             "ground": self.ground.report(),
             "telemetry_sha256": self.tlm_hash.hexdigest(),
             "frames": self.frame,
@@ -478,6 +481,33 @@ class SitlRun:
             "wall_s": wall,
             "real_time_factor": self.t / wall if wall > 0 else None,
         }
+
+
+#: flight FDIR events (component, event name) and the injected fault kind each answers
+FDIR_EVENTS = {("adcs", "WHEEL_STUCK"): "wheel-stuck", ("capture", "TETHER_FAULT"): "tether-break"}
+
+
+def _fdir_report(modules: list[FlightHandle], fault_log: list[dict[str, Any]]) -> dict[str, Any]:
+    """Flight FDIR detections (``detections``: module, time, event, text) and, for each
+    injected fault FDIR answers, its detection delay (s from injection to the module's
+    first matching event; None: not detected)."""
+    detections = []
+    for h in modules:
+        for e in h.core.events.records():
+            if (e.component, e.name) in FDIR_EVENTS:
+                detections.append({"module": h.module_id, "t_s": round(e.t_ns * 1e-9, 6),
+                                   "event": f"{e.component}.{e.name}", "text": e.text})  # fmt: skip
+    delays = []
+    for f in fault_log:
+        kind, _, rest = f["fault"].partition("=")
+        if kind not in FDIR_EVENTS.values():
+            continue
+        mid = int(rest[0])
+        hits = [d["t_s"] for d in detections if d["module"] == mid and d["t_s"] >= f["t_s"]
+                and FDIR_EVENTS[tuple(d["event"].split("."))] == kind]  # type: ignore[index]  # fmt: skip
+        delay = round(min(hits) - f["t_s"], 6) if hits else None
+        delays.append({"fault": f["fault"], "detection_delay_s": delay})
+    return {"detections": detections, "faults": delays}
 
 
 def _coverage(h: FlightHandle) -> float | None:
