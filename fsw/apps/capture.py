@@ -45,10 +45,10 @@ the gripper in APPROACH and CAPTURE (and each ``LATCH_CHECK_S`` in LATCHED and a
 notice a lost latch: SAFE).
 
 Tether FDIR (``fsw.apps.tether_fdir``): every load-pin sample goes to the tether monitor —
-over-tension at or above ``OVER_TENSION_N`` in any phase (the pin is also read each
-``LATCH_CHECK_S`` once latched); in APPROACH, where the tether is kept taut, a tensioning
-pulse (``propulsion.FIRINGS`` grew) answered below ``BREAK_FLOOR_N`` is a break, and
-``SLACK_PULSES`` answered below ``TAUT_TENSION_N`` in a row are slack. Each fault puts
+over-tension (``OVER_SAMPLES`` samples in a row at or above ``OVER_TENSION_N``) in any
+phase (the pin is also read each ``LATCH_CHECK_S`` once latched); in APPROACH, where the
+tether is kept taut, a tensioning pulse (``propulsion.FIRINGS`` grew) answered below
+``BREAK_FLOOR_N`` is a break, and ``SLACK_PULSES`` answered below ``TAUT_TENSION_N`` in a row are slack. Each fault puts
 the module in SAFE with its reason (``TETHER_FAULT``, telemetry ``TETHER_STATE``).
 """
 
@@ -107,13 +107,16 @@ class CaptureSequencer(Component):
         19, 2.0, ge=0.0, le=600.0, units="s", description="window of the TAUT_RESPONSES"
     )
     OVER_TENSION_N = ParameterSpec(
-        20, 500.0, ge=0.0, le=1000.0, units="N", description="tether safe load (assumed)"
+        20, 900.0, ge=0.0, le=1000.0, units="N", description="tether held-load limit (assumed)"
     )
     BREAK_FLOOR_N = ParameterSpec(
         21, 0.01, ge=0.0, le=10.0, units="N", description="a pulse answered below: break"
     )
     SLACK_PULSES = ParameterSpec(
         22, 3, ge=1, le=1000, description="pulses answered below TAUT_TENSION_N: slack"
+    )
+    OVER_SAMPLES = ParameterSpec(
+        23, 2, ge=1, le=1000, description="samples in a row >= OVER_TENSION_N: over-tension"
     )
 
     PHASE_TIME = TelemetrySpec(1, TlmType.F64, "s", "time in the current phase")
@@ -222,6 +225,7 @@ class CaptureSequencer(Component):
             self.tether_monitor = TetherMonitor(TetherFdirParams(
                 over_n=p(self.OVER_TENSION_N), floor_n=p(self.BREAK_FLOOR_N),
                 taut_n=p(self.TAUT_TENSION_N), slack_pulses=p(self.SLACK_PULSES),
+                over_samples=p(self.OVER_SAMPLES),
             ))  # fmt: skip
         try:
             firings = int(self.core.telemetry.channel("propulsion.FIRINGS").value or 0)

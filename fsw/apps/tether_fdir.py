@@ -3,9 +3,12 @@
 The load pin (``hal.tether``) reports the peak tension at the module's attachment since
 its last sample. What a healthy tether shows depends on the phase:
 
-* **Over-tension** (any phase the pin is read): a sample at or above ``over_n`` — the
-  tether's safe working load *(assumed: half the 1 kN range of the pin; the capture's
-  contact spikes of a few hundred newtons stay below it)*.
+* **Over-tension** (any phase the pin is read): ``over_samples`` samples in a row at or
+  above ``over_n`` — a held load near the tether's strength *(assumed: 900 N, 38 % of the
+  reference tether's 2.36 kN break load, E A ε_break = 25 GPa · π (0.5 mm)² · 0.12)*, for
+  at least one sample period (0.1 s). The capture's contact spike is one sample: in the
+  reference mission the pins read 360–380 N, ~360 N, then their 1 kN full scale for one
+  sample, then 590–670 N and falling; a single full-scale sample is not over-tension.
 * **While the tether should be taut** (APPROACH, once SEPARATION found it taut), every
   tensioning pulse of the propulsion app (``propulsion.FIRINGS`` grew since the last
   sample) reaches the pin in the next sample: a taut tether transmits the thrust along
@@ -44,13 +47,15 @@ class TetherState(enum.IntEnum):
 
 @dataclass(frozen=True)
 class TetherFdirParams:
-    """``over_n`` over-tension limit, ``floor_n`` nothing transmitted, ``taut_n`` a taut
-    answer, ``slack_pulses`` partial answers in a row for slack (see the docstring)."""
+    """``over_n`` over-tension limit held ``over_samples`` samples, ``floor_n`` nothing
+    transmitted, ``taut_n`` a taut answer, ``slack_pulses`` partial answers in a row for
+    slack (see the docstring)."""
 
-    over_n: float = 500.0
+    over_n: float = 900.0
     floor_n: float = 0.01
     taut_n: float = 0.05
     slack_pulses: int = 3
+    over_samples: int = 2
 
 
 class TetherMonitor:
@@ -61,6 +66,7 @@ class TetherMonitor:
         self.state = TetherState.OK
         self.reason = ""
         self._partial = 0
+        self._over = 0
 
     def sample(self, tension_n: float, pulsed: bool, expect_taut: bool) -> TetherState:
         """One sample: ``tension_n`` (peak since the last), ``pulsed`` (a tensioning pulse
@@ -71,8 +77,9 @@ class TetherMonitor:
         p = self.p
         if math.isnan(tension_n):  # no information
             return self.state
-        if tension_n >= p.over_n:
-            why = f"tether over-tension {tension_n:.1f} N >= {p.over_n:g} N"
+        self._over = self._over + 1 if tension_n >= p.over_n else 0
+        if self._over >= p.over_samples:
+            why = f"tether over-tension: {self._over} samples >= {p.over_n:g} N (last {tension_n:.1f} N)"
             return self._fault(TetherState.OVER_TENSION, why)
         if not (expect_taut and pulsed):
             return self.state

@@ -15,7 +15,8 @@ from tests.fsw.apps.test_capture_swarm import Rig
 def test_taut_answers_never_alarm_and_each_fault_is_named() -> None:
     """Healthy: 1,000 pulses answered at 0.5 N with quiet samples between stay OK. Break:
     the first pulse answered with nothing. Slack: three partial answers in a row (two,
-    then a taut one, reset the count). Over-tension: one sample at the limit, any phase."""
+    then a taut one, reset the count). Over-tension: two samples in a row at the limit, in
+    any phase; the reference capture's pin history (one full-scale sample) is not."""
     m = TetherMonitor()
     for _ in range(1000):
         assert m.sample(0.5, True, True) is TetherState.OK
@@ -26,8 +27,10 @@ def test_taut_answers_never_alarm_and_each_fault_is_named() -> None:
         assert m.sample(t, True, True) is TetherState.OK
     assert m.sample(0.04, True, True) is TetherState.SLACK and "slack" in m.reason
     m = TetherMonitor()
-    assert m.sample(499.0, False, False) is TetherState.OK
-    assert m.sample(500.0, False, False) is TetherState.OVER_TENSION
+    for t in (368.8, 358.4, 1000.0, 665.1, 278.7, 61.7, 1000.0, 899.0, 9.6):
+        assert m.sample(t, False, False) is TetherState.OK
+    assert m.sample(900.0, False, False) is TetherState.OK
+    assert m.sample(1000.0, False, False) is TetherState.OVER_TENSION
     assert m.sample(0.0, True, True) is TetherState.OVER_TENSION  # the first fault stands
 
 
@@ -80,9 +83,12 @@ def test_a_pulse_unanswered_in_approach_is_a_break_and_safe() -> None:
 
 
 def test_over_tension_goes_safe() -> None:
-    """An over-tension sample (the default limit 500 N) in APPROACH: SAFE."""
+    """A held over-tension (two samples >= 900 N) from APPROACH: the first sample is a
+    contact (CAPTURE), the second makes it over-tension: SAFE."""
     r, _ = _approach_rig()
-    r.tether.tension_n = 650.0
+    r.tether.tension_n = 950.0
+    r.tick(1)
+    assert r.mode is Mode.CAPTURE
     r.tick(1)
     assert r.mode is Mode.SAFE
     assert r.core.telemetry.channel("capture.TETHER_STATE").value == "OVER_TENSION"
