@@ -48,8 +48,8 @@ Tether FDIR (``fsw.apps.tether_fdir``): every load-pin sample goes to the tether
 over-tension (``OVER_SAMPLES`` samples in a row at or above ``OVER_TENSION_N``) in any
 phase (the pin is also read each ``LATCH_CHECK_S`` once latched); in APPROACH, where the
 tether is kept taut, a tensioning pulse (``propulsion.FIRINGS`` grew) answered below
-``BREAK_FLOOR_N`` is a break, and ``SLACK_PULSES`` answered below ``TAUT_TENSION_N`` in a row are slack. Each fault puts
-the module in SAFE with its reason (``TETHER_FAULT``, telemetry ``TETHER_STATE``).
+``BREAK_FLOOR_N`` is a break, and ``SLACK_PULSES`` answered below ``TAUT_TENSION_N`` in
+a row are slack. Each fault puts the module in SAFE with its reason (``TETHER_FAULT``, telemetry ``TETHER_STATE``).
 """
 
 from __future__ import annotations

@@ -79,7 +79,10 @@ class TetherMonitor:
             return self.state
         self._over = self._over + 1 if tension_n >= p.over_n else 0
         if self._over >= p.over_samples:
-            why = f"tether over-tension: {self._over} samples >= {p.over_n:g} N (last {tension_n:.1f} N)"
+            why = (
+                f"tether over-tension: {self._over} samples >= {p.over_n:g} N "
+                f"(last {tension_n:.1f} N)"
+            )
             return self._fault(TetherState.OVER_TENSION, why)
         if not (expect_taut and pulsed):
             return self.state
