@@ -49,7 +49,8 @@ over-tension (``OVER_SAMPLES`` samples in a row at or above ``OVER_TENSION_N``) 
 phase (the pin is also read each ``LATCH_CHECK_S`` once latched); in APPROACH, where the
 tether is kept taut, a tensioning pulse (``propulsion.FIRINGS`` grew) answered below
 ``BREAK_FLOOR_N`` is a break, and ``SLACK_PULSES`` answered below ``TAUT_TENSION_N`` in
-a row are slack. Each fault puts the module in SAFE with its reason (``TETHER_FAULT``, telemetry ``TETHER_STATE``).
+a row are slack. Each fault puts the module in SAFE with its reason (``TETHER_FAULT``,
+telemetry ``TETHER_STATE``).
 """
 
 from __future__ import annotations
