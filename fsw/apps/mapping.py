@@ -14,15 +14,15 @@ once).
 Map: in MAPPING a depth frame is taken every ``DEPTH_PERIOD_S``. Each finite pixel
 ``(row, col)`` at depth ``z`` is the camera-frame point
 ``p_C = ((col − cx)/fx z, (row − cy)/fy z, z)`` (``hal.devices.vision``), taken into the
-target frame with the pose of the same moment, ``p_T = R(q_CT)ᵀ (p_C − r_C)``. The
-target is the reference cube of edge ``TARGET_EDGE_M`` *(SPEC.md §3.6; a parameter)*
-centred on its frame: a point within ``FACE_TOL_M`` of a face plane (and inside the
-face) marks the cell of a ``GRID`` × ``GRID`` grid on that face. Faces are numbered
-0 +x, 1 −x, 2 +y, 3 −y, 4 +z, 5 −z of ``T``. Coverage = marked cells / all cells.
+target frame with the pose of the same moment, ``p_T = R(q_CT)ᵀ (p_C − r_C)``, and fused
+into a sparse voxel map of edge ``VOXEL_M`` (``fsw.apps.surface_map``): no shape of the
+target is assumed; the map's surface points are the voxel means. Coverage is the
+fraction of equal-solid-angle direction bins (``MAP_BANDS`` × ``MAP_SECTORS`` around the
+origin of ``T``) holding a surface point.
 
-Downlink in parts: one face per part, as PUS TM[3,25] with structure id
-:data:`MAP_SID` and samples (face index u8, the face's cells packed row-major as bits,
-coverage f64); one part every ``DOWNLINK_PERIOD_S`` in MAPPING (round robin), all six on
+Downlink in parts: one band of direction bins per part, as PUS TM[3,25] with structure
+id :data:`MAP_SID` and samples (band index u8, the band's bins packed as bits, coverage
+f64); one part every ``DOWNLINK_PERIOD_S`` in MAPPING (round robin), all bands on
 ``DOWNLINK_MAP``.
 """
 
@@ -33,6 +33,7 @@ import math
 import numpy as np
 
 from fsw.apps import quat
+from fsw.apps.surface_map import SurfaceMap
 from fsw.core.commands import NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventSpec, Severity
@@ -45,7 +46,6 @@ from hal.packet_link import PacketLink
 
 POSE_TOPIC = "vision.pose"
 MAP_SID = 0xC1
-FACES = 6
 _FAST = (Mode.APPROACH, Mode.CAPTURE)
 _SLOW = (Mode.SEPARATION,)
 _LATCHED = (Mode.LATCHED, Mode.MAPPING)
@@ -73,60 +73,34 @@ def depth_points_C(frame: DepthFrame) -> np.ndarray:
     return np.column_stack((x, y, z))
 
 
-def mark_cube_faces(cells: np.ndarray, points_T: np.ndarray, edge_m: float, tol_m: float) -> int:
-    """Mark the face cells (``cells``: bool (6, G, G)) hit by target-frame points; returns
-    how many points fell on a face."""
-    grid = cells.shape[1]
-    h = 0.5 * edge_m
-    a = np.abs(points_T)
-    axis = np.argmax(a, axis=1)
-    idx = np.arange(len(points_T))
-    on_plane = np.abs(a[idx, axis] - h) <= tol_m
-    inside = np.all(a <= h + tol_m, axis=1)
-    keep = on_plane & inside
-    if not np.any(keep):
-        return 0
-    p, ax = points_T[keep], axis[keep]
-    sign = p[np.arange(len(p)), ax] < 0.0
-    face = 2 * ax + sign
-    # the two in-plane coordinates of each face, in axis order
-    other = np.array([[1, 2], [0, 2], [0, 1]])[ax]
-    u = p[np.arange(len(p)), other[:, 0]]
-    v = p[np.arange(len(p)), other[:, 1]]
-    iu = np.clip(((u + h) / edge_m * grid).astype(int), 0, grid - 1)
-    iv = np.clip(((v + h) / edge_m * grid).astype(int), 0, grid - 1)
-    cells[face, iu, iv] = True
-    return int(keep.sum())
-
-
 class Mapping(Component):
     """Vision board user: pose for the swarm, surface map of the target."""
 
     NAME = "mapping"
     ID = 0x24
-    DESCRIPTION = "target pose, per-face surface map, map downlink in parts"
+    DESCRIPTION = "target pose, voxel surface map (no prior shape), map downlink in parts"
 
     POSE_PERIOD_S = ParameterSpec(1, 0.2, ge=0.0, le=60.0, units="s")
     POSE_PERIOD_SLOW_S = ParameterSpec(2, 1.0, ge=0.0, le=600.0, units="s")
     DEPTH_PERIOD_S = ParameterSpec(3, 10.0, ge=0.0, le=3600.0, units="s")
-    TARGET_EDGE_M = ParameterSpec(4, 1.15, ge=0.01, le=100.0, units="m")
-    FACE_TOL_M = ParameterSpec(5, 0.03, ge=0.0, le=1.0, units="m")
-    GRID = ParameterSpec(6, 8, ge=1, le=32, description="cells per face edge")
     DOWNLINK_PERIOD_S = ParameterSpec(7, 10.0, ge=0.0, le=3600.0, units="s")
     POSE_MAX_AGE_S = ParameterSpec(8, 1.0, ge=0.0, le=60.0, units="s")
     POSE_PERIOD_LATCHED_S = ParameterSpec(9, 5.0, ge=0.0, le=3600.0, units="s")
     LATCHED_POSE_FIXED = ParameterSpec(
         10, True, description="latched: the last pose read in LATCHED/MAPPING stays valid"
     )
+    VOXEL_M = ParameterSpec(11, 0.02, ge=0.001, le=1.0, units="m", description="voxel edge")
+    MAP_BANDS = ParameterSpec(12, 24, ge=1, le=255, description="coverage bins: cos θ bands")
+    MAP_SECTORS = ParameterSpec(13, 48, ge=1, le=1024, description="coverage bins: azimuths")
 
     RANGE_M = TelemetrySpec(1, TlmType.F64, "m", "distance to the target centre")
     TARGET_SEEN = TelemetrySpec(2, TlmType.BOOL, "", "the board has a lock")
-    COVERAGE = TelemetrySpec(3, TlmType.F64, "", "fraction of face cells mapped")
-    FACE_COVERAGE = TelemetrySpec(4, TlmType.RECORD, "", "coverage of faces +x −x +y −y +z −z")
+    COVERAGE = TelemetrySpec(3, TlmType.F64, "", "fraction of direction bins mapped")
+    MAP_VOXELS = TelemetrySpec(4, TlmType.U64, "", "surface voxels in the map")
     FRAMES_FUSED = TelemetrySpec(5, TlmType.U64, "", "depth frames fused")
     MAP_PARTS_SENT = TelemetrySpec(6, TlmType.U64, "", "map parts downlinked")
-    MAP_FACE = TelemetrySpec(7, TlmType.U64, "", "face index of a map part")
-    MAP_PART = TelemetrySpec(8, TlmType.RECORD, "", "face cells as bits (map part)")
+    MAP_BAND = TelemetrySpec(7, TlmType.U64, "", "direction band of a map part")
+    MAP_PART = TelemetrySpec(8, TlmType.RECORD, "", "the band's direction bins as bits")
     VISION_FAILURES = TelemetrySpec(9, TlmType.U64, "", "invalid pose or depth readings")
 
     FRAME_FUSED = EventSpec(1, Severity.DEBUG, "depth frame {frame} fused: coverage {cov:.3f}")
@@ -139,8 +113,7 @@ class Mapping(Component):
         self.core = core
         self.vision = vision
         self.link = link
-        g = self.param(self.GRID)
-        self.cells = np.zeros((FACES, g, g), dtype=bool)
+        self.map = self._new_map()
         self.pose: PoseReading | None = None
         #: last valid pose read while latched (LATCHED, MAPPING): the fixed relative pose
         self.latched_pose: PoseReading | None = None
@@ -154,21 +127,24 @@ class Mapping(Component):
         self._last_part = -math.inf
         self._topic = core.bus.topic(POSE_TOPIC, PoseReading)
 
+    def _new_map(self) -> SurfaceMap:
+        p = self.param
+        return SurfaceMap(p(self.VOXEL_M), p(self.MAP_BANDS), p(self.MAP_SECTORS))
+
     def coverage(self) -> float:
-        """Fraction of face cells mapped."""
-        return float(self.cells.mean())
+        """Fraction of the direction bins mapped."""
+        return self.map.coverage()
 
     @command(1, NoArgs)
     def downlink_map(self, args: NoArgs) -> str:
-        """Downlink every face of the map (one part per face, over the next steps)."""
-        self._pending_parts = list(range(FACES))
-        return f"{FACES} map parts queued"
+        """Downlink every band of the map (one part per band, over the next steps)."""
+        self._pending_parts = list(range(self.map.bands))
+        return f"{self.map.bands} map parts queued"
 
     @command(2, NoArgs)
     def reset_map(self, args: NoArgs) -> str:
         """Forget the map."""
-        g = self.param(self.GRID)
-        self.cells = np.zeros((FACES, g, g), dtype=bool)
+        self.map = self._new_map()
         return "map cleared"
 
     def _fail(self, fault: str) -> None:
@@ -194,30 +170,28 @@ class Mapping(Component):
         return pose
 
     def fuse(self, frame: DepthFrame, pose: PoseReading) -> int:
-        """Fuse one depth frame seen from ``pose``; returns the points that hit a face."""
+        """Fuse one depth frame seen from ``pose``; returns the points fused."""
         p_C = depth_points_C(frame)
         if not len(p_C):
             return 0
         r = quat_matrix(quat.normalize(np.asarray(pose.q_CT, dtype=float)))
         p_T = (p_C - np.asarray(pose.r_C_m)) @ r  # row-wise R(q_CT)ᵀ (p − r)
-        hits = mark_cube_faces(
-            self.cells, p_T, self.param(self.TARGET_EDGE_M), self.param(self.FACE_TOL_M)
-        )
+        self.map.add(p_T)
         self.frames += 1
         cov = self.coverage()
         self.set_tlm(self.COVERAGE, cov)
-        self.set_tlm(self.FACE_COVERAGE, self.cells.mean(axis=(1, 2)).round(4).tolist())
+        self.set_tlm(self.MAP_VOXELS, len(self.map))
         self.set_tlm(self.FRAMES_FUSED, self.frames)
         self.emit(self.FRAME_FUSED, frame=frame.frame_id, cov=cov)
-        return hits
+        return len(p_C)
 
-    def send_part(self, face: int, t_s: float) -> bool:
-        """Downlink one face of the map."""
+    def send_part(self, band: int, t_s: float) -> bool:
+        """Downlink one band of the map's direction bins."""
         if self.link is None:
             return False
-        bits = np.packbits(self.cells[face].ravel()).tobytes()
+        bits = self.map.band_bits(band)
         samples = [
-            (self.gid(self.MAP_FACE), "u8", face),
+            (self.gid(self.MAP_BAND), "u8", band),
             (self.gid(self.MAP_PART), "bytes", bits),
             (self.gid(self.COVERAGE), "f64", self.coverage()),
         ]
@@ -261,4 +235,4 @@ class Mapping(Component):
         if now - self._last_part >= self.param(self.DOWNLINK_PERIOD_S):
             self._last_part = now
             self.send_part(self._next_part, now)
-            self._next_part = (self._next_part + 1) % FACES
+            self._next_part = (self._next_part + 1) % self.map.bands

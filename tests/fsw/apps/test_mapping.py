@@ -1,12 +1,16 @@
-"""Mapping: per-face coverage of the reference cube from known views."""
+"""Mapping: a voxel surface map from depth frames and poses, no prior shape (the views
+are ray-cast by the simulator: an independent implementation)."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from fsw.apps import quat
-from fsw.apps.mapping import MAP_SID, Mapping, mark_cube_faces
+from fsw.apps.mapping import MAP_SID, Mapping
+from fsw.apps.surface_map import SurfaceMap
 from fsw.core.executive import FlightCore
 from fsw.core.modes import Mode
 from hal.devices.vision import DepthFrame, PoseReading
@@ -36,16 +40,36 @@ def make() -> tuple[FlightCore, Mapping, FakeLink]:
     return core, core.add_component(Mapping(core, None, link)), link
 
 
-def test_head_on_view_covers_exactly_the_facing_face() -> None:
-    """Camera on the −z side of T looking along +z at 3 m (q_CT = 1): only face 5 (−z) is
-    visible and, at 160×120 px, every one of its 8×8 cells is hit: coverage 1/6."""
+def _bins_of(points: np.ndarray, m: SurfaceMap) -> np.ndarray:
+    """Direction bins of ``points`` computed here (θ, φ from arccos / arctan2)."""
+    u = points / np.linalg.norm(points, axis=1)[:, None]
+    theta = np.arccos(np.clip(u[:, 2], -1, 1))
+    band = np.minimum(((np.cos(theta) + 1) / 2 * m.bands).astype(int), m.bands - 1)
+    sector = np.minimum(((np.arctan2(u[:, 1], u[:, 0]) + np.pi) / (2 * np.pi) * m.sectors)
+                        .astype(int), m.sectors - 1)  # fmt: skip
+    out = np.zeros((m.bands, m.sectors), dtype=bool)
+    out[band, sector] = True
+    return out
+
+
+def test_head_on_view_maps_the_facing_face_and_nothing_else() -> None:
+    """Camera on the −z side of T looking along +z at 3 m (q_CT = 1), no shape told: every
+    surface point lies on the −z face plane (exact depth: to 1e-9 m) inside the face, and
+    the points span the face; the coverage bins are those of the face's own directions
+    (a face of a cube subtends 1/6 of the sphere from its centre: coverage ≥ 1/6, and the
+    partly covered bins along its edges add < 25 % of that)."""
     _core, m, _ = make()
     frame, pose = view(quat.IDENTITY, np.array([0.0, 0.0, 3.0]))
-    hits = m.fuse(frame, pose)
-    per_face = m.cells.mean(axis=(1, 2))
-    np.testing.assert_array_equal(per_face, [0, 0, 0, 0, 0, 1])
-    assert m.coverage() == pytest.approx(1 / 6)
-    assert hits == np.isfinite(frame.depth_m).sum()
+    fused = m.fuse(frame, pose)
+    pts = m.map.points()
+    assert fused == np.isfinite(frame.depth_m).sum()
+    np.testing.assert_allclose(pts[:, 2], -EDGE / 2, atol=1e-9)
+    assert np.all(np.abs(pts[:, :2]) <= EDGE / 2 + 1e-9)
+    assert np.ptp(pts[:, 0]) > 0.95 * EDGE and np.ptp(pts[:, 1]) > 0.95 * EDGE
+    assert 1 / 6 <= m.coverage() < 1.25 / 6
+    g = np.linspace(-EDGE / 2, EDGE / 2, 400)
+    face = np.array([(x, y, -EDGE / 2) for x in g for y in g])
+    np.testing.assert_array_equal(m.map.bins & ~_bins_of(face, m.map), False)
 
 
 def test_rotated_target_shows_another_face() -> None:
@@ -54,34 +78,113 @@ def test_rotated_target_shows_another_face() -> None:
     q = quat.from_rotvec(np.array([0.0, np.pi / 2, 0.0]))
     frame, pose = view(q, np.array([0.0, 0.0, 3.0]))
     m.fuse(frame, pose)
-    assert m.cells.mean(axis=(1, 2)).tolist() == [1.0, 0, 0, 0, 0, 0]
+    np.testing.assert_allclose(m.map.points()[:, 0], EDGE / 2, atol=1e-9)
 
 
 def test_oblique_view_sees_three_faces_and_map_goes_down_in_parts() -> None:
-    """From the (−1,−1,−1) diagonal three faces (−x, −y, −z) are visible, none fully
-    hidden; the map then goes down one part per face with structure id MAP_SID."""
+    """From the (−1,−1,−1) diagonal three faces (−x, −y, −z) are visible: the surface
+    points lie on them (> 85 % exactly; near an edge a neighbourhood averages points of
+    two faces, so it sits inside the edge, by less than s) and each face holds points;
+    the map then goes down one part per direction band (24) with structure id MAP_SID,
+    48 bins = 6 bytes each."""
     core, m, link = make()
     q = quat.normalize(np.array([0.3647052, -0.2798481, 0.1159169, 0.8804762]))
     r_C = np.array([0.0, 0.0, 3.5])
     d_T = quat.rotate(quat.conj(q), -r_C)  # camera position in T
-    expected = {1 if d_T[0] < 0 else 0, 3 if d_T[1] < 0 else 2, 5 if d_T[2] < 0 else 4}
     frame, pose = view(q, r_C)
     m.fuse(frame, pose)
-    seen = {i for i, c in enumerate(m.cells.mean(axis=(1, 2))) if c > 0}
-    assert seen == expected
+    pts = m.map.points()
+    on = np.abs(np.abs(pts) - EDGE / 2) < 1e-6  # (K, 3): on the plane of that axis
+    assert np.mean(on.any(axis=1)) > 0.85
+    depth_in = EDGE / 2 - np.abs(pts).max(axis=1)
+    assert np.all(depth_in > -1e-9) and np.all(depth_in < 0.02)
+    for axis in range(3):
+        side = pts[on[:, axis], axis]
+        assert len(side) > 100 and np.all(np.sign(side) == np.sign(d_T[axis]))
     core.command("mapping.DOWNLINK_MAP")
-    for _ in range(6):
+    for _ in range(24):
         m.send_part(m._pending_parts.pop(0), 0.0)
-    assert [sid for *_, sid in link.hk] == [MAP_SID] * 6
-    face0 = link.hk[0][1]
-    assert face0[0][2] == 0 and len(face0[1][2]) == 8  # 64 cells -> 8 bytes
+    assert [sid for *_, sid in link.hk] == [MAP_SID] * 24
+    part0 = link.hk[0][1]
+    assert part0[0][2] == 0 and len(part0[1][2]) == 6
 
 
-def test_points_off_the_surface_mark_nothing() -> None:
-    """Points at the centre or beyond the tolerance of a face plane are not surface."""
-    cells = np.zeros((6, 4, 4), dtype=bool)
-    pts = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.7], [0.2, 0.1, EDGE / 2 + 0.1]])
-    assert mark_cube_faces(cells, pts, EDGE, 0.03) == 0 and not cells.any()
+def test_an_irregular_polyhedron_is_mapped_on_its_surface() -> None:
+    """No cube anywhere: a random convex polyhedron (30 points on an ellipsoid, its hull)
+    seen from four sides; the mapped points lie on the hull or just inside it near its
+    edges (never outside, never deeper than one voxel s, RMS distance < 4 mm) and
+    coverage grows with each new side."""
+    from sim.devices.models.raycast import halfspaces
+
+    rng = np.random.default_rng(7)
+    d = rng.normal(size=(30, 3))
+    verts = d / np.linalg.norm(d, axis=1)[:, None] * np.array([0.9, 0.6, 0.5])
+    planes = halfspaces(verts)  # (F, 4): n · x + d <= 0 inside
+    _core, m, _ = make()
+    covs = []
+    for angle in (0.0, np.pi / 2, np.pi, 1.5 * np.pi):
+        q = quat.from_rotvec(np.array([0.0, angle, 0.0]))
+        rot = np.array([quat.rotate(q, v) for v in verts])
+        r_C = np.array([0.0, 0.0, 3.0])
+        depth = depth_image(CAM, rot + r_C)
+        frame = DepthFrame(t_s=0.0, depth_m=depth, frame_id=1, fx_px=CAM.fx_px,
+                           fy_px=CAM.fx_px, cx_px=CAM.cx_px, cy_px=CAM.cy_px)  # fmt: skip
+        pose = PoseReading(t_s=0.0, r_C_m=r_C, q_CT=q, quality=1.0, target_seen=True)
+        m.fuse(frame, pose)
+        covs.append(m.coverage())
+    pts = m.map.points()
+    s = np.max(pts @ planes[:, :3].T + planes[:, 3], axis=1)
+    assert np.sqrt(np.mean(s**2)) < 0.004
+    assert np.all(s < 1e-9) and np.all(s > -0.02)
+    assert all(b > a for a, b in zip(covs, covs[1:], strict=False)) and covs[-1] > 0.6
+
+
+def test_depth_noise_averages_down_in_the_voxels() -> None:
+    """Depth noise σ = 5 mm on the head-on face: each surface point scatters about the
+    plane as σ / √n (n the points behind it); the RMS matches σ · sqrt(mean(1/n)) within
+    25 %, and is well below the raw σ (a fusion that kept one point per voxel would not
+    be, nor plain voxel means: the plane runs 5 mm from a voxel boundary, so its noisy
+    points split between two layers whose means sit off the plane)."""
+    _core, m, _ = make()
+    frame, pose = view(quat.IDENTITY, np.array([0.0, 0.0, 3.0]))
+    rng = np.random.default_rng(1)
+    sigma = 0.005
+    for k in range(4):
+        noisy = frame.depth_m + rng.normal(0.0, sigma, frame.depth_m.shape)
+        f = DepthFrame(t_s=0.0, depth_m=noisy, frame_id=k, fx_px=frame.fx_px,
+                       fy_px=frame.fy_px, cx_px=frame.cx_px, cy_px=frame.cy_px)  # fmt: skip
+        m.fuse(f, pose)
+    pts, n = m.map.points(), m.map.support()
+    rms = float(np.sqrt(np.mean((pts[:, 2] + EDGE / 2) ** 2)))
+    expected = sigma * float(np.sqrt(np.mean(1.0 / n)))
+    assert abs(rms - expected) / expected < 0.25 and rms < 0.3 * sigma, (rms, expected)
+
+
+def test_surface_map_voxels_match_a_set_of_floor_indices() -> None:
+    """Voxel count = distinct floor(p / s) triples (a Python set: independent); fusing the
+    same points again adds no voxel; NaN rows are dropped; a point beyond the key range
+    is refused by name."""
+    rng = np.random.default_rng(2)
+    p = rng.uniform(-1.0, 1.0, (5000, 3))
+    sm = SurfaceMap(0.05)
+    assert sm.add(p) == len({tuple(np.floor(x / 0.05).astype(int)) for x in p}) == len(sm)
+    assert sm.add(p[:100]) == 0
+    assert sm.add(np.array([[np.nan, 0.0, 0.0]])) == 0
+    with pytest.raises(ValueError, match="range"):
+        sm.add(np.array([[1e6, 0.0, 0.0]]))
+
+
+@given(st.lists(st.tuples(*[st.floats(-10, 10, allow_nan=False)] * 3), min_size=1,
+                max_size=60))  # fmt: skip
+def test_surface_points_are_the_voxel_means(points: list) -> None:
+    """The counts add up to the points fused; each surface point lies within the box of
+    its voxel's neighbourhood (one voxel either side) and in the points' bounding box."""
+    p = np.array(points, dtype=float)
+    sm = SurfaceMap(0.1)
+    sm.add(p)
+    assert sm.counts().sum() == len(p)
+    q = sm.points()
+    assert np.all(q >= p.min(axis=0) - 1e-9) and np.all(q <= p.max(axis=0) + 1e-9)
 
 
 class _LatchedBoard:
@@ -111,8 +214,8 @@ class _LatchedBoard:
 def test_latched_pose_stands_for_later_frames(fixed: bool) -> None:
     """Latched, the module moves with the target, so the relative pose read once in
     LATCHED is the pose of every later frame (LATCHED_POSE_FIXED): the board locks once
-    and never again, and the depth frames of MAPPING are still fused (face 5 mapped, as
-    the head-on view of ``test_head_on_view_covers_exactly_the_facing_face``); without it,
+    and never again, and the depth frames of MAPPING are still fused (the −z face mapped,
+    as in ``test_head_on_view_maps_the_facing_face_and_nothing_else``); without it,
     no frame has a fresh pose and the map stays empty."""
     from tests.fsw.apps.fakes import force_mode, step_core
 
@@ -130,6 +233,7 @@ def test_latched_pose_stands_for_later_frames(fixed: bool) -> None:
     assert board.poses > 1  # it tried for a fresh pose
     if fixed:
         assert m.frames >= 2
-        assert m.cells.mean(axis=(1, 2))[5] == 1.0 and m.coverage() == pytest.approx(1 / 6)
+        np.testing.assert_allclose(m.map.points()[:, 2], -EDGE / 2, atol=1e-9)
+        assert m.coverage() >= 1 / 6
     else:
         assert m.frames == 0 and m.coverage() == 0.0

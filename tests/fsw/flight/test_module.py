@@ -242,8 +242,8 @@ def test_one_module_flies_the_whole_mission_on_the_emulators() -> None:
              "DISPOSAL"]  # fmt: skip
     assert list(entered) == order
     assert [entered[k] for k in order] == sorted(entered[k] for k in order)
-    faces = m.apps["mapping"].cells.mean(axis=(1, 2))  # type: ignore[attr-defined]
-    assert faces[5] > 0 and not faces[:5].any()
+    pts = m.apps["mapping"].map.points()  # type: ignore[attr-defined]
+    assert len(pts) and np.all(np.abs(np.abs(pts).max(axis=1) - 1.15 / 2) < 0.05)
     disposal = m.apps["disposal"]
     assert disposal.verified  # type: ignore[attr-defined]
     assert rig.radio.beacon_enabled and rig.valve.model.pressure_pa >= 0.05
