@@ -211,6 +211,13 @@ class CaptureSpec(_Strict):
     hold_distance_m: float | None = Field(None, gt=0.0)  # None: arm length + circumradius
 
 
+class MappingSpec(_Strict):
+    """What the mapping phase must achieve (judged by the SITL against the true target):
+    ``required_coverage`` of the target's surface area mapped (the goal of issue 17)."""
+
+    required_coverage: float = Field(0.9, ge=0.0, le=1.0)
+
+
 class Scene(_Strict):
     name: str = Field(min_length=1, max_length=80)
     description: str = ""
@@ -228,6 +235,7 @@ class Scene(_Strict):
     integrator: IntegratorSpec = IntegratorSpec()
     output: OutputSpec = OutputSpec()
     capture: CaptureSpec = CaptureSpec()
+    mapping: MappingSpec = MappingSpec()
 
     @field_validator("tolerance_m", "horizon_s")
     @classmethod

@@ -139,3 +139,5 @@ class SitlConfig(BaseModel):
     plots: bool = True
     inflated_fraction: float = Field(default=0.5, gt=0.0, le=1.0)
     flight_params: dict[str, float | int | bool] = Field(default_factory=dict)
+    #: map coverage of the true surface the run must reach (None: the scene's own)
+    required_coverage: float | None = Field(default=None, ge=0.0, le=1.0)

@@ -426,6 +426,28 @@ class SitlRun:
         self.capture_frames.append((self.t, x, np.concatenate([tr, tq]), q))
 
     # ------------------------------------------------------------------ summary
+    def _map_truth(self, live: list[int]) -> dict[str, Any]:
+        """The live modules' flight maps (together and each) against the true target
+        (``sim.sitl.map_truth``; a sample is mapped within 1.5 voxels of a map point)."""
+        from sim.sitl.map_truth import map_truth
+
+        verts = np.asarray(self.plant.model.vertices, dtype=float)
+        maps = {}
+        for k in range(3):
+            app = getattr(self.modules[k].obj, "apps", {}).get("mapping")
+            if app is not None and hasattr(app, "map"):
+                maps[k] = (app.map.points(), 1.5 * app.map.voxel_m)
+        radius = max((r for _, r in maps.values()), default=0.03)
+        union = [maps[k][0] for k in live if k in maps]
+        pts = np.concatenate(union) if union else np.zeros((0, 3))
+        need = self.cfg.required_coverage
+        return {
+            **map_truth(pts, verts, radius),
+            "required_coverage": self.scene.mapping.required_coverage if need is None else need,
+            "radius_m": radius,
+            "per_module": {str(k + 1): map_truth(p, verts, r) for k, (p, r) in maps.items()},
+        }
+
     def summary(self) -> dict[str, Any]:
         """The run's results (``summary.json``)."""
         from sim.sitl.outputs import ballistic
@@ -444,6 +466,11 @@ class SitlRun:
         if self.modules[0].kind != "fsw.flight":
             failures.append("flight software: harness only (fsw.flight.build_module absent): "
                             "no mission apps flew")  # fmt: skip
+        truth = self._map_truth(live)
+        need = truth["required_coverage"]
+        if need > 0.0 and truth["coverage"] < need:
+            failures.append(f"map coverage {truth['coverage']:.3f} of the true surface < "
+                            f"{need:.2f} required")  # fmt: skip
         safe = {h.module_id: _safe_reason(h) for h in self.modules if h.mode == SAFE}
         wall = time.perf_counter() - self.wall0
         return {
@@ -466,6 +493,7 @@ class SitlRun:
             "lost_modules": [k + 1 for k in range(3) if not self.alive[k]],
             "map_coverage": max(cov) if cov else None,
             "map_coverage_per_module": {str(k + 1): _coverage(self.modules[k]) for k in range(3)},
+            "map": truth,
             "inflated_modules": inflated,
             **bc,
             "delta_v_used_mps": {
