@@ -3,6 +3,8 @@ are ray-cast by the simulator: an independent implementation)."""
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -136,7 +138,7 @@ def test_an_irregular_polyhedron_is_mapped_on_its_surface() -> None:
     s = np.max(pts @ planes[:, :3].T + planes[:, 3], axis=1)
     assert np.sqrt(np.mean(s**2)) < 0.004
     assert np.all(s < 1e-9) and np.all(s > -0.02)
-    assert all(b > a for a, b in zip(covs, covs[1:], strict=False)) and covs[-1] > 0.6
+    assert all(b > a for a, b in itertools.pairwise(covs)) and covs[-1] > 0.6
 
 
 def test_depth_noise_averages_down_in_the_voxels() -> None:
