@@ -34,8 +34,8 @@ def test_one_face_mapped_is_one_sixth_and_offsets_are_measured() -> None:
     """A dense grid on one face: coverage 1/6, plus at most the 4 edge strips of width r on
     the next faces the radius reaches round the edges ((1 + 4 r) / 6 for a unit cube; MC
     error 0.3 %); RMS = p95 = 0 on the face; the face's inner 0.9 × 0.9 m 5 mm outside or
-    inside: RMS = p95 = 5 mm (a wrong pose or depth scale is seen); points in a wrong frame (a face patch moved onto the mid-plane z = 0) are
-    0.2–0.5 m off."""
+    inside: RMS = p95 = 5 mm (a wrong pose or depth scale is seen); points in a wrong
+    frame (a face patch moved onto the mid-plane z = 0) are 0.2–0.5 m off."""
     ok = map_truth(_face_grid(), CUBE, 0.02)
     assert 1 / 6 - 0.01 < ok["coverage"] < (1 + 4 * 0.02) / 6 + 0.01
     assert ok["rms_m"] < 1e-12 and ok["p95_m"] < 1e-12
