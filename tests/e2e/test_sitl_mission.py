@@ -16,45 +16,14 @@ from sim.sitl.runner import SitlRun
 
 pytestmark = pytest.mark.timeout(900)
 
+# 10 s of mapping cannot cover the target: coverage is not judged here (required 0)
 SHORT = {"coast_s": 8.0, "mapping_s": 10.0, "disposal_s": 2.0, "capture_timeout_s": 15.0,
-         "max_s": 200.0, "plots": False}  # fmt: skip
+         "max_s": 200.0, "plots": False, "required_coverage": 0.0}  # fmt: skip
 
 
 def _fly(scene: str, **kw: Any) -> tuple[SitlRun, dict[str, Any]]:
     run = SitlRun(SitlConfig(scene=scene, **{**SHORT, **kw}), None, progress=False)
     return run, run.run()
-
-
-def _visible_faces(run: SitlRun, min_fraction: float = 0.01) -> set[int]:
-    """Target faces (0..5: +x −x +y −y +z −z in T) that some latched module's camera
-    sees: ray-cast of the camera's depth image against the target, independent of the
-    flight map (``sim.devices.models.raycast``); each return is put on the face whose
-    plane it lies on (within 1 mm), and a face counts when at least ``min_fraction`` of
-    the image lies on it (not a few pixels at a corner)."""
-    import numpy as np
-    from scipy.spatial.transform import Rotation
-
-    from sim.devices.models.raycast import depth_image, depth_to_points
-
-    cam = run.rigs[0].vision.p.camera
-    h = 1.15 / 2.0
-    faces: set[int] = set()
-    tr, tq = run.plant.target_pose_I()
-    for k in range(3):
-        view = run.plant.view(k)
-        depth = depth_image(cam, view.target_vertices_C_m(), 0.0, np.random.default_rng(0))
-        pts_C = depth_to_points(cam, depth)
-        if len(pts_C) == 0:
-            continue
-        r_I, R_IB = run.plant.module_pose(k)
-        p_I = pts_C @ R_IB.T + r_I  # camera frame = body frame (boresight +z of B)
-        p_T = Rotation.from_quat(tq).inv().apply(p_I - tr)
-        for axis in range(3):
-            on = np.abs(np.abs(p_T[:, axis]) - h) < 1e-3
-            for face, side in ((2 * axis, p_T[:, axis] > 0), (2 * axis + 1, p_T[:, axis] < 0)):
-                if np.count_nonzero(on & side) >= min_fraction * depth.size:
-                    faces.add(face)
-    return faces
 
 
 @pytest.fixture(scope="module", params=["capture-still", "capture-spin"])
@@ -80,24 +49,19 @@ def test_reference_scenes_latch_and_inflate(flown: tuple[SitlRun, dict[str, Any]
     assert s["ok"], s["failures"]
 
 
-def test_map_covers_the_faces_the_modules_see(flown: tuple[SitlRun, dict[str, Any]]) -> None:
-    """The flight map (``mapping.FACE_COVERAGE`` of the three modules together) covers
-    every target face that some latched module's camera sees (independent ray-cast), and
-    on a face none sees it holds at most one edge row of cells (GRID = 8: 1/8 of the
-    face; the pose noise of a few mm moves pixels at an edge across it) — a wrong pose
-    would spread points over unseen faces; ``map_coverage`` in the summary is the best
-    module's mapped fraction of all cells."""
-    run, s = flown
-    faces = _visible_faces(run)
-    assert faces, "no camera sees the target"
-    per_face = [0.0] * 6
-    for h in run.modules:
-        cov = h.core.telemetry.snapshot().get("mapping.FACE_COVERAGE") or [0.0] * 6
-        per_face = [max(a, b or 0.0) for a, b in zip(per_face, cov, strict=True)]
-    mapped = {i for i, c in enumerate(per_face) if c > 0.0}
-    assert faces <= mapped, (faces, per_face)
-    assert all(per_face[i] <= 1 / 8 for i in set(range(6)) - faces), (faces, per_face)
-    assert s["map_coverage"] is not None and s["map_coverage"] > 0.0
+def test_the_map_lies_on_the_true_surface(flown: tuple[SitlRun, dict[str, Any]]) -> None:
+    """The flight maps (no shape told: voxels of fused depth) judged against the true
+    target by the SITL: the modules mapped something (not each: where a module latches
+    with its camera turned away it sees nothing until it crawls), the points lie on the surface (RMS
+    ≤ 1 cm, p95 ≤ 2 cm with the stated depth and pose noise; a wrong pose or frame would
+    put them decimetres off), the true coverage is above 0 and the nominal mission raised
+    no FDIR alarm."""
+    _, s = flown
+    m = s["map"]
+    assert m["points"] > 0, m
+    assert m["rms_m"] <= 0.01 and m["p95_m"] <= 0.02, m
+    assert 0.0 < m["coverage"] <= 1.0
+    assert s["fdir"]["detections"] == []
 
 
 def test_the_sitl_overrides_no_flight_threshold(flown: tuple[SitlRun, dict[str, Any]]) -> None:
