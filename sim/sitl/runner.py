@@ -517,20 +517,22 @@ def _fdir_report(modules: list[FlightHandle], fault_log: list[dict[str, Any]]) -
     """Flight FDIR detections (``detections``: module, time, event, text) and, for each
     injected fault FDIR answers, its detection delay (s from injection to the module's
     first matching event; None: not detected)."""
-    detections = []
+    detections: list[dict[str, Any]] = []
+    answers: list[str] = []  # the fault kind each detection answers
     for h in modules:
         for e in h.core.events.records():
             if (e.component, e.name) in FDIR_EVENTS:
                 detections.append({"module": h.module_id, "t_s": round(e.t_ns * 1e-9, 6),
                                    "event": f"{e.component}.{e.name}", "text": e.text})  # fmt: skip
+                answers.append(FDIR_EVENTS[(e.component, e.name)])
     delays = []
     for f in fault_log:
         kind, _, rest = f["fault"].partition("=")
         if kind not in FDIR_EVENTS.values():
             continue
         mid = int(rest[0])
-        hits = [d["t_s"] for d in detections if d["module"] == mid and d["t_s"] >= f["t_s"]
-                and FDIR_EVENTS[tuple(d["event"].split("."))] == kind]  # type: ignore[index]  # fmt: skip
+        hits = [float(d["t_s"]) for d, a in zip(detections, answers, strict=True)
+                if d["module"] == mid and d["t_s"] >= f["t_s"] and a == kind]  # fmt: skip
         delay = round(min(hits) - f["t_s"], 6) if hits else None
         delays.append({"fault": f["fault"], "detection_delay_s": delay})
     return {"detections": detections, "faults": delays}
