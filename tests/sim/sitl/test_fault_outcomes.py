@@ -4,6 +4,9 @@ inflated) or ends in SAFE with the reason in its events.
 
 Latched start with a short mapping (10 s) and watched disposal (2 s): the faults strike
 during mapping, the flight software then carries out disposal on its own thresholds.
+10 s of mapping cannot cover the target: coverage is not judged here (required 0).
+The tether faults have their own SITL tests (``test_fdir.py``: they need the tether of a
+deploy start).
 """
 
 from __future__ import annotations
@@ -29,7 +32,7 @@ def test_each_fault_completes_the_mission_or_ends_in_safe_with_a_reason(fault: s
     left). A module that is not lost is inflated at the end, or in SAFE with its reason."""
     cfg = SitlConfig(
         start="latched", mapping_s=10.0, disposal_s=2.0, max_s=120.0, plots=False,
-        faults=(parse_fault(fault),),
+        faults=(parse_fault(fault),), required_coverage=0.0,
     )  # fmt: skip
     s = SitlRun(cfg, None, progress=False).run()
     assert len(s["faults"]) == 1 and s["faults"][0]["fault"].startswith(fault.split("@")[0])
