@@ -41,7 +41,9 @@ def cmd_sitl(args: argparse.Namespace) -> dict[str, Any]:
             "lost_modules", "map_coverage", "inflated_modules", "ballistic_coefficient_after",
             "predicted_lifetime_years", "phases", "safe_reasons", "sim_s", "wall_s",
             "real_time_factor")  # fmt: skip
-    return {**{k: summary[k] for k in keep}, "out": str(out)}
+    truth = {k: v for k, v in summary["map"].items() if k != "per_module"}
+    fdir = summary["fdir"]["faults"]
+    return {**{k: summary[k] for k in keep}, "map": truth, "fdir": fdir, "out": str(out)}
 
 
 def cmd_bench(args: argparse.Namespace) -> dict[str, Any]:
@@ -71,7 +73,8 @@ def register(top: argparse._SubParsersAction, bench: argparse._SubParsersAction)
         action="append",
         default=[],
         help="lose-module=ID@T | radio-outage=T0-T1 | wheel-stuck=ID[:AXIS][@T] | "
-        "nozzle-stuck-open=ID[@T] | nozzle-dead=ID | battery-cell=ID[@T]",
+        "nozzle-stuck-open=ID[@T] | nozzle-dead=ID | battery-cell=ID[@T] | "
+        "tether-break=ID@T",
     )
     p.add_argument(
         "--start",
