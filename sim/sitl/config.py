@@ -13,7 +13,12 @@ Fault flags (``--fault``, repeatable), times in seconds of scene time:
 - ``battery-cell=ID[@T]``: one of the two series cells of module ID shorts at T: half the
   voltage and half the stored energy;
 - ``tether-break=ID@T``: module ID's tether parts at its attachment at T (its load pin
-  reads 0 from then on).
+  reads 0 from then on);
+- ``tether-slack=ID@T``: from T module ID's tether is no longer straight: its load pin
+  sees 5 % of the load a taut tether would carry (the plant's dynamics keep the taut
+  tether: the fault is in what reaches the pin);
+- ``tether-snag=ID@T``: from T module ID's tether is caught: its load pin reads a held
+  950 N (the plant's dynamics leave the snag load out).
 """
 
 from __future__ import annotations
@@ -27,7 +32,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 MODULE_IDS = (1, 2, 3)
 FAULT_KINDS = (
     "lose-module", "radio-outage", "wheel-stuck", "nozzle-stuck-open", "nozzle-dead",
-    "battery-cell", "tether-break",
+    "battery-cell", "tether-break", "tether-slack", "tether-snag",
 )  # fmt: skip
 
 _NUM = r"([0-9]+(?:\.[0-9]*)?(?:[eE][-+]?[0-9]+)?)"
@@ -40,7 +45,7 @@ class Fault(BaseModel):
 
     kind: Literal[
         "lose-module", "radio-outage", "wheel-stuck", "nozzle-stuck-open", "nozzle-dead",
-        "battery-cell", "tether-break",
+        "battery-cell", "tether-break", "tether-slack", "tether-snag",
     ]  # fmt: skip
     module: int | None = Field(default=None, ge=1, le=3)
     axis: int = Field(default=0, ge=0, le=2)
@@ -74,6 +79,8 @@ def parse_fault(text: str) -> Fault:
         "nozzle-dead": "nozzle-dead=ID",
         "battery-cell": "battery-cell=ID[@T]",
         "tether-break": "tether-break=ID@T",
+        "tether-slack": "tether-slack=ID@T",
+        "tether-snag": "tether-snag=ID@T",
     }
     if kind not in forms or not sep:
         raise ValueError(
@@ -87,6 +94,8 @@ def parse_fault(text: str) -> Fault:
         "nozzle-dead": r"^([123])$",
         "battery-cell": rf"^([123])(?:@{_NUM})?$",
         "tether-break": rf"^([123])@{_NUM}$",
+        "tether-slack": rf"^([123])@{_NUM}$",
+        "tether-snag": rf"^([123])@{_NUM}$",
     }
     m = re.match(patterns[kind], value)
     if m is None:
@@ -97,7 +106,7 @@ def parse_fault(text: str) -> Fault:
     fields: dict[str, object]
     if kind == "radio-outage":
         fields = {"t_s": float(g[0]), "until_s": float(g[1])}
-    elif kind in ("lose-module", "tether-break"):
+    elif kind in ("lose-module", "tether-break", "tether-slack", "tether-snag"):
         fields = {"module": int(g[0]), "t_s": float(g[1])}
     elif kind == "wheel-stuck":
         fields = {"module": int(g[0]), "axis": int(g[1] or 0), "t_s": float(g[2] or 0.0)}

@@ -125,6 +125,10 @@ class SitlPlant:
         self.engaged: set[int] = set()
         #: modules whose tether is cut at the attachment (fault ``tether-break``)
         self.cut: set[int] = set()
+        #: load-pin faults: fraction of the load that reaches the pin (``tether-slack``),
+        #: a held load the pin reads on top (``tether-snag``), N
+        self.pin_fraction = np.ones(M)
+        self.pin_extra_n = np.zeros(M)
         #: contact checks per frame in the tethered phase (a bounce lasts milliseconds)
         self.contact_checks = 10
         #: first check with a module corner touching the target, and how many checks
@@ -271,7 +275,7 @@ class SitlPlant:
         Tethered: the tension at each of the ``contact_checks`` points of every frame."""
         peak = max(float(self._peak_load[k]), self.attachment_tension_n(k))
         self._peak_load[k] = 0.0
-        return peak
+        return peak * float(self.pin_fraction[k]) + float(self.pin_extra_n[k])
 
     def cut_tether(self, k: int) -> None:
         """Fault: module ``k``'s tether parts at its attachment now — its last segment loses

@@ -275,6 +275,10 @@ class SitlRun:
                     self._stuck_open.append(k)
             elif f.kind == "tether-break":
                 self.plant.cut_tether(k)
+            elif f.kind == "tether-slack":
+                self.plant.pin_fraction[k] = 0.05
+            elif f.kind == "tether-snag":
+                self.plant.pin_extra_n[k] = 950.0
             elif f.kind == "battery-cell":
                 bm = rig.battery.model
                 bm.p = bm.p.model_copy(update={"cells_series": max(1, bm.p.cells_series - 1)})
@@ -510,7 +514,10 @@ class SitlRun:
 
 
 #: flight FDIR events (component, event name) and the injected fault kind each answers
-FDIR_EVENTS = {("adcs", "WHEEL_STUCK"): "wheel-stuck", ("capture", "TETHER_FAULT"): "tether-break"}
+FDIR_EVENTS = {
+    ("adcs", "WHEEL_STUCK"): ("wheel-stuck",),
+    ("capture", "TETHER_FAULT"): ("tether-break", "tether-slack", "tether-snag"),
+}
 
 
 def _fdir_report(modules: list[FlightHandle], fault_log: list[dict[str, Any]]) -> dict[str, Any]:
@@ -518,7 +525,7 @@ def _fdir_report(modules: list[FlightHandle], fault_log: list[dict[str, Any]]) -
     injected fault FDIR answers, its detection delay (s from injection to the module's
     first matching event; None: not detected)."""
     detections: list[dict[str, Any]] = []
-    answers: list[str] = []  # the fault kind each detection answers
+    answers: list[tuple[str, ...]] = []  # the fault kinds each detection answers
     for h in modules:
         for e in h.core.events.records():
             if (e.component, e.name) in FDIR_EVENTS:
@@ -528,11 +535,11 @@ def _fdir_report(modules: list[FlightHandle], fault_log: list[dict[str, Any]]) -
     delays = []
     for f in fault_log:
         kind, _, rest = f["fault"].partition("=")
-        if kind not in FDIR_EVENTS.values():
+        if not any(kind in kinds for kinds in FDIR_EVENTS.values()):
             continue
         mid = int(rest[0])
         hits = [float(d["t_s"]) for d, a in zip(detections, answers, strict=True)
-                if d["module"] == mid and d["t_s"] >= f["t_s"] and a == kind]  # fmt: skip
+                if d["module"] == mid and d["t_s"] >= f["t_s"] and kind in a]  # fmt: skip
         delay = round(min(hits) - f["t_s"], 6) if hits else None
         delays.append({"fault": f["fault"], "detection_delay_s": delay})
     return {"detections": detections, "faults": delays}

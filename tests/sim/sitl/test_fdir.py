@@ -59,3 +59,17 @@ def test_tether_break_detected_within_1_s_and_safe() -> None:
     assert f["detection_delay_s"] is not None and f["detection_delay_s"] <= 1.0, f
     assert set(s["safe_reasons"]) == {"3"} and "tether break" in s["safe_reasons"]["3"]
     assert s["final_modes"]["1"] == s["final_modes"]["2"] == "APPROACH"
+
+
+@pytest.mark.parametrize(("fault", "word"), [("tether-slack=2@7.3", "slack"),
+                                              ("tether-snag=1@7.3", "over-tension")])  # fmt: skip
+def test_tether_slack_and_snag_detected_and_safe(fault: str, word: str) -> None:
+    """Slack from 7.3 s (the pin sees 5 % of each pulse): SAFE after three such pulses
+    (≤ 2 s at one pulse per 0.5 s). Snag from 7.3 s (a held 950 N at the pin): SAFE on
+    the second sample (≤ 0.3 s). The other modules carry on."""
+    _, s = _fly(fault)
+    (f,) = s["fdir"]["faults"]
+    mid = fault.split("=")[1][0]
+    limit = 2.0 if word == "slack" else 0.3
+    assert f["detection_delay_s"] is not None and f["detection_delay_s"] <= limit, f
+    assert set(s["safe_reasons"]) == {mid} and word in s["safe_reasons"][mid]
