@@ -42,6 +42,7 @@ from fsw.core.modes import Mode
 from fsw.core.parameters import ParameterSpec
 from fsw.core.telemetry import TelemetrySpec, TlmType
 from hal.devices.vision import DepthFrame, PoseReading, VisionBoard
+from hal.map_file import MapFile, encode_map_file
 from hal.packet_link import PacketLink
 
 POSE_TOPIC = "vision.pose"
@@ -140,6 +141,20 @@ class Mapping(Component):
         """Downlink every band of the map (one part per band, over the next steps)."""
         self._pending_parts = list(range(self.map.bands))
         return f"{self.map.bands} map parts queued"
+
+    def map_file(self) -> bytes:
+        """The map serialised as a map file (``hal.map_file``), for the CFDP downlink."""
+        m = self.map
+        return encode_map_file(
+            MapFile(
+                self.core.config.module_id,
+                m.voxel_m,
+                self.clock.now_ns() * 1e-9,
+                m.points(),
+                m.counts(),
+                m.bins,
+            )
+        )
 
     @command(2, NoArgs)
     def reset_map(self, args: NoArgs) -> str:

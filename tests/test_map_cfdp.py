@@ -1,0 +1,109 @@
+"""The map file over CFDP class 2 on the emulated 9600 bit/s UHF link (simulated time)."""
+
+from __future__ import annotations
+
+import zlib
+from pathlib import Path
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from drivers.cfdp_link import SEGMENT_LEN, wrap_pdu
+from drivers.cfdp_source import FileSender
+from ground.cfdp_receiver import FileReceiver
+from ground.link import LinkConfig, RadioLink
+from hal.map_file import MapFile, encode_map_file
+
+DT_S = 0.05
+
+
+def _map_bytes(n: int = 2000, seed: int = 1) -> bytes:
+    rng = np.random.default_rng(seed)
+    pts = rng.normal(size=(n, 3))
+    pts /= np.linalg.norm(pts, axis=1)[:, None]
+    bins = rng.random((24, 48)) < 0.7
+    return encode_map_file(MapFile(2, 0.02, 123.5, 0.6 * pts, rng.integers(1, 50, n), bins))
+
+
+def _transfer(tmp: Path, data: bytes, down: LinkConfig, up: LinkConfig, t_end_s: float):
+    """Run sender → link → receiver until delivered or ``t_end_s``; returns (t, tx, rx, link)."""
+    src = tmp / "board" / "map.bmap"
+    src.parent.mkdir(parents=True)
+    src.write_bytes(data)
+    link = RadioLink.create(2, uplink=up, downlink=down, seed=7)
+    tx = FileSender(2)
+    rx = FileReceiver(2, tmp / "ground")
+    tx.put(src, "map_m2.bmap", 0.0)
+    t = 0.0
+    while t < t_end_s and not (tx.delivered and not rx.handler.packets_ready):
+        t = round(t + DT_S, 6)
+        for d in link.downlink.poll(t):
+            for f in rx.receive(d.frame, t):
+                link.uplink.send(t, f)
+        for f in rx.step(t):
+            link.uplink.send(t, f)
+        for d in link.uplink.poll(t):
+            for f in tx.receive(d.frame, t):
+                link.downlink.send(t, f)
+        if link.downlink.busy_until_s <= t:
+            for f in tx.step(t):
+                link.downlink.send(t, f)
+    return t, tx, rx, link
+
+
+def test_map_file_delivered_over_lossy_9600_link(tmp_path: Path) -> None:
+    """5 % frame loss both ways at 9600 bit/s: the ground's bytes equal the board's."""
+    data = _map_bytes()
+    lossy = LinkConfig(loss_probability=0.05)
+    t, tx, rx, link = _transfer(tmp_path, data, lossy, lossy, 600.0)
+    assert tx.delivered, (tx.failed, tx.faults.faults, rx.faults.faults)
+    assert rx.received == [tmp_path / "ground" / "map_m2.bmap"]
+    got = rx.received[0].read_bytes()
+    assert got == data and zlib.crc32(got) == zlib.crc32(data)
+    assert link.downlink.stats.lost_random > 0 and tx.stats.resent_bytes > 0
+    # airtime bound: the file at 9600 bit/s plus the resent share and PDU overhead
+    assert t < 2.0 * len(data) * 8 / 9600 + 30.0
+
+
+def test_transfer_resumes_after_outage(tmp_path: Path) -> None:
+    """Link down from 5 s to 20 s mid-transfer: completes, resending only what was lost."""
+    data = _map_bytes()
+    airtime_s = len(data) * 8 / 9600
+    assert airtime_s > 25.0  # the outage falls inside the first pass
+    out = LinkConfig(outages=[(5.0, 20.0)])
+    t, tx, rx, link = _transfer(tmp_path, data, out, LinkConfig(outages=[(5.0, 20.0)]), 600.0)
+    assert tx.delivered and rx.received[0].read_bytes() == data
+    lost = link.downlink.stats.lost_outage
+    assert lost > 0
+    # not restarted from zero: resent bytes are about the outage's share, far below the file
+    assert 0 < tx.stats.resent_bytes <= lost * SEGMENT_LEN < 0.6 * len(data)
+    assert tx.stats.file_data_bytes < 1.8 * len(data)
+
+
+def test_corrupt_crc_never_delivered(tmp_path: Path) -> None:
+    """The receiver keeps no file whose bytes differ: a PDU-level bit error is caught."""
+    data = _map_bytes(300)
+    noisy = LinkConfig(bit_error_rate=2e-4)
+    t, tx, rx, link = _transfer(tmp_path, data, noisy, LinkConfig(), 600.0)
+    assert link.downlink.stats.corrupted > 0
+    assert tx.delivered and rx.received[0].read_bytes() == data
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.binary(max_size=300), max_size=8), st.integers(0, 2**32 - 1))
+def test_garbage_pdu_stream_rejected(tmp_path_factory, chunks: list[bytes], seed: int) -> None:
+    """Garbage bytes, and well-framed CFDP packets with garbage PDUs, never raise."""
+    rx = FileReceiver(2, tmp_path_factory.mktemp("g"))
+    rng = np.random.default_rng(seed)
+    for i, c in enumerate(chunks):
+        rx.receive(c, float(i))
+        if c:
+            framed = wrap_pdu(c, 2, i, downlink=True)
+            cut = int(rng.integers(0, len(framed)))
+            rx.receive(framed[:cut], float(i))
+            rx.receive(framed[cut:], float(i))
+        rx.step(float(i))
+    assert rx.received == []
+    if any(chunks):
+        assert sum(rx.rejected.values()) > 0
