@@ -105,7 +105,9 @@ def entity_id(n: int) -> UnsignedByteField:
     return ByteFieldU8(n)
 
 
-def remote_config(entity: int, ack_interval_s: float = 5.0, limit: int = 10_000) -> RemoteEntityConfig:
+def remote_config(
+    entity: int, ack_interval_s: float = 5.0, limit: int = 10_000
+) -> RemoteEntityConfig:
     """Class 2 toward ``entity``: CRC-32 file checksum, PDU CRC, closure, immediate NAKs.
 
     ``ack_interval_s``: positive-ACK and NAK timer; ``limit``: expirations before a fault

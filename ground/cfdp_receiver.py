@@ -108,13 +108,18 @@ class FileReceiver:
     def _drain(self) -> list[bytes]:
         frames = []
         while (holder := self.handler.get_next_packet()) is not None:
-            frames.append(wrap_pdu(bytes(holder.pdu.pack()), self.module, self._seq, downlink=False))
+            frames.append(
+                wrap_pdu(bytes(holder.pdu.pack()), self.module, self._seq, downlink=False)
+            )
             self._seq += 1
             self.stats.pdus_out += 1
         f = self.user.finished
         if f is not None and self._name is not None:
             p = f.finished_params
-            if p.condition_code == ConditionCode.NO_ERROR and p.file_status == FileStatus.FILE_RETAINED:
+            if (
+                p.condition_code == ConditionCode.NO_ERROR
+                and p.file_status == FileStatus.FILE_RETAINED
+            ):
                 path = self.root / self._name
                 if path not in self.received:
                     self.received.append(path)

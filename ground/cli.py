@@ -101,6 +101,11 @@ def register(top: Any, bench: Any) -> None:
     b.add_argument("--out", default=None, help="folder for the JSON result")
     b.set_defaults(handler=_bench)
 
+    p = sub.add_parser("map", help="a downlinked map file: summary, point cloud and mesh PLY")
+    p.add_argument("input", help="map file (*.bmap) or the folder the CFDP receiver fills")
+    p.add_argument("--out", default=None, help="folder for the PLY files (default: beside it)")
+    p.set_defaults(handler=_map)
+
     p = sub.add_parser("procedure", help="validate an operator procedure (TOML)")
     p.add_argument("file")
     p.add_argument("--dictionary", default=None, help="also check names and arguments")
@@ -295,6 +300,12 @@ def _xtce(args: argparse.Namespace) -> dict[str, Any]:
     dictionary = _dictionary(args.dictionary)
     path = write_xtce(dictionary, args.out, args.system)
     return {"ok": True, "out": str(path), **dictionary.summary()}
+
+
+def _map(args: argparse.Namespace) -> dict[str, Any]:
+    from ground.map_product import map_product
+
+    return map_product(Path(args.input), None if args.out is None else Path(args.out))
 
 
 def _procedure(args: argparse.Namespace) -> dict[str, Any]:

@@ -72,7 +72,7 @@ def test_transfer_resumes_after_outage(tmp_path: Path) -> None:
     airtime_s = len(data) * 8 / 9600
     assert airtime_s > 25.0  # the outage falls inside the first pass
     out = LinkConfig(outages=[(5.0, 20.0)])
-    t, tx, rx, link = _transfer(tmp_path, data, out, LinkConfig(outages=[(5.0, 20.0)]), 600.0)
+    _, tx, rx, link = _transfer(tmp_path, data, out, LinkConfig(outages=[(5.0, 20.0)]), 600.0)
     assert tx.delivered and rx.received[0].read_bytes() == data
     lost = link.downlink.stats.lost_outage
     assert lost > 0
@@ -85,7 +85,7 @@ def test_corrupt_crc_never_delivered(tmp_path: Path) -> None:
     """The receiver keeps no file whose bytes differ: a PDU-level bit error is caught."""
     data = _map_bytes(300)
     noisy = LinkConfig(bit_error_rate=2e-4)
-    t, tx, rx, link = _transfer(tmp_path, data, noisy, LinkConfig(), 600.0)
+    _, tx, rx, link = _transfer(tmp_path, data, noisy, LinkConfig(), 600.0)
     assert link.downlink.stats.corrupted > 0
     assert tx.delivered and rx.received[0].read_bytes() == data
 
