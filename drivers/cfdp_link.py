@@ -22,6 +22,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import logging
+import struct
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
@@ -298,3 +299,13 @@ class Indications(CfdpUserBase):
 
     def eof_recv_indication(self, transaction_id: TransactionId) -> None:
         self.eof_received += 1
+
+
+def pack_reply(pdu: Any) -> bytes | None:
+    """``pdu.pack()``, or None when a field copied from a hostile PDU (e.g. an EOF's
+    condition code) does not fit its wire field: that reply is not sent."""
+    try:
+        return bytes(pdu.pack())
+    except (ValueError, OverflowError, struct.error) as error:
+        log.warning("CFDP reply %s not packed: %s", type(pdu).__name__, error)
+        return None

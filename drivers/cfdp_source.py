@@ -19,6 +19,7 @@ from cfdppy import CfdpState, IndicationConfig, LocalEntityConfig, PutRequest
 from cfdppy.handler.source import SourceHandler
 from cfdppy.mib import RemoteEntityConfigTable
 from spacepackets.cfdp import ConditionCode, PduType, TransmissionMode
+from spacepackets.cfdp.pdu import NakPdu
 from spacepackets.seqcount import SeqCountProvider
 
 from drivers.cfdp_link import (
@@ -29,11 +30,14 @@ from drivers.cfdp_link import (
     PduReader,
     entity_id,
     entity_time,
+    pack_reply,
     remote_config,
     wrap_pdu,
 )
 
 log = logging.getLogger(__name__)
+#: most segment requests one NAK may carry (a 256-byte PDU holds 30 with 4-byte offsets)
+MAX_NAK_SEGMENTS = 64
 
 
 @dataclass
@@ -115,6 +119,9 @@ class FileSender:
         """Take uplink bytes at ``t_s``; returns frames to transmit in answer."""
         out: list[bytes] = []
         for pdu in self.reader.feed(data):
+            if isinstance(pdu, NakPdu) and not self._nak_in_file(pdu):
+                self.stats.rejected_inputs += 1
+                continue
             with entity_time(t_s):
                 try:
                     self.handler.state_machine(pdu)
@@ -124,6 +131,18 @@ class FileSender:
                     continue
             out += self._drain()
         return out
+
+    def _nak_in_file(self, nak: NakPdu) -> bool:
+        """Every requested segment inside the file (or (0, 0), the metadata): a forged NAK
+        for bytes that do not exist would make the handler read past the file or queue
+        millions of PDUs."""
+        size = self.handler.file_size
+        if size is None:
+            return False
+        reqs = nak.segment_requests or []
+        return len(reqs) <= MAX_NAK_SEGMENTS and all(
+            (a == 0 and b == 0) or 0 <= a < b <= size for a, b in reqs
+        )
 
     def _drain(self) -> list[bytes]:
         frames = []
@@ -135,7 +154,11 @@ class FileSender:
                 if fd.offset in self._sent_offsets:
                     self.stats.resent_bytes += n
                 self._sent_offsets.add(fd.offset)
-            frames.append(wrap_pdu(bytes(holder.pdu.pack()), self.module, self._seq, downlink=True))
+            raw = pack_reply(holder.pdu)
+            if raw is None:
+                self.stats.rejected_inputs += 1
+                continue
+            frames.append(wrap_pdu(raw, self.module, self._seq, downlink=True))
             self._seq += 1
             self.stats.pdus += 1
         if not self.busy:

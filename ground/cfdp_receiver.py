@@ -16,9 +16,10 @@ import logging
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from cfdppy import IndicationConfig, LocalEntityConfig, RestrictedFilestore
-from cfdppy.handler.dest import DestHandler
+from cfdppy.handler.dest import DestHandler, LostSegmentTracker
 from cfdppy.mib import RemoteEntityConfigTable
 from spacepackets.cfdp import ConditionCode, FileStatus
 from spacepackets.cfdp.pdu import MetadataPdu
@@ -31,12 +32,32 @@ from drivers.cfdp_link import (
     PduReader,
     entity_id,
     entity_time,
+    pack_reply,
     remote_config,
     wrap_pdu,
 )
 
 log = logging.getLogger(__name__)
 _SAFE_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]{0,63}")
+
+
+class _DestHandler(DestHandler):
+    """cfdp-py 0.7.0's ``DestHandler`` with a lost-segment tracker of each transaction's own.
+
+    In 0.7.0 every transaction's parameters default to one ``LostSegmentTracker`` shared by
+    all destination handlers of the process (a dataclass field default), so segments left
+    from an earlier or a hostile transaction, or another module's, are NAKed again and a
+    good transfer never completes. Each new parameter set gets a fresh tracker here.
+    """
+
+    @property
+    def _params(self) -> Any:
+        return self.__params
+
+    @_params.setter
+    def _params(self, params: Any) -> None:
+        params.acked_params.lost_seg_tracker = LostSegmentTracker()
+        self.__params = params
 
 
 @dataclass
@@ -58,7 +79,7 @@ class FileReceiver:
         self.user = Indications(RestrictedFilestore(self.root))
         cfg = LocalEntityConfig(entity_id(GROUND_ENTITY), IndicationConfig(), self.faults)
         table = RemoteEntityConfigTable([remote_config(module, ack_interval_s)])
-        self.handler = DestHandler(cfg, self.user, table, CheckTimers())
+        self.handler = _DestHandler(cfg, self.user, table, CheckTimers())
         self.reader = PduReader(module, downlink=True)
         self.stats = ReceiverStats()
         self._seq = 0
@@ -108,9 +129,11 @@ class FileReceiver:
     def _drain(self) -> list[bytes]:
         frames = []
         while (holder := self.handler.get_next_packet()) is not None:
-            frames.append(
-                wrap_pdu(bytes(holder.pdu.pack()), self.module, self._seq, downlink=False)
-            )
+            raw = pack_reply(holder.pdu)
+            if raw is None:
+                self.stats.rejected_inputs += 1
+                continue
+            frames.append(wrap_pdu(raw, self.module, self._seq, downlink=False))
             self._seq += 1
             self.stats.pdus_out += 1
         f = self.user.finished

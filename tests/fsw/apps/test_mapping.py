@@ -239,3 +239,18 @@ def test_latched_pose_stands_for_later_frames(fixed: bool) -> None:
         assert m.coverage() >= 1 / 6
     else:
         assert m.frames == 0 and m.coverage() == 0.0
+
+
+def test_map_file_carries_the_map() -> None:
+    """The map file the app writes decodes to its points (float32), counts and bins."""
+    from hal.map_file import decode_map_file
+
+    _core, m, _ = make()
+    m.fuse(*view(quat.IDENTITY, np.array([0.0, 0.0, 3.0])))
+    f = decode_map_file(m.map_file())
+    assert f.module == 1 and f.voxel_m == pytest.approx(m.map.voxel_m)
+    np.testing.assert_allclose(f.points_T, m.map.points(), atol=1e-6)
+    np.testing.assert_allclose(f.points_T[:, 2], -EDGE / 2, atol=1e-6)
+    np.testing.assert_array_equal(f.counts, m.map.counts())
+    np.testing.assert_array_equal(f.bins, m.map.bins)
+    assert f.coverage == pytest.approx(m.coverage())

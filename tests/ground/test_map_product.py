@@ -39,14 +39,14 @@ def test_round_trip_from_surface_map() -> None:
     np.testing.assert_array_equal(back.counts, sm.counts())
 
 
-@settings(max_examples=500, deadline=None)
+@settings(max_examples=500, derandomize=True, deadline=None)
 @given(st.binary(max_size=200))
 def test_garbage_is_a_map_file_error(data: bytes) -> None:
     with pytest.raises(MapFileError):
         decode_map_file(data)
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, derandomize=True, deadline=None)
 @given(st.integers(0, 10**9), st.integers(1, 255))
 def test_any_changed_byte_is_caught(pos: int, flip: int) -> None:
     good = bytearray(encode_map_file(_cube_map(n_side=3)))

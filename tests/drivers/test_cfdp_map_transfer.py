@@ -5,11 +5,14 @@ from __future__ import annotations
 import zlib
 from pathlib import Path
 
+import fastcrc
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from spacepackets.cfdp import Direction
+from spacepackets.cfdp.pdu import NakPdu
 
-from drivers.cfdp_link import SEGMENT_LEN, wrap_pdu
+from drivers.cfdp_link import SEGMENT_LEN, PduReader, wrap_pdu
 from drivers.cfdp_source import FileSender
 from ground.cfdp_receiver import FileReceiver
 from ground.link import LinkConfig, RadioLink
@@ -90,7 +93,7 @@ def test_corrupt_crc_never_delivered(tmp_path: Path) -> None:
     assert tx.delivered and rx.received[0].read_bytes() == data
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, derandomize=True, deadline=None)
 @given(st.lists(st.binary(max_size=300), max_size=8), st.integers(0, 2**32 - 1))
 def test_garbage_pdu_stream_rejected(tmp_path_factory, chunks: list[bytes], seed: int) -> None:
     """Garbage bytes, and well-framed CFDP packets with garbage PDUs, never raise."""
@@ -107,3 +110,95 @@ def test_garbage_pdu_stream_rejected(tmp_path_factory, chunks: list[bytes], seed
     assert rx.received == []
     if any(chunks):
         assert sum(rx.rejected.values()) > 0
+
+
+_RECORDED: list[bytes] = []
+
+
+def _recorded_pdus(tmp: Path) -> list[bytes]:
+    """The downlink PDUs of one clean transfer of a small map (recorded once)."""
+    if not _RECORDED:
+        data = _map_bytes(150)
+        src = tmp / "m.bmap"
+        src.write_bytes(data)
+        tx, rx = FileSender(2), FileReceiver(2, tmp / "rec")
+        tx.put(src, "map_m2.bmap", 0.0)
+        reader = PduReader(2, downlink=True)
+        t = 0.0
+        while not tx.delivered and t < 100.0:
+            t += 1.0
+            for f in tx.step(t):
+                _RECORDED.extend(bytes(p.pack()) for p in reader.feed(f))
+                for g in rx.receive(f, t):
+                    tx.receive(g, t)
+        _RECORDED.append(data)
+    return _RECORDED
+
+
+@settings(max_examples=100, derandomize=True, deadline=None)
+@given(st.data())
+def test_hostile_valid_crc_pdus_never_deliver_wrong_bytes(tmp_path_factory, data) -> None:
+    """A replayed, reordered, duplicated stream of real PDUs with one byte changed and the
+    PDU CRC recomputed (a forger's stream): the receiver does not raise, and any file it
+    keeps is byte-identical to the board's (the EOF's CRC-32 decides)."""
+    tmp = tmp_path_factory.mktemp("h")
+    *pdus, original = _recorded_pdus(tmp_path_factory.mktemp("r"))
+    order = data.draw(st.lists(st.integers(0, len(pdus) - 1), min_size=1, max_size=60))
+    victim = data.draw(st.integers(0, len(order) - 1))
+    rx = FileReceiver(2, tmp / "g")
+    for i, k in enumerate(order):
+        pdu = bytearray(pdus[k])
+        if i == victim:
+            pos = data.draw(st.integers(0, len(pdu) - 3))
+            pdu[pos] ^= data.draw(st.integers(1, 255))
+            pdu[-2:] = fastcrc.crc16.ibm_3740(bytes(pdu[:-2])).to_bytes(2, "big")
+        for f in rx.receive(wrap_pdu(bytes(pdu), 2, i, downlink=True), float(i)):
+            assert f
+        rx.step(float(i))
+    for path in rx.received:
+        assert path.read_bytes() == original
+
+
+@settings(max_examples=100, derandomize=True, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 2**32 - 1), st.integers(0, 2**32 - 1)), max_size=6))
+def test_forged_nak_is_bounded(tmp_path_factory, reqs: list[tuple[int, int]]) -> None:
+    """A forged NAK (any segment requests) mid-transfer: the sender neither raises nor
+    resends more than the file once per request, and the file still arrives intact."""
+    tmp = tmp_path_factory.mktemp("n")
+    data = _map_bytes(150)
+    src = tmp / "m.bmap"
+    src.write_bytes(data)
+    tx, rx = FileSender(2), FileReceiver(2, tmp / "g")
+    tx.put(src, "map_m2.bmap", 0.0)
+    t = 0.0
+    while not tx.delivered and t < 200.0:
+        t += 1.0
+        if t == 5.0:
+            nak = NakPdu(tx.handler.pdu_conf, 0, len(data), reqs)
+            nak.pdu_file_directive.pdu_conf.direction = Direction.TOWARDS_SENDER
+            tx.receive(wrap_pdu(bytes(nak.pack()), 2, 0, downlink=False), t)
+        for f in tx.step(t):
+            for g in rx.receive(f, t):
+                tx.receive(g, t)
+    assert tx.delivered and rx.received[0].read_bytes() == data
+    assert tx.stats.file_data_bytes <= len(data) * (2 + len(reqs))
+
+
+def test_receivers_do_not_share_lost_segments(tmp_path: Path) -> None:
+    """A receiver left missing a segment (its sender gone) does not make another receiver's
+    clean transfer NAK that segment forever (cfdp-py 0.7.0 shares one tracker: worked
+    around in ``ground.cfdp_receiver``)."""
+    data = _map_bytes(150)
+    src = tmp_path / "m.bmap"
+    src.write_bytes(data)
+    tx = FileSender(2)
+    stuck = FileReceiver(2, tmp_path / "stuck")
+    tx.put(src, "map_m2.bmap", 0.0)
+    for i in range(40):
+        for n, f in enumerate(tx.step(float(i))):
+            if not (i == 3 and n == 0):  # one File Data PDU lost, then the sender vanishes
+                stuck.receive(f, float(i))
+    assert not stuck.received
+    _, tx2, rx2, _ = _transfer(tmp_path / "b", data, LinkConfig(), LinkConfig(), 200.0)
+    assert tx2.delivered and rx2.received[0].read_bytes() == data
+    assert tx2.stats.resent_bytes == 0
