@@ -411,6 +411,9 @@ class SitlRun:
             bar.close()
         self._record()
         self._say(f"t = {self.t:9.2f} s  end: {self.end_reason}")
+        from sim.sitl.map_downlink import downlink_maps
+
+        self.map_delivery = downlink_maps(self)
         summary = self.summary()
         if self.out is not None:
             from sim.sitl.outputs import write_outputs
@@ -473,6 +476,15 @@ class SitlRun:
         if need > 0.0 and truth["coverage"] < need:
             failures.append(f"map coverage {truth['coverage']:.3f} of the true surface < "
                             f"{need:.2f} required")  # fmt: skip
+        delivery = getattr(self, "map_delivery", None)
+        if delivery is not None:
+            truth["delivered"] = delivery["delivered"]
+            truth["delivery"] = delivery["per_module"]
+            if not delivery["delivered"]:
+                why = delivery.get("reason") or {
+                    m: v["failure"] for m, v in delivery["per_module"].items() if v["failure"]
+                }
+                failures.append(f"map not delivered: {why}")
         safe = {h.module_id: _safe_reason(h) for h in self.modules if h.mode == SAFE}
         wall = time.perf_counter() - self.wall0
         return {

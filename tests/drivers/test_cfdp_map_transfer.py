@@ -16,6 +16,7 @@ from drivers.cfdp_link import SEGMENT_LEN, PduReader, wrap_pdu
 from drivers.cfdp_source import FileSender
 from ground.cfdp_receiver import FileReceiver
 from ground.link import LinkConfig, RadioLink
+from ground.map_transfer import run_transfer
 from hal.map_file import MapFile, encode_map_file
 
 DT_S = 0.05
@@ -38,20 +39,7 @@ def _transfer(tmp: Path, data: bytes, down: LinkConfig, up: LinkConfig, t_end_s:
     tx = FileSender(2)
     rx = FileReceiver(2, tmp / "ground")
     tx.put(src, "map_m2.bmap", 0.0)
-    t = 0.0
-    while t < t_end_s and not (tx.delivered and not rx.handler.packets_ready):
-        t = round(t + DT_S, 6)
-        for d in link.downlink.poll(t):
-            for f in rx.receive(d.frame, t):
-                link.uplink.send(t, f)
-        for f in rx.step(t):
-            link.uplink.send(t, f)
-        for d in link.uplink.poll(t):
-            for f in tx.receive(d.frame, t):
-                link.downlink.send(t, f)
-        if link.downlink.busy_until_s <= t:
-            for f in tx.step(t):
-                link.downlink.send(t, f)
+    t = run_transfer(tx, rx, link, 0.0, t_end_s, DT_S)
     return t, tx, rx, link
 
 

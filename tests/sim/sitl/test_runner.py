@@ -101,3 +101,26 @@ def test_lose_module_the_others_carry_on() -> None:
     _, s = _run(max_s=16.0, faults=(parse_fault("lose-module=2@6"),))
     assert s["lost_modules"] == [2]
     assert "MAPPING" in s["phases"]["1"] and "MAPPING" in s["phases"]["3"]
+
+
+def test_map_file_delivered_over_the_runs_link() -> None:
+    """After the run each live module's map file goes down by CFDP over its own link: the
+    ground's bytes are the board's (CRC-32 equal, and equal to the app's file)."""
+    run, s = _run(max_s=14.0)
+    m = s["map"]
+    assert m["delivered"] is True, m.get("delivery")
+    assert set(m["delivery"]) == {"1", "2", "3"}
+    for k, d in m["delivery"].items():
+        app = run.modules[int(k) - 1].obj.apps["mapping"]
+        assert d["bytes"] == len(app.map_file()) and d["crc32"] == d["ground_crc32"]
+
+
+def test_map_not_delivered_through_an_endless_outage(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The link down from 10 s to the end of any transfer: no map arrives, and ``ok`` is
+    false saying so."""
+    import sim.sitl.map_downlink as md
+
+    monkeypatch.setattr(md, "MAX_TRANSFER_S", 30.0)
+    _, s = _run(max_s=12.0, faults=(parse_fault("radio-outage=10-100000"),))
+    assert s["map"]["delivered"] is False and not s["ok"]
+    assert any(f.startswith("map not delivered") for f in s["failures"]), s["failures"]
