@@ -105,30 +105,35 @@ def coverage_report(m: MapFile) -> dict[str, Any]:
 
 
 def map_product(path: Path, out_dir: Path | None) -> dict[str, Any]:
-    """Read a map, write ``<stem>_cloud.ply`` and ``<stem>_mesh.ply``; the summary."""
+    """Read a map, write ``<stem>_cloud.ply`` and ``<stem>_mesh.ply``; the summary.
+
+    A valid map with fewer than 4 points or all in a plane has no hull: ``mesh`` then says
+    why and no mesh file is written (the map is not bad input)."""
     src, m = load_map(path)
     out_dir = src.parent if out_dir is None else Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    verts, faces = hull_mesh(m.points_T)
-    area_m2, volume_m3 = mesh_area_volume(verts, faces)
-    cloud, mesh = out_dir / f"{src.stem}_cloud.ply", out_dir / f"{src.stem}_mesh.ply"
+    cloud = out_dir / f"{src.stem}_cloud.ply"
     write_cloud_ply(cloud, m)
-    write_mesh_ply(mesh, verts, faces)
+    mesh: dict[str, Any] = {"ply": None}
+    try:
+        verts, faces = hull_mesh(m.points_T)
+    except MapFileError as error:  # a valid map too small or flat for a hull
+        mesh["none_because"] = str(error)
+    else:
+        area_m2, volume_m3 = mesh_area_volume(verts, faces)
+        mesh_path = out_dir / f"{src.stem}_mesh.ply"
+        write_mesh_ply(mesh_path, verts, faces)
+        mesh = {"ply": str(mesh_path), "vertices": len(verts), "triangles": len(faces),
+                "area_m2": area_m2, "volume_m3": volume_m3}  # fmt: skip
     return {
         "ok": True,
         "file": str(src),
         "module": m.module,
         "t_s": m.t_s,
-        "voxel_m": m.voxel_m,
+        "voxel_m": round(m.voxel_m, 6),
         "points": len(m.points_T),
         "fused_points": int(m.counts.sum()),
         **coverage_report(m),
-        "mesh": {
-            "vertices": len(verts),
-            "triangles": len(faces),
-            "area_m2": area_m2,
-            "volume_m3": volume_m3,
-        },
+        "mesh": mesh,
         "cloud_ply": str(cloud),
-        "mesh_ply": str(mesh),
     }

@@ -64,7 +64,7 @@ def test_cli_map_cube_mesh_matches_closed_form(tmp_path: Path, capsys) -> None:
     assert out["mesh"]["volume_m3"] == pytest.approx(1.2**3, rel=1e-5)
     assert out["mesh"]["area_m2"] == pytest.approx(6 * 1.2**2, rel=1e-5)
     assert out["coverage"] == 0.5 and out["bands_empty"] == 2
-    mesh = Path(out["mesh_ply"]).read_text().splitlines()
+    mesh = Path(out["mesh"]["ply"]).read_text().splitlines()
     assert "element vertex 8" in mesh  # coplanar points dropped: the cube's corners
     cloud = Path(out["cloud_ply"]).read_text().splitlines()
     assert f"element vertex {out['points']}" in cloud
@@ -93,9 +93,14 @@ def test_cli_map_bad_input_exits_2(tmp_path: Path, capsys, content, needle) -> N
     assert needle in err and "Traceback" not in err
 
 
-def test_cli_map_flat_points_exit_2(tmp_path: Path, capsys) -> None:
+def test_cli_map_flat_or_empty_map_has_no_mesh(tmp_path: Path, capsys) -> None:
+    """A valid map whose points are in one plane, or empty, is shown without a mesh."""
     m = _cube_map(n_side=3)
     flat = MapFile(1, 0.02, 0.0, m.points_T * [1, 1, 0], m.counts, m.bins)
-    (tmp_path / "flat.bmap").write_bytes(encode_map_file(flat))
-    assert main(["ground", "map", str(tmp_path / "flat.bmap")]) == 2
-    assert "no volume" in capsys.readouterr().err
+    empty = MapFile(1, 0.02, 0.0, np.zeros((0, 3)), np.zeros(0), m.bins)
+    for name, mf, why in (("flat", flat, "no volume"), ("empty", empty, "0 surface points")):
+        (tmp_path / f"{name}.bmap").write_bytes(encode_map_file(mf))
+        assert main(["ground", "map", str(tmp_path / f"{name}.bmap"), "--json"]) == 0
+        out = json.loads(capsys.readouterr().out)
+        assert out["mesh"]["ply"] is None and why in out["mesh"]["none_because"]
+        assert not (tmp_path / f"{name}_mesh.ply").exists()
