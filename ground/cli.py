@@ -134,6 +134,11 @@ def register(top: Any, bench: Any) -> None:
     b.add_argument("--out", default=None, help="folder for the JSON result")
     b.set_defaults(handler=_bench)
 
+    p = sub.add_parser("map", help="a downlinked map file: summary, point cloud and mesh PLY")
+    p.add_argument("input", help="map file (*.bmap) or the folder the CFDP receiver fills")
+    p.add_argument("--out", default=None, help="folder for the PLY files (default: beside it)")
+    p.set_defaults(handler=_map)
+
     p = sub.add_parser("procedure", help="validate an operator procedure (TOML)")
     p.add_argument("file", help="procedure TOML file")
     p.add_argument("--dictionary", default=None, help="also check names and arguments")
@@ -442,6 +447,12 @@ def _yamcs(args: argparse.Namespace) -> dict[str, Any]:
         proc.wait(timeout=60)
     result["exit_code"] = proc.returncode
     return result
+
+
+def _map(args: argparse.Namespace) -> dict[str, Any]:
+    from ground.map_product import map_product
+
+    return map_product(Path(args.input), None if args.out is None else Path(args.out))
 
 
 def _procedure(args: argparse.Namespace) -> dict[str, Any]:

@@ -230,6 +230,13 @@ class FlightSpec(_Strict):
         return value
 
 
+class MappingSpec(_Strict):
+    """What the mapping phase must achieve (judged by the SITL against the true target):
+    ``required_coverage`` of the target's surface area mapped (the goal of issue 17)."""
+
+    required_coverage: float = Field(0.9, ge=0.0, le=1.0)
+
+
 class Scene(_Strict):
     name: str = Field(min_length=1, max_length=80)
     description: str = ""
@@ -248,6 +255,7 @@ class Scene(_Strict):
     output: OutputSpec = OutputSpec()
     capture: CaptureSpec = CaptureSpec()
     flight: FlightSpec = FlightSpec()
+    mapping: MappingSpec = MappingSpec()
 
     @field_validator("tolerance_m", "horizon_s")
     @classmethod

@@ -300,6 +300,12 @@ class SitlRun:
                 self.plant.inputs[k].stuck_open = True
                 if k not in self._stuck_open:
                     self._stuck_open.append(k)
+            elif f.kind == "tether-break":
+                self.plant.cut_tether(k)
+            elif f.kind == "tether-slack":
+                self.plant.pin_fraction[k] = 0.05
+            elif f.kind == "tether-snag":
+                self.plant.pin_extra_n[k] = 950.0
             elif f.kind == "battery-cell":
                 bm = rig.battery.model
                 bm.p = bm.p.model_copy(update={"cells_series": max(1, bm.p.cells_series - 1)})
@@ -452,6 +458,9 @@ class SitlRun:
             bar.close(self.end_reason)
         self._record()
         self._say(f"t = {self.t:9.2f} s  end: {self.end_reason}")
+        from sim.sitl.map_downlink import downlink_maps
+
+        self.map_delivery = downlink_maps(self)
         summary = self.summary()
         if self.out is not None:
             from sim.sitl.outputs import write_outputs
@@ -469,6 +478,28 @@ class SitlRun:
         self.capture_frames.append((self.t, x, np.concatenate([tr, tq]), q))
 
     # ------------------------------------------------------------------ summary
+    def _map_truth(self, live: list[int]) -> dict[str, Any]:
+        """The live modules' flight maps (together and each) against the true target
+        (``sim.sitl.map_truth``; a sample is mapped within 1.5 voxels of a map point)."""
+        from sim.sitl.map_truth import map_truth
+
+        verts = np.asarray(self.plant.model.vertices, dtype=float)
+        maps = {}
+        for k in range(3):
+            app = getattr(self.modules[k].obj, "apps", {}).get("mapping")
+            if app is not None and hasattr(app, "map"):
+                maps[k] = (app.map.points(), 1.5 * app.map.voxel_m)
+        radius = max((r for _, r in maps.values()), default=0.03)
+        union = [maps[k][0] for k in live if k in maps]
+        pts = np.concatenate(union) if union else np.zeros((0, 3))
+        need = self.cfg.required_coverage
+        return {
+            **map_truth(pts, verts, radius),
+            "required_coverage": self.scene.mapping.required_coverage if need is None else need,
+            "radius_m": radius,
+            "per_module": {str(k + 1): map_truth(p, verts, r) for k, (p, r) in maps.items()},
+        }
+
     def summary(self) -> dict[str, Any]:
         """The run's results (``summary.json``)."""
         from sim.sitl.outputs import ballistic
@@ -487,6 +518,20 @@ class SitlRun:
         if self.modules[0].kind != "fsw.flight":
             failures.append("flight software: harness only (fsw.flight.build_module absent): "
                             "no mission apps flew")  # fmt: skip
+        truth = self._map_truth(live)
+        need = truth["required_coverage"]
+        if need > 0.0 and truth["coverage"] < need:
+            failures.append(f"map coverage {truth['coverage']:.3f} of the true surface < "
+                            f"{need:.2f} required")  # fmt: skip
+        delivery = getattr(self, "map_delivery", None)
+        if delivery is not None:
+            truth["delivered"] = delivery["delivered"]
+            truth["delivery"] = delivery["per_module"]
+            if not delivery["delivered"]:
+                why = delivery.get("reason") or {
+                    m: v["failure"] for m, v in delivery["per_module"].items() if v["failure"]
+                }
+                failures.append(f"map not delivered: {why}")
         safe = {h.module_id: _safe_reason(h) for h in self.modules if h.mode == SAFE}
         wall = time.perf_counter() - self.wall0
         return {
@@ -512,6 +557,7 @@ class SitlRun:
             "lost_modules": [k + 1 for k in range(3) if not self.alive[k]],
             "map_coverage": max(cov) if cov else None,
             "map_coverage_per_module": {str(k + 1): _coverage(self.modules[k]) for k in range(3)},
+            "map": truth,
             "inflated_modules": inflated,
             **bc,
             "delta_v_used_mps": {
@@ -519,6 +565,7 @@ class SitlRun:
             },
             "plant_switches": self.plant.switches,
             "faults": self.fault_log,
+            "fdir": _fdir_report(self.modules, self.fault_log),
             "ground": self.ground.report(),
             "peak_tension_n": self.plant.peak_tension_n(),
             "telemetry_sha256": self.tlm_hash.hexdigest(),
@@ -527,6 +574,38 @@ class SitlRun:
             "wall_s": wall,
             "real_time_factor": self.t / wall if wall > 0 else None,
         }
+
+
+#: flight FDIR events (component, event name) and the injected fault kind each answers
+FDIR_EVENTS = {
+    ("adcs", "WHEEL_STUCK"): ("wheel-stuck",),
+    ("capture", "TETHER_FAULT"): ("tether-break", "tether-slack", "tether-snag"),
+}
+
+
+def _fdir_report(modules: list[FlightHandle], fault_log: list[dict[str, Any]]) -> dict[str, Any]:
+    """Flight FDIR detections (``detections``: module, time, event, text) and, for each
+    injected fault FDIR answers, its detection delay (s from injection to the module's
+    first matching event; None: not detected)."""
+    detections: list[dict[str, Any]] = []
+    answers: list[tuple[str, ...]] = []  # the fault kinds each detection answers
+    for h in modules:
+        for e in h.core.events.records():
+            if (e.component, e.name) in FDIR_EVENTS:
+                detections.append({"module": h.module_id, "t_s": round(e.t_ns * 1e-9, 6),
+                                   "event": f"{e.component}.{e.name}", "text": e.text})  # fmt: skip
+                answers.append(FDIR_EVENTS[(e.component, e.name)])
+    delays = []
+    for f in fault_log:
+        kind, _, rest = f["fault"].partition("=")
+        if not any(kind in kinds for kinds in FDIR_EVENTS.values()):
+            continue
+        mid = int(rest[0])
+        hits = [float(d["t_s"]) for d, a in zip(detections, answers, strict=True)
+                if d["module"] == mid and d["t_s"] >= f["t_s"] and kind in a]  # fmt: skip
+        delay = round(min(hits) - f["t_s"], 6) if hits else None
+        delays.append({"fault": f["fault"], "detection_delay_s": delay})
+    return {"detections": detections, "faults": delays}
 
 
 def _coverage(h: FlightHandle) -> float | None:
