@@ -203,35 +203,57 @@ def test_bench_runs_one_and_two_workers_identically(serial: tuple[Path, dict]) -
     assert all(r["cases"] == 4 and r["cases_per_minute"] > 0 for r in out["results"])
 
 
-def test_ctrl_c_on_the_command_then_resume(tmp_path) -> None:
-    """A real SIGINT to ``bolas campaign --workers 2`` (a subprocess): it exits 1 with the
-    finished cases on disk; the same command resumes; every index 0..N-1 is recorded
-    exactly once."""
+def _campaign_args(out: Path, runs: int) -> list[str]:
+    import sys
+
+    return [sys.executable, "-m", "bolas.cli", "campaign", SCENE, "--vary", VARY[1],
+            "--runs", str(runs), "--seed", "4", "--workers", "2", "--set", json.dumps(TINY),
+            "--out", str(out), "--quiet", "--json"]  # fmt: skip
+
+
+def _interrupt_after(args: list[str], log: Path, cases: int) -> tuple[int, str]:
+    """Run ``args``, send SIGINT once ``cases`` lines are in ``log`` (or the run ended by
+    itself); returns (exit status, stdout). The 600 s cap only guards against a hang."""
     import os
     import signal
     import subprocess
-    import sys
     import time
 
-    out = tmp_path / "sigint"
-    runs = 60
-    args = [sys.executable, "-m", "bolas.cli", "campaign", SCENE, "--vary", VARY[1],
-            "--runs", str(runs), "--seed", "4", "--workers", "2", "--set", json.dumps(TINY),
-            "--out", str(out), "--quiet", "--json"]  # fmt: skip
     proc = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    log = out / store.CASES_FILE
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and proc.poll() is None:
-        if log.exists() and log.read_bytes().count(b"\n") >= 10:
+    cap = time.monotonic() + 600
+    while proc.poll() is None and time.monotonic() < cap:
+        if log.exists() and log.read_bytes().count(b"\n") >= cases:
             break
         time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGINT)
-    stdout, _ = proc.communicate(timeout=120)
-    first = store.load_cases(out)
-    assert proc.returncode == 1, stdout
+    if proc.poll() is None:
+        os.kill(proc.pid, signal.SIGINT)
+    stdout, _ = proc.communicate(timeout=600)
+    return proc.returncode, stdout
+
+
+def test_ctrl_c_on_the_command_then_resume(tmp_path: Path) -> None:
+    """A real SIGINT to ``bolas campaign --workers 2`` (a subprocess): it exits 1 with the
+    finished cases on disk; the same command resumes; every index 0..N-1 is recorded
+    exactly once. On a busy machine the campaign may finish before the signal lands (then
+    there is nothing to resume): that try is not the case under test, and the next one has
+    four times the cases, so the test waits for the event it needs, not for a speed."""
+    import subprocess
+
+    for attempt, runs in enumerate((60, 240, 960)):
+        out = tmp_path / f"sigint{attempt}"
+        args = _campaign_args(out, runs)
+        log = out / store.CASES_FILE
+        status, stdout = _interrupt_after(args, log, 10)
+        first = store.load_cases(out)
+        if status == 0 and len(first) == runs:
+            continue  # finished before the signal: try again with more cases
+        break
+    else:
+        pytest.fail("every campaign finished before its SIGINT")
+    assert status == 1, stdout
     assert json.loads(stdout)["interrupted"] is True
     assert 10 <= len(first) < runs
-    done = subprocess.run(args, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(args, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stderr
     summary = json.loads(done.stdout)
     assert summary["resumed_from_disk"] == len(first)
