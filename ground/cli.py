@@ -121,9 +121,9 @@ def register(top: Any, bench: Any) -> None:
         "yamcs", help="write a Yamcs instance (MDB from the dictionary) and start it"
     )
     p.add_argument("--out", required=True, help="folder for etc/, mdb/, data/ and the log")
-    p.add_argument("--dictionary", default=None)
-    p.add_argument("--modules", type=int, default=3)
-    p.add_argument("--http-port", type=int, default=8090)
+    p.add_argument("--dictionary", default=None, help=DICTIONARY_HELP)
+    p.add_argument("--modules", type=int, default=3, help="modules in the MDB (1..64)")
+    p.add_argument("--http-port", type=int, default=8090, help="Yamcs web UI and API port")
     p.add_argument("--tm-port", type=int, default=10015, help="TCP TM data link (loopback)")
     p.add_argument("--tc-port", type=int, default=10025, help="UDP TC data link (loopback)")
     p.add_argument("--no-start", action="store_true", help="write the configuration only")

@@ -31,7 +31,8 @@ def blocks(page: Path, lang: str) -> list[str]:
 def test_no_link_leaves_the_repository(page: Path) -> None:
     """No web address, no path above the repository, every relative link resolves."""
     text = page.read_text()
-    assert not re.search(r"https?://(?!www\.w3\.org)", text), "a web link"
+    # loopback addresses (a local Yamcs) are this machine, not a link out of the repository
+    assert not re.search(r"https?://(?!www\.w3\.org|127\.0\.0\.1|localhost)", text), "a web link"
     assert "../shared" not in text
     for target in re.findall(r"\]\(([^)#]+)", text):
         resolved = (page.parent / target).resolve()

@@ -437,7 +437,9 @@ class Adcs(Component):
                 saturated = (i, t.speed_radps)
         self._wheel_failures = 0
         if self.fdir is not None:
-            self.set_tlm(self.WHEEL_RESIDUAL, [round(z, 3) for z in self.fdir.z])
+            # null, not NaN, before a wheel's first residual: the record goes out as JSON
+            z_sigma = [round(z, 3) if z == z else None for z in self.fdir.z]
+            self.set_tlm(self.WHEEL_RESIDUAL, z_sigma)
         self.set_tlm(self.WHEEL_SPEED, self.wheel_speed.tolist())
         self.set_tlm(
             self.WHEEL_MOMENTUM,

@@ -55,7 +55,7 @@ def drift(
         "energy_final_rel": (plant.total_energy_j(model, state) - e0) / abs(e0),
         "momentum_rel": float(np.abs(p - p0).max() / p_scale),
         "angular_momentum_rel": float(np.abs(h - h0).max() / h_scale),
-        "integrator": model.method_name,
+        "integrator": model.report.method_name,
         "dt_s": model.dt_s,
         "horizon_s": horizon_s,
     }

@@ -41,7 +41,10 @@ MODULE_LOADS_N = (10.0, 2.0e4)
 
 def matched_contacts(model: Any) -> tuple[MatchedContact, MatchedContact]:
     """(node, module) MuJoCo contact parameters matched to the model's Hertz contact."""
-    kn, dn, km, dm, expo = (float(model.cparams[i]) for i in (0, 1, 2, 3, 4))
+    c = model.contact
+    kn, dn, km, dm, expo = (float(v) for v in (c.node_stiffness, c.node_damping,
+                                               c.module_stiffness, c.module_damping,
+                                               c.exponent))  # fmt: skip
     node_mass = float(np.median(model.mass[1 : model.n_nodes]))
     module_mass = float(model.mass[model.n_nodes])
     return (
@@ -98,7 +101,7 @@ def build_mjcf(
     node_c = module_c = None
     if model.target_kind != 0 and matched and contact:
         node_c, module_c = matched_contacts(model)
-    mu = float(model.cparams[6])
+    mu = float(model.contact.mu_dynamic)
     radius = model.node_radius
     half_box = np.abs(model.box_B).max(axis=0) if model.n_modules else np.zeros(3)
     ct = 1 if contact else 0

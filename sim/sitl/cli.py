@@ -35,6 +35,7 @@ def cmd_sitl(args: argparse.Namespace) -> dict[str, Any]:
         plots=not args.no_plots,
         flight="harness" if args.harness else "auto",
         flight_params=parse_params(args.param),
+        required_coverage=args.required_coverage,
     )
     out = Path(args.out)
     forwarder = None
@@ -142,6 +143,9 @@ def register(top: argparse._SubParsersAction, bench: argparse._SubParsersAction)
     p.add_argument("--disposal", type=float, default=600.0,
                    help="s to watch disposal once every live module inflated")  # fmt: skip
     p.add_argument("--max-s", type=float, default=3600.0, help="cap on the run, s")
+    p.add_argument("--required-coverage", type=float, default=None, metavar="FRACTION",
+                   help="map coverage of the true surface the run must reach "
+                   "(default: the scene's [mapping] required_coverage)")  # fmt: skip
     p.add_argument("--capture-timeout", type=float, default=10.0,
                    help="s after the hand-over to latch every module")  # fmt: skip
     p.add_argument("--no-plots", action="store_true", help="write no PNG plots (faster)")

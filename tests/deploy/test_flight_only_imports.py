@@ -121,6 +121,8 @@ from drivers.can.codec import default_codec
 codec = default_codec()
 n_can = 0
 for msg in codec.db.messages:
+    if msg.frame_id & 0xF:  # a node instance: encoded as a node of its base message
+        continue
     signals = {{}}
     for s in msg.signals:
         if s.name == "Crc":
