@@ -182,16 +182,25 @@ frame <span id='replay-index'>0</span> of <span id='replay-count'>%(n)d</span>,
 t = <span id='replay-time'>%(t0)s</span> s</div>
 <script>
 (function(){
-  var times = %(times)s, i = 0, div = document.getElementById('replay');
+  var times = %(times)s, i = 0, busy = false, div = document.getElementById('replay');
+  // one animation at a time: a click during one only moves the target index ``i``, and
+  // the frame shown catches up when it ends (an interrupted plotly animation rejects
+  // promises of its own, which would reach the console as uncaught)
+  function run(){
+    busy = true;
+    var k = i, name = times[k].toFixed(3);
+    function done(){
+      document.getElementById('replay-index').textContent = String(k);
+      document.getElementById('replay-time').textContent = name;
+      busy = false;
+      if (i !== k) run();
+    }
+    Plotly.animate(div, [name], {mode:'immediate', frame:{duration:0, redraw:true},
+                                 transition:{duration:0}}).then(done, done);
+  }
   function show(j){
     i = Math.max(0, Math.min(times.length - 1, j));
-    var name = times[i].toFixed(3);
-    // an animation interrupted by the next click rejects its promise: not an error
-    Plotly.animate(div, [name], {mode:'immediate', frame:{duration:0, redraw:true},
-                                 transition:{duration:0}}).then(function(){
-      document.getElementById('replay-index').textContent = String(i);
-      document.getElementById('replay-time').textContent = name;
-    }, function(){});
+    if (!busy) run();
   }
   document.getElementById('replay-next').onclick = function(){ show(i + 1); };
   document.getElementById('replay-prev').onclick = function(){ show(i - 1); };
