@@ -33,9 +33,11 @@ $(BENCH_STAMP): $(STAMP)
 	$(BIN)/python -m pip install --quiet -e '.[sim,ground,dev,yamcs,bench]'
 	touch $@
 
-# two workers on the two cores; tests that share a fixture file go where work is left
+# two workers on the two cores; then the HIL tests alone: they run the bench and the flight
+# software on the wall clock, and a clean link must stay clean (no timeout) as on a bench
 test: setup test-deps
-	$(BIN)/python -m pytest -q -n 2 --dist worksteal $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -q -n 2 --dist worksteal --ignore=tests/hil $(PYTEST_ARGS)
+	$(BIN)/python -m pytest -q tests/hil $(PYTEST_ARGS)
 
 # writes $(OUT)/report.html (open it in a browser), summary.json, PNGs, bolas.log
 sitl: setup
