@@ -15,7 +15,7 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 
-from cfdppy import CfdpState, IndicationConfig, LocalEntityConfig, PutRequest
+from cfdppy import CfdpState, IndicationConfig, LocalEntityConfig, PutRequest, RestrictedFilestore
 from cfdppy.handler.source import SourceHandler
 from cfdppy.mib import RemoteEntityConfigTable
 from spacepackets.cfdp import ConditionCode, PduType, TransmissionMode
@@ -51,12 +51,17 @@ class SenderStats:
 
 
 class FileSender:
-    """CFDP source entity of module ``module`` (see module docstring)."""
+    """CFDP source entity of module ``module`` (see module docstring).
 
-    def __init__(self, module: int, ack_interval_s: float = 5.0) -> None:
+    ``root``: the module's file store; the files it sends are named relative to it, and
+    that relative name is what the Metadata PDU carries (never a host path, so the
+    downlink does not depend on where the store is mounted)."""
+
+    def __init__(self, module: int, root: Path, ack_interval_s: float = 5.0) -> None:
         self.module = module
+        self.root = Path(root)
         self.faults = FaultLog()
-        self.user = Indications()
+        self.user = Indications(RestrictedFilestore(self.root))
         cfg = LocalEntityConfig(entity_id(module), IndicationConfig(), self.faults)
         table = RemoteEntityConfigTable([remote_config(GROUND_ENTITY, ack_interval_s)])
         self.handler = SourceHandler(cfg, self.user, table, CheckTimers(), SeqCountProvider(16))
@@ -66,15 +71,20 @@ class FileSender:
         self._sent_offsets: set[int] = set()
         self._active = False
 
-    def put(self, source: Path, dest_name: str, t_s: float) -> None:
-        """Start sending file ``source``; the ground stores it as ``dest_name``.
+    def put(self, source_name: str, dest_name: str, t_s: float) -> None:
+        """Start sending file ``source_name`` (relative to :attr:`root`); the ground stores
+        it as ``dest_name``.
 
-        Raises ValueError while a transfer is in progress."""
+        Raises ValueError while a transfer is in progress or if ``source_name`` is not a
+        relative path inside the store."""
         if self.busy:
             raise ValueError("a CFDP transfer is already in progress")
+        name = Path(source_name)
+        if name.is_absolute() or ".." in name.parts or not name.parts:
+            raise ValueError(f"source_name={source_name!r}: expected a path inside the store")
         request = PutRequest(
             destination_id=entity_id(GROUND_ENTITY),
-            source_file=Path(source),
+            source_file=name,
             dest_file=Path(dest_name),
             trans_mode=TransmissionMode.ACKNOWLEDGED,
             closure_requested=True,

@@ -23,8 +23,10 @@ time in send order, so the outcome depends only on the seed and the sends.
 
 from __future__ import annotations
 
+import hashlib
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
@@ -69,9 +71,15 @@ class LinkStats:
     corrupted: int = 0
     bits_flipped: int = 0
     bytes_sent: int = 0
+    #: SHA-256 over every frame sent, in order (two runs sent the same bytes iff equal)
+    sent_digest: Any = field(default_factory=hashlib.sha256, repr=False, compare=False)
 
-    def as_dict(self) -> dict[str, int]:
-        return {k: getattr(self, k) for k in self.__slots__}
+    def as_dict(self) -> dict[str, int | str]:
+        out: dict[str, int | str] = {
+            k: getattr(self, k) for k in self.__slots__ if k != "sent_digest"
+        }
+        out["sent_sha256"] = self.sent_digest.hexdigest()
+        return out
 
 
 @dataclass(slots=True)
@@ -112,6 +120,7 @@ class RadioChannel:
         self._next_id += 1
         self.stats.sent += 1
         self.stats.bytes_sent += len(frame)
+        self.stats.sent_digest.update(frame)
         start = max(t_s, self._busy_until_s)
         end = start + self.airtime_s(len(frame))
         self._busy_until_s = end

@@ -47,7 +47,7 @@ notice a lost latch: SAFE).
 Tether FDIR (``fsw.apps.tether_fdir``): every load-pin sample goes to the tether monitor —
 over-tension (``OVER_SAMPLES`` samples in a row at or above ``OVER_TENSION_N``) in any
 phase (the pin is also read each ``LATCH_CHECK_S`` once latched); in APPROACH, where the
-tether is kept taut, a tensioning pulse (``propulsion.FIRINGS`` grew) answered below
+tether is kept taut until the first contact spike, a tensioning pulse (``propulsion.FIRINGS`` grew) answered below
 ``BREAK_FLOOR_N`` is a break, and ``SLACK_PULSES`` answered below ``TAUT_TENSION_N`` in
 a row are slack. Each fault puts the module in SAFE with its reason (``TETHER_FAULT``,
 telemetry ``TETHER_STATE``).
@@ -211,7 +211,11 @@ class CaptureSequencer(Component):
                 self.core.bus.publish(self._tension_topic, float(r.tension_n))
                 if r.tension_n >= self.param(self.CONTACT_TENSION_N):
                     self._spike_s = now
-                self._watch_tether(r.tension_n, mode is Mode.APPROACH)
+                # taut until the star meets the target: after the contact the arms wrap
+                # and slacken by design (a module still in APPROACH then, e.g. one that
+                # waited for a lost peer, would read its pulses as a break)
+                met = self._spike_s > -math.inf
+                self._watch_tether(r.tension_n, mode is Mode.APPROACH and not met)
         elif (
             self.tether is not None
             and mode in _LATCHED_MODES

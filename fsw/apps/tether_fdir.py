@@ -9,7 +9,8 @@ its last sample. What a healthy tether shows depends on the phase:
   at least one sample period (0.1 s). The capture's contact spike is one sample: in the
   reference mission the pins read 360–380 N, ~360 N, then their 1 kN full scale for one
   sample, then 590–670 N and falling; a single full-scale sample is not over-tension.
-* **While the tether should be taut** (APPROACH, once SEPARATION found it taut), every
+* **While the tether should be taut** (APPROACH, once SEPARATION found it taut, until the
+  star first meets the target: then the arms wrap and slacken by design), every
   tensioning pulse of the propulsion app (``propulsion.FIRINGS`` grew since the last
   sample) reaches the pin in the next sample: a taut tether transmits the thrust along
   its arm (0.5 N at the study's thrust). After a pulse,

@@ -43,6 +43,9 @@ SYMPLECTIC_EULER, IMPLICIT_EULER, RK4 = 0, 1, 2
 FAST = {"reassoc", "contract", "arcp"}
 # target kinds
 TARGET_NONE, TARGET_KINEMATIC, TARGET_DYNAMIC = 0, 1, 2
+# faces a contact that entered along n_e may push out through: n_f·n_e ≥ this (−0.5: within
+# 120° of the entry normal — a cube's adjacent faces (0) are in, the far side (−1) is out)
+ENTRY_SIDE_COS = -0.5
 
 
 @njit(cache=True, inline="always")
@@ -111,34 +114,6 @@ def point_query(px, py, pz, normals, offsets, verts, edges, tol):
     return sd, nx, ny, nz
 
 
-@njit(cache=True)
-def support(nx, ny, nz, verts):
-    """h(n) = max_v n·v, the polytope's support function."""
-    best = -np.inf
-    for j in range(verts.shape[0]):
-        s = nx * verts[j, 0] + ny * verts[j, 1] + nz * verts[j, 2]
-        if s > best:
-            best = s
-    return best
-
-
-@njit(cache=True)
-def contact_depth(p_T, radius, normals, offsets, verts, edges, tol, n_e, in_contact, update):
-    """Penetration depth and normal (T frame) of a sphere, with a persistent normal.
-
-    Rule (keeps the normal consistent through a contact, SPEC.md §3.2): while the centre
-    is outside the polytope the exact closest-feature normal is used and remembered in
-    ``n_e``; once the centre is inside, the remembered normal is kept and the depth is
-    measured along it, ``δ = h(n_e) + r − n_e·p``, until the centre is outside again — so
-    a deep node is pushed back out the way it came, never through the far side.
-    Returns (δ, nx, ny, nz); δ ≤ 0 is no contact. ``update``: write ``n_e``/``in_contact``.
-    """
-    return contact_depth_fast(
-        p_T, radius, normals, offsets, verts, edges, tol, n_e, in_contact, update, False,
-        offsets, offsets,
-    )  # fmt: skip
-
-
 @njit(cache=True, inline="always")
 def box_bounds(verts, normals, lo, hi):
     """lo, hi (3,) ← the vertices' bounding box (T frame). True when the polytope is that
@@ -200,48 +175,44 @@ def point_query_fast(px, py, pz, normals, offsets, verts, edges, tol, is_box, lo
 
 
 @njit(cache=True, inline="always")
-def support_fast(nx, ny, nz, verts, is_box, lo, hi):
-    """``support`` with the box closed form h(n) = Σ_a max(n_a lo_a, n_a hi_a)."""
-    if not is_box:
-        return support(nx, ny, nz, verts)
-    return max(nx * lo[0], nx * hi[0]) + max(ny * lo[1], ny * hi[1]) + max(nz * lo[2], nz * hi[2])
-
-
-@njit(cache=True)
-def contact_depth_fast(
-    p_T, radius, normals, offsets, verts, edges, tol, n_e, in_contact, update, is_box, lo, hi
-):
-    """``contact_depth`` (same rule) with the box closed forms when ``is_box``."""
-    sd, nx, ny, nz = point_query_fast(
-        p_T[0], p_T[1], p_T[2], normals, offsets, verts, edges, tol, is_box, lo, hi
-    )
-    if sd > 0.0:
-        if update:
-            n_e[0], n_e[1], n_e[2] = nx, ny, nz
-            in_contact[0] = 1 if sd < radius else 0
-        return radius - sd, nx, ny, nz
-    if in_contact[0] == 0 and update:
-        # centre inside with no remembered normal (started inside): take the exact one
-        n_e[0], n_e[1], n_e[2] = nx, ny, nz
-    if in_contact[0] == 0 and not update:
-        return radius - sd, nx, ny, nz
-    if update:
-        in_contact[0] = 1
-    ex, ey, ez = n_e[0], n_e[1], n_e[2]
-    depth = (
-        support_fast(ex, ey, ez, verts, is_box, lo, hi)
-        + radius
-        - (ex * p_T[0] + ey * p_T[1] + ez * p_T[2])
-    )
-    return depth, ex, ey, ez
+def entry_side_depth(p0, p1, p2, radius, normals, offsets, ex, ey, ez):
+    """(δ, n) of a centre inside the polytope: r + the least depth below the faces on the
+    entry side (``n_f·n_e ≥ ENTRY_SIDE_COS``) and that face's outward normal (T)."""
+    best = np.inf
+    bx, by, bz = ex, ey, ez
+    for f in range(normals.shape[0]):
+        nx, ny, nz = normals[f, 0], normals[f, 1], normals[f, 2]
+        if nx * ex + ny * ey + nz * ez < ENTRY_SIDE_COS:
+            continue
+        depth = offsets[f] - (nx * p0 + ny * p1 + nz * p2)
+        if depth < best:
+            best, bx, by, bz = depth, nx, ny, nz
+    return radius + best, bx, by, bz
 
 
 @njit(cache=True, inline="always")
-def contact_depth_node(
+def contact_depth(
     p0, p1, p2, radius, normals, offsets, verts, edges, tol, n_e, in_c, i, update, is_box, lo, hi
 ):
-    """``contact_depth_fast`` for node ``i`` at T-frame point (p0, p1, p2) with its memory in
-    rows ``n_e[i]``, ``in_c[i]`` addressed by index (no array views on the hot path)."""
+    """Penetration depth and normal (T frame) of sphere ``i`` (centre (p0, p1, p2), radius
+    ``radius`` m) with a persistent entry normal: its memory is row ``n_e[i]`` (3,) and
+    flag ``in_c[i]`` (addressed by index: no array views on the hot path). ``is_box``,
+    ``lo``, ``hi``: the closed forms of ``point_query_fast``.
+
+    Rule (keeps the normal consistent through a contact, SPEC.md §3.2): while the centre
+    is outside the polytope the exact closest-feature normal is used and remembered in
+    ``n_e``; once the centre is inside, the depth is that below the least-deep face on the
+    entry side, ``δ = r + min_f (h_f − n_f·p)`` over the faces with ``n_f·n_e ≥
+    ENTRY_SIDE_COS``, along that face's normal, until the centre is outside again — so a
+    deep node is pushed back out the way it came, never through the far side. A minimum
+    over a fixed set of planes is continuous and equals r where the centre leaves through
+    any of them, so δ is continuous in p through the whole contact and the Hertz force
+    derives from the potential K δ^{n+1}/(n+1): elastic contact conserves energy. (A depth
+    measured along the entry normal alone does not: a node pressed into an edge that
+    slides round it onto the next face keeps a depth along the old normal far larger
+    than its real one, and that surplus energy vanishes when it leaves.)
+    Returns (δ, nx, ny, nz); δ ≤ 0 is no contact. ``update``: write ``n_e``/``in_c``.
+    """
     sd, nx, ny, nz = point_query_fast(
         p0, p1, p2, normals, offsets, verts, edges, tol, is_box, lo, hi
     )
@@ -251,14 +222,13 @@ def contact_depth_node(
             in_c[i] = 1 if sd < radius else 0
         return radius - sd, nx, ny, nz
     if in_c[i] == 0 and update:
+        # centre inside with no remembered normal (started inside): take the exact one
         n_e[i, 0], n_e[i, 1], n_e[i, 2] = nx, ny, nz
     if in_c[i] == 0 and not update:
         return radius - sd, nx, ny, nz
     if update:
         in_c[i] = 1
-    ex, ey, ez = n_e[i, 0], n_e[i, 1], n_e[i, 2]
-    depth = support_fast(ex, ey, ez, verts, is_box, lo, hi) + radius - (ex * p0 + ey * p1 + ez * p2)
-    return depth, ex, ey, ez
+    return entry_side_depth(p0, p1, p2, radius, normals, offsets, n_e[i, 0], n_e[i, 1], n_e[i, 2])
 
 
 @njit(cache=True, inline="always")
@@ -518,7 +488,7 @@ def contact_points(
             if update:
                 in_c[i] = 0
             continue
-        delta, nx, ny, nz = contact_depth_node(
+        delta, nx, ny, nz = contact_depth(
             p0, p1, p2, radius, normals, offsets, verts, edges, tol, n_e, in_c, i, update, is_box,
             lo, hi,
         )  # fmt: skip
@@ -587,9 +557,9 @@ def contact_points(
                     if update:
                         in_cm[b, j] = 0
                     continue
-                delta, nx, ny, nz = contact_depth_fast(
-                    pT, 0.0, normals, offsets, verts, edges, tol, n_em[b, j], in_cm[b, j : j + 1],
-                    update, is_box, lo, hi,
+                delta, nx, ny, nz = contact_depth(
+                    pT[0], pT[1], pT[2], 0.0, normals, offsets, verts, edges, tol, n_em[b],
+                    in_cm[b], j, update, is_box, lo, hi,
                 )  # fmt: skip
                 if delta <= 0.0:
                     continue

@@ -690,17 +690,9 @@ def energy_terms(m, dat, out):
                 for a in range(3):
                     pT[a] = R[0, a] * d[0] + R[1, a] * d[1] + R[2, a] * d[2]
                 delta, _, _, _ = contact_depth(
-                    pT,
-                    node_radius,
-                    normals,
-                    offsets,
-                    verts,
-                    edges,
-                    tol,
-                    n_e[i],
-                    in_c[i : i + 1],
-                    False,
-                )
+                    pT[0], pT[1], pT[2], node_radius, normals, offsets, verts, edges, tol,
+                    n_e, in_c, i, False, False, offsets, offsets,
+                )  # fmt: skip
                 if delta > 0.0:
                     out[3] += cparams.node_stiffness * delta ** (expo + 1.0) / (expo + 1.0)
         if flags.module_contact:
@@ -714,17 +706,9 @@ def energy_terms(m, dat, out):
                     for a in range(3):
                         pT[a] = R[0, a] * d[0] + R[1, a] * d[1] + R[2, a] * d[2]
                     delta, _, _, _ = contact_depth(
-                        pT,
-                        0.0,
-                        normals,
-                        offsets,
-                        verts,
-                        edges,
-                        tol,
-                        n_em[b, j],
-                        in_cm[b, j : j + 1],
-                        False,
-                    )
+                        pT[0], pT[1], pT[2], 0.0, normals, offsets, verts, edges, tol,
+                        n_em[b], in_cm[b], j, False, False, offsets, offsets,
+                    )  # fmt: skip
                     if delta > 0.0:
                         out[3] += cparams.module_stiffness * delta ** (expo + 1.0) / (expo + 1.0)
             rows = np.empty((verts.shape[0] + 2 * edges.shape[0], 7))

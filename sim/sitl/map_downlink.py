@@ -41,11 +41,12 @@ def downlink_maps(run: Any) -> dict[str, Any]:
         ground_root = Path(tmp) / "ground" if run.out is None else Path(run.out) / "maps"
         for m, app in apps.items():
             data = app.map_file()
-            src = Path(tmp) / f"board_m{m}.bmap"
-            src.write_bytes(data)
-            tx, rx = FileSender(m), FileReceiver(m, ground_root)
+            board = Path(tmp) / f"board_m{m}"
+            board.mkdir()
+            (board / "map.bmap").write_bytes(data)
+            tx, rx = FileSender(m, board), FileReceiver(m, ground_root)
             t0 = t
-            tx.put(src, f"map_m{m}.bmap", t0)
+            tx.put("map.bmap", f"map_m{m}.bmap", t0)
             t = run_transfer(tx, rx, links[m], t0, t0 + MAX_TRANSFER_S)
             got = rx.received[0].read_bytes() if rx.received else b""
             out[str(m)] = {

@@ -41,6 +41,9 @@ def _fig_html(fig: Any, div_id: str) -> str:
             full_html=False,
             div_id=div_id,
             config={"displaylogo": False},
+            # an autoplay would be interrupted by the first step click, and plotly leaves
+            # the interrupted animation's promise rejected with no handler
+            auto_play=False,
         )
     )
 

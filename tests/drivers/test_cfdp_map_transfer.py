@@ -7,6 +7,7 @@ from pathlib import Path
 
 import fastcrc
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from spacepackets.cfdp import Direction
@@ -36,9 +37,9 @@ def _transfer(tmp: Path, data: bytes, down: LinkConfig, up: LinkConfig, t_end_s:
     src.parent.mkdir(parents=True)
     src.write_bytes(data)
     link = RadioLink.create(2, uplink=up, downlink=down, seed=7)
-    tx = FileSender(2)
+    tx = FileSender(2, src.parent)
     rx = FileReceiver(2, tmp / "ground")
-    tx.put(src, "map_m2.bmap", 0.0)
+    tx.put("map.bmap", "map_m2.bmap", 0.0)
     t = run_transfer(tx, rx, link, 0.0, t_end_s, DT_S)
     return t, tx, rx, link
 
@@ -109,8 +110,8 @@ def _recorded_pdus(tmp: Path) -> list[bytes]:
         data = _map_bytes(150)
         src = tmp / "m.bmap"
         src.write_bytes(data)
-        tx, rx = FileSender(2), FileReceiver(2, tmp / "rec")
-        tx.put(src, "map_m2.bmap", 0.0)
+        tx, rx = FileSender(2, tmp), FileReceiver(2, tmp / "rec")
+        tx.put("m.bmap", "map_m2.bmap", 0.0)
         reader = PduReader(2, downlink=True)
         t = 0.0
         while not tx.delivered and t < 100.0:
@@ -156,8 +157,8 @@ def test_forged_nak_is_bounded(tmp_path_factory, reqs: list[tuple[int, int]]) ->
     data = _map_bytes(150)
     src = tmp / "m.bmap"
     src.write_bytes(data)
-    tx, rx = FileSender(2), FileReceiver(2, tmp / "g")
-    tx.put(src, "map_m2.bmap", 0.0)
+    tx, rx = FileSender(2, tmp), FileReceiver(2, tmp / "g")
+    tx.put("m.bmap", "map_m2.bmap", 0.0)
     t = 0.0
     while not tx.delivered and t < 200.0:
         t += 1.0
@@ -177,11 +178,10 @@ def test_receivers_do_not_share_lost_segments(tmp_path: Path) -> None:
     clean transfer NAK that segment forever (cfdp-py 0.7.0 shares one tracker: worked
     around in ``ground.cfdp_receiver``)."""
     data = _map_bytes(150)
-    src = tmp_path / "m.bmap"
-    src.write_bytes(data)
-    tx = FileSender(2)
+    (tmp_path / "m.bmap").write_bytes(data)
+    tx = FileSender(2, tmp_path)
     stuck = FileReceiver(2, tmp_path / "stuck")
-    tx.put(src, "map_m2.bmap", 0.0)
+    tx.put("m.bmap", "map_m2.bmap", 0.0)
     for i in range(40):
         for n, f in enumerate(tx.step(float(i))):
             if not (i == 3 and n == 0):  # one File Data PDU lost, then the sender vanishes
@@ -190,3 +190,37 @@ def test_receivers_do_not_share_lost_segments(tmp_path: Path) -> None:
     _, tx2, rx2, _ = _transfer(tmp_path / "b", data, LinkConfig(), LinkConfig(), 200.0)
     assert tx2.delivered and rx2.received[0].read_bytes() == data
     assert tx2.stats.resent_bytes == 0
+
+
+def _frames_of_transfer(root: Path, data: bytes) -> list[bytes]:
+    root.mkdir(parents=True)
+    (root / "map.bmap").write_bytes(data)
+    tx, rx = FileSender(2, root), FileReceiver(2, root / "ground")
+    tx.put("map.bmap", "map_m2.bmap", 0.0)
+    sent: list[bytes] = []
+    t = 0.0
+    while not tx.delivered and t < 100.0:
+        t += 1.0
+        for f in tx.step(t):
+            sent.append(f)
+            for g in rx.receive(f, t):
+                tx.receive(g, t)
+    assert tx.delivered
+    return sent
+
+
+def test_downlink_does_not_depend_on_where_the_store_is(tmp_path: Path) -> None:
+    """The Metadata PDU names the file relative to the module's store, so the same file
+    sent from two stores gives the same frames, bit for bit (the SITL is a function of
+    its configuration and seed), and no host path goes on the air."""
+    data = _map_bytes(150)
+    a = _frames_of_transfer(tmp_path / "one", data)
+    b = _frames_of_transfer(tmp_path / "elsewhere" / "two", data)
+    assert a == b
+    assert not any(str(tmp_path).encode() in f for f in a)
+
+
+@pytest.mark.parametrize("name", ["/etc/passwd", "../outside.bmap", ""])
+def test_source_name_must_stay_inside_the_store(tmp_path: Path, name: str) -> None:
+    with pytest.raises(ValueError, match="inside the store"):
+        FileSender(2, tmp_path).put(name, "x.bmap", 0.0)

@@ -74,12 +74,6 @@ def test_the_sitl_overrides_no_flight_threshold(flown: tuple[SitlRun, dict[str, 
     }  # fmt: skip
 
 
-@pytest.mark.xfail(
-    reason="known regression found at the merge of the tether FDIR: with module 2 lost at "
-    "6 s, module 1 reads its APPROACH tensioning pulses as a tether fault and goes SAFE at "
-    "10.4 s, so only module 3 latches (SPEC §1 wants the rest to carry on)",
-    strict=False,
-)
 def test_losing_a_module_during_approach() -> None:
     """SPEC.md §1: the loss of one module must not end the mission — module 2 lost in
     APPROACH, modules 1 and 3 still capture (latch) and de-orbit (inflate)."""
@@ -101,12 +95,6 @@ def test_wheel_stuck_while_pointing_the_mission_still_completes() -> None:
     assert not s["safe_reasons"]
 
 
-@pytest.mark.xfail(
-    reason="known, under investigation: with another process loading the machine one "
-    "link's bytes_sent differed by 1 byte between the two runs (same packet count); the "
-    "same two runs in a quiet process gave identical summaries and downlink packets",
-    strict=False,
-)
 def test_determinism_through_the_capture() -> None:
     """DESIGN.md Time: same scene + seed → identical summary and telemetry, through the
     coast, the hand-over and the first 0.8 s of the tethered capture (contacts, wrap,
@@ -159,12 +147,6 @@ def _browser() -> Any:
     return webdriver.Chrome(options=opts, service=webdriver.ChromeService(executable_path=driver))
 
 
-@pytest.mark.xfail(
-    reason="known: stepping the 3D replay leaves plotly's own promise rejected "
-    "('Uncaught (in promise)', reason undefined, inside plotly.js) though the step "
-    "handler catches the promise Plotly.animate returns",
-    strict=False,
-)
 def test_report_in_a_real_browser(flown: tuple[SitlRun, dict[str, Any]], tmp_path: Path) -> None:
     """report.html in headless Chromium: renders with no console error, the replay steps
     (frame index and time advance, the drawn tether moves), and the peak tension shown is

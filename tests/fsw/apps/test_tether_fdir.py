@@ -92,3 +92,23 @@ def test_over_tension_goes_safe() -> None:
     r.tick(1)
     assert r.mode is Mode.SAFE
     assert r.core.telemetry.channel("capture.TETHER_STATE").value == "OVER_TENSION"
+
+
+def test_pulses_after_the_star_met_the_target_are_not_a_break() -> None:
+    """A module that saw the contact spike before it entered APPROACH (it waited there for
+    a lost peer) is wrapping round the target: its unanswered pulses are no break (SPEC.md
+    §1: the loss of one module must not end the mission for the others)."""
+    r = Rig()
+    prop = r.core.add_component(Propulsion(r.core, None))
+    force_mode(r.core, Mode.SEPARATION)
+    r.tether.tension_n = 400.0  # the star strikes the target
+    r.tick(1)
+    r.tether.tension_n = 0.0
+    r.tick(20)
+    force_mode(r.core, Mode.APPROACH)
+    for _ in range(5):
+        prop.firings += 1
+        prop.set_tlm(Propulsion.FIRINGS, prop.firings)
+        r.tick(5)
+    assert r.mode is not Mode.SAFE
+    assert r.core.telemetry.channel("capture.TETHER_STATE").value != "BROKEN"

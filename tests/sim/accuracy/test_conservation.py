@@ -6,8 +6,6 @@ the target at 0.065 s; by 0.3 s the arms have wrapped two edges of the -y face.
 
 from __future__ import annotations
 
-import pytest
-
 from sim.accuracy.conservation import drift
 
 SE_2US = {"integrator": {"method": "symplectic_euler", "dt_s": 2e-6}}
@@ -35,11 +33,6 @@ def test_energy_check_sees_contact_damping() -> None:
     assert damped["energy_max_rel"] > 1e-4
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="contact depth along the entry normal is discontinuous when a node slides "
-    "round an edge (benchmarks/energy_fix.patch fixes it; see benchmarks/accuracy.md)",
-)
 def test_elastic_wrap_conserves_energy() -> None:
     """Reference: energy conservation (closed form). Through the impact and the wrap of
     the arms over two edges (to 0.225 s) the energy holds to 1e-4 (with the fix: 4.2e-5,

@@ -31,8 +31,7 @@ KNOWN: set[tuple[str, str]] = {
     ("sim/physics/kernels.py", "_module_feature_forces"),  # 43 lines, 25 parameters
     ("sim/physics/kernels.py", "_module_point_force"),  # 27 lines, 24 parameters
     ("sim/physics/kernels.py", "compute_forces"),  # 100 lines, 48 parameters
-    ("sim/physics/kernels.py", "contact_depth_fast"),  # 27 lines, 13 parameters
-    ("sim/physics/kernels.py", "contact_depth_node"),  # 23 lines, 16 parameters
+    ("sim/physics/kernels.py", "contact_depth"),  # 16 parameters
     ("sim/physics/kernels.py", "contact_implicit"),  # 110 lines, 39 parameters
     ("sim/physics/kernels.py", "contact_points"),  # 158 lines, 37 parameters
     ("sim/physics/kernels.py", "grip_bonds"),  # 46 lines, 19 parameters
