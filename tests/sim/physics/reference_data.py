@@ -4,9 +4,11 @@
 re-records ``data/plant_reference.npz`` from the tree TREE: for each of capture-still,
 capture-spin, tether-snap and tether-free and each integrator, every point position
 (nodes, then modules) at ``TIMES_S`` and the step at which each module latched (-1: not
-latched by the last time). Recorded from commit d4278e1 (before the Model/Data split),
-one process per scene group (capture-still; capture-spin; tether-snap tether-free), the
-files merged with ``np.savez_compressed``; re-record only when the physics is meant to
+latched by the last time). Re-recorded (one process) at the change to the contact depth
+inside the target (entry-side faces, ``sim.physics.kernels.contact_depth``), which moved
+every target scene and, at the floating-point level, the fast-math implicit Euler paths of
+the scenes without one; first recorded at d4278e1, before the Model/Data split, which it
+held to 1e-12 m. Re-record only when the physics is meant to
 change. Every case runs at the scene's own step (no substeps).
 """
 

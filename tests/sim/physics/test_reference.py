@@ -1,8 +1,8 @@
-"""The plant kernels hold the behaviour recorded before the Model/Data refactor.
+"""The plant kernels hold their recorded behaviour through refactors.
 
-Reference: ``data/plant_reference.npz``, recorded by ``reference_data.py`` from the code
-at d4278e1 (independent of the code under test: another implementation of the same
-physics). Positions within 1e-12 m up to 0.25 s, latch steps identical."""
+Reference: ``data/plant_reference.npz``, recorded by ``reference_data.py`` (see there for
+when and from what). It guards restructuring, not physics: a change meant to alter the
+physics re-records it. Positions within 1e-12 m up to 0.25 s, latch steps identical."""
 
 from __future__ import annotations
 
