@@ -7,6 +7,7 @@ identifiers 0x600/0x610/0x700/0x710 are unused there, so both files share one bu
 
 from __future__ import annotations
 
+import math
 from functools import cache
 from pathlib import Path
 
@@ -19,7 +20,7 @@ from hal.tether import TetherReading
 from hal.transport import CanBus
 
 PAYLOAD_DBC = Path(__file__).with_name("can") / "payload.dbc"
-_QUERY, _ENGAGE, _RELEASE = 0, 1, 2
+_QUERY, _ENGAGE, _RELEASE, _STEP = 0, 1, 2, 3
 
 
 @cache
@@ -48,13 +49,13 @@ class GripperDriver(CanDriver):
         return GripperTelemetry(
             t_s=c.t_s, valid=c.valid and bool(s), fault=c.fault, flags=c.flags,
             contact=bool(s.get("Contact", 0)), latched=bool(s.get("Latched", 0)),
-            engaged_fraction=s.get("EngagedFraction", NAN),
+            stepping=bool(s.get("Stepping", 0)), engaged_fraction=s.get("EngagedFraction", NAN),
             motor_current_a=s.get("MotorCurrent", NAN),
         )  # fmt: skip
 
-    def _exchange(self, action: int) -> Checked:
+    def _exchange(self, action: int, **args: float) -> Checked:
         return self._check(
-            self.link.exchange("GRIPPER_CMD", {"Action": action}, "GRIPPER_TLM"),
+            self.link.exchange("GRIPPER_CMD", {"Action": action, **args}, "GRIPPER_TLM"),
             fault_signals=("Fault",),
         )
 
@@ -66,8 +67,19 @@ class GripperDriver(CanDriver):
         """Retract the spines."""
         return self._result(self._exchange(_RELEASE))
 
+    def step(self, turn_rad: float, length_m: float) -> CommandResult:
+        """One crawl step: turn ``turn_rad`` about the surface normal, swing ``length_m``.
+
+        Raises ValueError for a turn beyond ±π or a length outside the DBC's 0–0.255 m."""
+        turn_deg = math.degrees(turn_rad)
+        if not (math.isfinite(turn_deg) and -180.0 <= turn_deg <= 180.0):
+            raise ValueError(f"turn_rad={turn_rad!r}: expected a finite angle within ±π")
+        if not (math.isfinite(length_m) and 0.0 <= length_m <= 0.255):
+            raise ValueError(f"length_m={length_m!r}: expected 0..0.255 m")
+        return self._result(self._exchange(_STEP, Turn=turn_deg, StepLength=length_m))
+
     def read_telemetry(self) -> GripperTelemetry:
-        """Contact, latch, engaged fraction, motor current."""
+        """Contact, latch, crawl step under way, engaged fraction, motor current."""
         return self._telemetry(self._exchange(_QUERY))
 
 

@@ -17,11 +17,13 @@ from hal.health import CommandResult
 @dataclass(frozen=True, slots=True, kw_only=True)
 class GripperTelemetry(Reading):
     """``contact``: the spine pad touches a surface (contact switch); ``latched``: the
-    spines are engaged and holding; ``engaged_fraction`` 0..1 of spines that hold;
-    ``motor_current_a`` actuator current."""
+    spines are engaged and holding; ``stepping``: a crawl step is under way (released on
+    purpose); ``engaged_fraction`` 0..1 of spines that hold; ``motor_current_a``
+    actuator current."""
 
     contact: bool = False
     latched: bool = False
+    stepping: bool = False
     engaged_fraction: float = float("nan")
     motor_current_a: float = float("nan")
 
@@ -35,6 +37,12 @@ class Gripper(Device, Protocol):
 
     def release(self) -> CommandResult:
         """Retract the spines."""
+        ...
+
+    def step(self, turn_rad: float, length_m: float) -> CommandResult:
+        """One crawl step over the surface: release, turn ``turn_rad`` (about the
+        surface normal, right-handed) and swing ``length_m`` along the new heading,
+        engage again (``stepping`` until it holds)."""
         ...
 
     def read_telemetry(self) -> GripperTelemetry:

@@ -42,15 +42,16 @@ the tether load pin (``hal.tether``), published on ``tether.tension`` for propul
 range from the vision app's ``vision.pose``. The tether is read every step in
 SEPARATION, APPROACH and CAPTURE (the load pin reports the peak since its last sample),
 the gripper in APPROACH and CAPTURE (and each ``LATCH_CHECK_S`` in LATCHED and after, to
-notice a lost latch: SAFE).
+notice a lost latch: SAFE; a crawl step the mapping app commanded, ``stepping``, is no
+lost latch).
 
 Tether FDIR (``fsw.apps.tether_fdir``): every load-pin sample goes to the tether monitor —
 over-tension (``OVER_SAMPLES`` samples in a row at or above ``OVER_TENSION_N``) in any
 phase (the pin is also read each ``LATCH_CHECK_S`` once latched); in APPROACH, where the
-tether is kept taut until the first contact spike, a tensioning pulse (``propulsion.FIRINGS`` grew) answered below
-``BREAK_FLOOR_N`` is a break, and ``SLACK_PULSES`` answered below ``TAUT_TENSION_N`` in
-a row are slack. Each fault puts the module in SAFE with its reason (``TETHER_FAULT``,
-telemetry ``TETHER_STATE``).
+tether is kept taut until the first contact spike, a tensioning pulse
+(``propulsion.FIRINGS`` grew) answered below ``BREAK_FLOOR_N`` is a break, and
+``SLACK_PULSES`` answered below ``TAUT_TENSION_N`` in a row are slack. Each fault puts
+the module in SAFE with its reason (``TETHER_FAULT``, telemetry ``TETHER_STATE``).
 """
 
 from __future__ import annotations
@@ -103,7 +104,9 @@ class CaptureSequencer(Component):
     WRAP_RANGE_M = ParameterSpec(11, 1.0, ge=0.0, le=100.0, units="m")
     CAPTURE_TIMEOUT_S = ParameterSpec(12, 60.0, ge=0.0, le=1e5, units="s")
     LATCHED_DWELL_S = ParameterSpec(13, 5.0, ge=0.0, le=1e5, units="s")
-    MAP_DONE_COVERAGE = ParameterSpec(14, 0.4, ge=0.0, le=1.0)
+    MAP_DONE_COVERAGE = ParameterSpec(
+        14, 0.98, ge=0.0, le=1.0, description="the team's map cells done (crawl) to end MAPPING"
+    )
     MAPPING_MAX_S = ParameterSpec(15, 300.0, ge=0.0, le=1e7, units="s")
     LATCH_CHECK_S = ParameterSpec(16, 5.0, ge=0.0, le=3600.0, units="s")
     LATCH_WITHOUT_GRIPPER = ParameterSpec(
@@ -159,7 +162,8 @@ class CaptureSequencer(Component):
         self.swarm = swarm
         self.tether = tether
         self.gripper = gripper
-        #: callable giving the map coverage 0..1 (the mapping app's ``coverage``)
+        #: callable giving the map coverage 0..1 (the crawl's ``team_coverage``: the
+        #: fraction of map cells this module or a live peer has done)
         self.coverage = coverage
         self.tension_n = math.nan
         self.range_m = math.nan
@@ -379,7 +383,7 @@ class CaptureSequencer(Component):
             return
         self._last_latch_check = now
         t = self.gripper.read_telemetry()
-        if t.valid and not t.latched and self.latched:
+        if t.valid and not t.latched and not t.stepping and self.latched:
             self.latched = False
             self.set_tlm(self.LATCHED_FLAG, False)
             self.emit(self.LATCH_LOST)

@@ -11,7 +11,8 @@ every later depth frame when a fresh pose cannot be had (the board loses its loc
 close view now and then, or never has one from where the module latched yet saw it
 once).
 
-Map: in MAPPING a depth frame is taken every ``DEPTH_PERIOD_S``. Each finite pixel
+Map: in MAPPING a depth frame is taken every ``DEPTH_PERIOD_S``, and at once when the
+crawl app asks for one after a step (``request_frame``: fresh pose required). Each finite pixel
 ``(row, col)`` at depth ``z`` is the camera-frame point
 ``p_C = ((col − cx)/fx z, (row − cy)/fy z, z)`` (``hal.devices.vision``), taken into the
 target frame with the pose of the same moment, ``p_T = R(q_CT)ᵀ (p_C − r_C)``, and fused
@@ -50,18 +51,6 @@ MAP_SID = 0xC1
 _FAST = (Mode.APPROACH, Mode.CAPTURE)
 _SLOW = (Mode.SEPARATION,)
 _LATCHED = (Mode.LATCHED, Mode.MAPPING)
-
-
-def quat_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of unit quaternion ``q`` (scalar last)."""
-    x, y, z, w = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def depth_points_C(frame: DepthFrame) -> np.ndarray:
@@ -126,11 +115,37 @@ class Mapping(Component):
         self._last_pose = -math.inf
         self._last_depth = -math.inf
         self._last_part = -math.inf
+        self._frame_requested = False
+        self._held = False
+        #: the last requested frame could not be fused (no frame or no pose)
+        self.frame_failed = False
         self._topic = core.bus.topic(POSE_TOPIC, PoseReading)
 
     def _new_map(self) -> SurfaceMap:
         p = self.param
         return SurfaceMap(p(self.VOXEL_M), p(self.MAP_BANDS), p(self.MAP_SECTORS))
+
+    def hold_frames(self) -> None:
+        """The module is about to move (a crawl step): no depth frame until the next
+        :meth:`request_frame`, and neither the last pose nor the latched one stands for
+        where it will be."""
+        self._held = True
+        self.pose = None
+        self.latched_pose = None
+
+    def request_frame(self) -> None:
+        """Take a depth frame at the next step, with a fresh pose (the module has moved);
+        ends :meth:`hold_frames`."""
+        self._held = False
+        self._frame_requested = True
+        self.frame_failed = False
+        self.pose = None
+        self.latched_pose = None
+
+    def pose_stale(self) -> bool:
+        """Whether the last pose is older than ``POSE_MAX_AGE_S`` (or there is none)."""
+        now = self.clock.now_ns() * 1e-9
+        return self.pose is None or now - self.pose.t_s > self.param(self.POSE_MAX_AGE_S)
 
     def coverage(self) -> float:
         """Fraction of the direction bins mapped."""
@@ -189,7 +204,7 @@ class Mapping(Component):
         p_C = depth_points_C(frame)
         if not len(p_C):
             return 0
-        r = quat_matrix(quat.normalize(np.asarray(pose.q_CT, dtype=float)))
+        r = quat.matrix(quat.normalize(np.asarray(pose.q_CT, dtype=float)))
         p_T = (p_C - np.asarray(pose.r_C_m)) @ r  # row-wise R(q_CT)ᵀ (p − r)
         self.map.add(p_T)
         self.frames += 1
@@ -216,6 +231,23 @@ class Mapping(Component):
             self.set_tlm(self.MAP_PARTS_SENT, self.parts_sent)
         return ok
 
+    def _take_frame(self, now: float) -> bool:
+        """Read a depth frame and fuse it with a pose of its moment; whether it was."""
+        assert self.vision is not None
+        frame = self.vision.read_depth_frame()
+        if not frame.valid:
+            self._fail(frame.fault.value)
+            return False
+        pose = self.pose
+        if pose is None or now - pose.t_s > self.param(self.POSE_MAX_AGE_S):
+            pose = self.read_pose()
+        if pose is None and self.param(self.LATCHED_POSE_FIXED):
+            pose = self.latched_pose
+        if pose is None:
+            return False
+        self.fuse(frame, pose)
+        return True
+
     def step(self) -> None:
         """Pose at the phase's rate; depth frames and map parts in MAPPING."""
         if self.vision is None:
@@ -232,21 +264,13 @@ class Mapping(Component):
             self.read_pose()
         if self._pending_parts:
             self.send_part(self._pending_parts.pop(0), now)
-        if mode is not Mode.MAPPING:
+        if mode is not Mode.MAPPING or self._held:
             return
-        if now - self._last_depth >= self.param(self.DEPTH_PERIOD_S):
+        if self._frame_requested or now - self._last_depth >= self.param(self.DEPTH_PERIOD_S):
+            requested, self._frame_requested = self._frame_requested, False
             self._last_depth = now
-            frame = self.vision.read_depth_frame()
-            if not frame.valid:
-                self._fail(frame.fault.value)
-            else:
-                pose = self.pose
-                if pose is None or now - pose.t_s > self.param(self.POSE_MAX_AGE_S):
-                    pose = self.read_pose()
-                if pose is None and self.param(self.LATCHED_POSE_FIXED):
-                    pose = self.latched_pose
-                if pose is not None:
-                    self.fuse(frame, pose)
+            fused = self._take_frame(now)
+            self.frame_failed = requested and not fused
         if now - self._last_part >= self.param(self.DOWNLINK_PERIOD_S):
             self._last_part = now
             self.send_part(self._next_part, now)

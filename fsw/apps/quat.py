@@ -74,3 +74,15 @@ def error_angle(q_a: np.ndarray, q_b: np.ndarray) -> float:
     """Angle of the rotation between ``q_a`` and ``q_b``, rad (0..π)."""
     d = abs(float(q_a @ q_b))
     return 2.0 * math.acos(min(1.0, d))
+
+
+def matrix(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of unit quaternion ``q`` (scalar last)."""
+    x, y, z, w = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )

@@ -1,7 +1,9 @@
 """Swarm coordination: heartbeats over the crosslink and a leaderless agreement.
 
 Each module broadcasts a heartbeat every ``HEARTBEAT_PERIOD_S`` (and at once when its
-proposal changes): its phase, the phase it is ready to enter (``propose``), a counter.
+proposal changes): its phase, the phase it is ready to enter (``propose``), a counter,
+and for the mapping crawl the map cell it goes to and the cells it has mapped
+(``set_map_claim``; ``fsw.apps.crawl_planner`` splits the target on them, no master).
 A peer is *alive* while its last heartbeat is younger than ``TIMEOUT_S``; a silent peer
 is dropped (``PEER_LOST``) and re-admitted when heard again (``PEER_BACK``); a peer in
 SAFE does not take part. ``agreed(target)`` is true when this module proposes
@@ -56,6 +58,9 @@ class Peer:
     heard_t_s: float
     seq: int
     alive: bool = True
+    #: the map cell it crawls to (None: none) and the cells it has mapped (bit mask)
+    claim: int | None = None
+    done_mask: int = 0
 
 
 XL_TAG_LEN = 16
@@ -91,11 +96,11 @@ class CrosslinkSecurity:
         with contextlib.suppress(OSError):  # memory still refuses replays; next save retries
             self.store.save(data)
 
-    def tag(self, source: int, seq: int, content: tuple[int, int, int]) -> str:
-        text = f"bolas-xl|{source}|{seq}|{content[0]}|{content[1]}|{content[2]}".encode()
+    def tag(self, source: int, seq: int, content: tuple[int, ...]) -> str:
+        text = "|".join(["bolas-xl", str(source), str(seq), *map(str, content)]).encode()
         return hmac.new(self.key, text, hashlib.sha256).digest()[:XL_TAG_LEN].hex()
 
-    def check(self, source: int, seq: int, tag: str, content: tuple[int, int, int]) -> str | None:
+    def check(self, source: int, seq: int, tag: str, content: tuple[int, ...]) -> str | None:
         """None if authentic and fresh (and then recorded), else why not."""
         if not hmac.compare_digest(self.tag(source, seq, content), str(tag)):
             return "tag does not verify"
@@ -131,6 +136,8 @@ class Swarm(Component):
     XL_SEQ = TelemetrySpec(7, TlmType.U64, "", "heartbeat: crosslink sequence (epoch<<32|n)")
     XL_TAG = TelemetrySpec(8, TlmType.STR, "", "heartbeat: HMAC tag under the swarm key")
     XL_REJECTED = TelemetrySpec(9, TlmType.U64, "", "crosslink messages rejected")
+    MAP_CLAIM = TelemetrySpec(10, TlmType.U64, "", "heartbeat: map cell crawled to (255 none)")
+    MAP_DONE = TelemetrySpec(11, TlmType.U64, "", "heartbeat: map cells mapped (bit mask)")
 
     PEER_LOST = EventSpec(1, Severity.WARNING, "module {module} silent for {age:.1f} s: dropped")
     PEER_BACK = EventSpec(2, Severity.INFO, "module {module} heard again")
@@ -163,7 +170,10 @@ class Swarm(Component):
         self._last_agreed: Mode | None = None
         self._inbox = core.bus.subscribe(core.bus.topic(CROSSLINK_TOPIC, CrosslinkMessage), 64)
         g = self.gid
-        self._ids = (g(self.PHASE), g(self.READY_FOR), g(self.HB_SEQ))
+        self._ids = (g(self.PHASE), g(self.READY_FOR), g(self.HB_SEQ), g(self.MAP_CLAIM),
+                     g(self.MAP_DONE))  # fmt: skip
+        self.map_claim: int | None = None
+        self.map_done = 0
         self._xl_ids = (g(self.XL_SEQ), g(self.XL_TAG))
 
     # ---------------------------------------------------------------- API for the sequencer
@@ -172,6 +182,24 @@ class Swarm(Component):
         if target is not self.proposal:
             self.proposal = target
             self._send_now = True
+
+    def set_map_claim(self, cell: int | None, done_mask: int) -> None:
+        """Announce the map cell this module crawls to and the cells it has mapped
+        (``fsw.apps.crawl_planner``); sent with the next heartbeat."""
+        if not (cell is None or 0 <= cell < NO_PROPOSAL) or not 0 <= done_mask < 2**64:
+            raise ValueError(f"map claim {cell!r} / done mask {done_mask!r} out of range")
+        self.map_claim, self.map_done = cell, int(done_mask)
+
+    def peer_map_claims(self) -> dict[int, int]:
+        """{module: claimed cell} of the live peers that claim one."""
+        return {p.module: p.claim for p in self.alive_peers() if p.claim is not None}
+
+    def peer_map_done(self) -> int:
+        """The cells the live peers have mapped (OR of their masks)."""
+        out = 0
+        for p in self.alive_peers():
+            out |= p.done_mask
+        return out
 
     def alive_peers(self) -> list[Peer]:
         """Peers heard within the timeout and not in SAFE, by module id."""
@@ -209,7 +237,9 @@ class Swarm(Component):
         if self.security is not None and not self._authentic(msg.source, values):
             return
         try:
-            code, ready, seq = (int(values[i]) for i in self._ids)
+            code, ready, seq, claim, done = (int(values[i]) for i in self._ids)
+            if not 0 <= claim <= NO_PROPOSAL or not 0 <= done < 2**64:
+                raise ValueError(f"map claim {claim} / done mask {done} out of range")
             if not 0 <= code < len(MODE_CODES):
                 raise ValueError(f"phase code {code} outside 0..{len(MODE_CODES) - 1}")
             if ready != NO_PROPOSAL and not 0 <= ready < len(MODE_CODES):
@@ -221,12 +251,15 @@ class Swarm(Component):
             return
         self.rx += 1
         peer = self.peers.get(msg.source)
+        claimed = None if claim == NO_PROPOSAL else claim
         if peer is None:
-            self.peers[msg.source] = Peer(msg.source, phase, ready_for, msg.t_s, seq)
+            self.peers[msg.source] = Peer(msg.source, phase, ready_for, msg.t_s, seq,
+                                          claim=claimed, done_mask=done)  # fmt: skip
             return
         if not peer.alive:
             self.emit(self.PEER_BACK, module=msg.source)
         peer.phase, peer.ready_for, peer.heard_t_s, peer.seq = phase, ready_for, msg.t_s, seq
+        peer.claim, peer.done_mask = claimed, done
         peer.alive = True
 
     def _authentic(self, source: int, values: dict[int, object]) -> bool:
@@ -252,11 +285,14 @@ class Swarm(Component):
         """The heartbeat's content (with sequence and tag when there is a swarm key)."""
         mode = self.core.modes.mode
         ready = NO_PROPOSAL if self.proposal is None else MODE_CODES.index(self.proposal)
-        content = (MODE_CODES.index(mode), ready, self.seq)
+        claim = NO_PROPOSAL if self.map_claim is None else self.map_claim
+        content = (MODE_CODES.index(mode), ready, self.seq, claim, self.map_done)
         out: list[tuple[int, str, int | str]] = [
             (self._ids[0], "u8", content[0]),
             (self._ids[1], "u8", content[1]),
             (self._ids[2], "u32", content[2]),
+            (self._ids[3], "u8", content[3]),
+            (self._ids[4], "u64", content[4]),
         ]
         if self.security is not None:
             xl_seq = (self.security.epoch << 32) | self.seq

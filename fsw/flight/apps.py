@@ -22,6 +22,7 @@ from fsw.apps import (
     Adcs,
     CaptureSequencer,
     Comms,
+    Crawl,
     Disposal,
     Power,
     Propulsion,
@@ -79,14 +80,19 @@ def unregister_app(name: str) -> None:
     APPS.pop(name, None)
 
 
+def _crawl(c: AppContext) -> Component:
+    return Crawl(c.core, c.devices.gripper, c.apps["mapping"], c.apps["swarm"])  # type: ignore[arg-type]
+
+
 def _capture(c: AppContext) -> Component:
-    mapping = c.apps["mapping"]
+    source = c.apps["crawl"] if "crawl" in c.apps else c.apps["mapping"]
+    coverage = getattr(source, "team_coverage", None) or source.coverage  # type: ignore[attr-defined]
     return CaptureSequencer(
         c.core,
         c.apps["swarm"],  # type: ignore[arg-type]
         c.devices.tether,
         c.devices.gripper,
-        mapping.coverage,  # type: ignore[attr-defined]
+        coverage,
     )
 
 
@@ -99,6 +105,8 @@ for _spec in (
             priority=10, description="target pose and map from the vision board"),
     AppSpec("comms", Comms, lambda c: Comms(c.core, c.link), priority=0,
             description="telecommands in, housekeeping and events out"),
+    AppSpec("crawl", Crawl, _crawl, priority=15, needs=("swarm", "mapping"),
+            description="crawl over the target in MAPPING toward the map's frontier"),
     AppSpec("capture", CaptureSequencer, _capture, priority=20, needs=("swarm", "mapping"),
             description="approach, latch, map, dispose: the mission sequence"),
     AppSpec("adcs", Adcs,

@@ -12,7 +12,8 @@ from sim.devices.plant import Plant
 
 class BatteryEmulator(Emulator):
     """Answers EPS_CMD with EPS_BATT / EPS_POWER. ``extra_load_w``: optional callable
-    giving power drawn by other emulated devices (heater, radio TX), W."""
+    giving power drawn by other emulated devices (heater, radio TX), W; without one, the
+    plant's own ``extra_load_w()`` when it has one (the SITL gripper's crawl steps)."""
 
     REQUESTS = ("EPS_CMD",)
 
@@ -26,7 +27,9 @@ class BatteryEmulator(Emulator):
         super().__init__(plant)
         self.node = node
         self.model = BatteryModel(params)
-        self.extra_load_w = extra_load_w or (lambda: 0.0)
+        # a plant that draws power itself (the SITL's gripper steps) offers extra_load_w
+        plant_load = getattr(plant, "extra_load_w", None)
+        self.extra_load_w = extra_load_w or plant_load or (lambda: 0.0)
         self.model.step(0.0, plant.sun_B(), self.extra_load_w())
 
     def step(self, t_s: float, dt_s: float) -> None:

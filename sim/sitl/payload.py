@@ -11,7 +11,10 @@ Gripper *(assumed behaviour)*: ``Contact`` while any corner of the module touche
 target (the plant's contact state) or once latched; ENGAGE arms the spines, and the module
 latches at the first instant it is engaged and in contact (then ``Latched``,
 ``EngagedFraction`` 1); RELEASE retracts (a latched module stays latched in the plant:
-the rigid assembly cannot let go — logged by the plant if it ever happens).
+the rigid assembly cannot let go — logged by the plant if it ever happens). STEP (action 3)
+starts a crawl step in the plant (``sim.sitl.crawl``: turn, swing, re-engage over
+``step_s``): meanwhile ``Stepping``, not ``Latched``, and the motor draws 0.3 A; a step
+the plant cannot take (not latched on the assembly, already stepping) answers ``Fault``.
 Load pin *(assumed conditioner)*: peak-hold — each sample reports the largest tension of
 the arm's last segment at the module's attachment since the previous sample, N (0 once
 latched: no load), clipped to the DBC range, and restarts the peak; deployed length = the
@@ -22,6 +25,7 @@ while the nozzles fire) and the contact spike (hundreds of N for a few milliseco
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from sim.devices.base import Emulator
@@ -56,12 +60,17 @@ class GripperEmulator(Emulator):
         elif action == 2:
             self.engaged = False
             self.view.plant.engaged.discard(self.view.k)
+        refused = False
+        if action == 3:
+            refused = not self.view.crawl_step(math.radians(s["Turn"]), float(s["StepLength"]))
         plant, k = self.view.plant, self.view.k
-        latched = plant.latched_at[k] is not None
+        stepping = self.view.crawling()
+        latched = plant.latched_at[k] is not None and not stepping
         return [("GRIPPER_TLM", {
             "Contact": int(latched or plant.in_contact(k)), "Latched": int(latched),
-            "Fault": 0, "EngagedFraction": 1.0 if latched else (0.2 if self.engaged else 0.0),
-            "MotorCurrent": 0.05 if self.engaged and not latched else 0.0,
+            "Fault": int(refused), "Stepping": int(stepping),
+            "EngagedFraction": 1.0 if latched else (0.2 if self.engaged else 0.0),
+            "MotorCurrent": 0.3 if stepping else (0.05 if self.engaged and not latched else 0.0),
         })]  # fmt: skip
 
 

@@ -50,6 +50,7 @@ from scipy.spatial.transform import Rotation
 from sim.devices.plant import target_in_camera
 from sim.physics import run as physics
 from sim.physics.model import Actuators, Data, Model
+from sim.sitl.crawl import Crawler, CrawlParams, SurfaceWalker
 from sim.sitl.environment import Environment
 from sim.sitl.rigid import Body, RigidAssembly, assembly_loads, cross3
 
@@ -65,6 +66,7 @@ class PlantParams:
     rigid_dt_s: float = 0.01
     link_range_m: float = 500.0e3
     altitude_m: float = 500.0e3
+    crawl: CrawlParams = field(default_factory=CrawlParams)
 
 
 @dataclass
@@ -100,6 +102,10 @@ class SitlPlant:
         self.inputs = [ModuleInputs() for _ in range(M)]
         self.n_modules = M
         self.rigid: RigidAssembly | None = None
+        #: the latched modules' crawl steps (exists once the rigid assembly does)
+        self.crawler: Crawler | None = None
+        #: counts re-seats, so pose caches keyed on the time also see a crawl step
+        self.pose_epoch = 0
         self.latched_at: list[float | None] = [None] * M
         self.delta_v_mps = np.zeros(M)
         self.switches: list[dict[str, Any]] = [
@@ -528,6 +534,7 @@ class SitlPlant:
             else ""
         )
         self.rigid.X = X  # exact centre of mass of everything (points included)
+        self.set_rigid(self.rigid, self._points_T)
         self.switches.append({
             "t_s": self.t_s,
             "model": LATCHED,
@@ -584,6 +591,39 @@ class SitlPlant:
             n = self._rigid_n[key] = max(1, math.ceil(dt_s / self.p.rigid_dt_s - 1e-9))
         rg.step(n, dt_s / n, F_T, tau_T, tau_I, tw)
         self.t_s += dt_s
+        if self.crawler is not None and self.crawler.pending:
+            self._reseat(self.crawler.advance(self.t_s))
+
+    def set_rigid(self, rigid: RigidAssembly, points_T: np.ndarray) -> None:
+        """Fly ``rigid`` from now on (the latched phase), carrying ``points_T`` (P, 3: the
+        points ``points_I`` reports, the modules' centres its last ``n_modules`` rows);
+        the modules may crawl on it."""
+        self.rigid = rigid
+        self._points_T = points_T
+        self.crawler = Crawler(SurfaceWalker(self.model.vertices, self.p.crawl), rigid)
+
+    # ------------------------------------------------------------------ crawling
+    def crawl_step(self, k: int, turn_rad: float, length_m: float) -> bool:
+        """Start a crawl step of latched module ``k`` (``sim.sitl.crawl``); False when it
+        cannot step now (not latched on the rigid assembly, lost, or already stepping)."""
+        if self.crawler is None or self.latched_at[k] is None or k in self.lost:
+            return False
+        return self.crawler.start(k, self.t_s, turn_rad, length_m)
+
+    def crawling(self, k: int) -> bool:
+        """Whether module ``k`` is in the middle of a crawl step (its gripper released)."""
+        return self.crawler is not None and self.crawler.stepping(k)
+
+    def _reseat(self, moved: list[int]) -> None:
+        """The re-seated modules' rows of the carried points, and no stale pose."""
+        assert self.rigid is not None
+        first = len(self._points_T) - self.n_modules
+        for k in moved:
+            self._points_T[first + k] = self.rigid.modules[k].p_T
+        if moved:
+            self._cache_t = -1.0
+            self._cache.clear()
+            self.pose_epoch += 1
 
     # ------------------------------------------------------------------ adapters
     def view(self, k: int) -> ModuleView:
@@ -599,7 +639,7 @@ class ModuleView:
         self.k = k
         self.u = plant.inputs[k]
         self._vertices_T = plant.model.vertices
-        self._cam_key: tuple[float, int, int] | None = None
+        self._cam_key: tuple[float, int, int, int] | None = None
         self._cam: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
     # --- PlantView
@@ -651,7 +691,7 @@ class ModuleView:
         ``Rotation`` makes it ≈ 0.2 ms and the vision board asks twice per pose), and
         handed out as copies."""
         p = self.plant
-        key = (p.t_s, id(p.rigid), id(p.coast))
+        key = (p.t_s, id(p.rigid), id(p.coast), p.pose_epoch)
         if self._cam_key != key:
             r_B, R_IB = p.module_pose(self.k)
             tr, tq = p.target_pose_I()
@@ -670,6 +710,19 @@ class ModuleView:
         """Target centre and q_CT in the camera frame."""
         _, r, q = self._camera()
         return r, q
+
+    def crawl_step(self, turn_rad: float, length_m: float) -> bool:
+        """Start a crawl step of this module (``SitlPlant.crawl_step``)."""
+        return self.plant.crawl_step(self.k, turn_rad, length_m)
+
+    def crawling(self) -> bool:
+        return self.plant.crawling(self.k)
+
+    def extra_load_w(self) -> float:
+        """Power the plant draws from this module's battery beyond its switched loads
+        (the gripper while it steps), W."""
+        c = self.plant.crawler
+        return 0.0 if c is None else c.power_w(self.k)
 
     def link_range_m(self) -> float:
         """Distance to the ground station, m (assumed constant)."""

@@ -154,7 +154,19 @@ class RigidAssembly:
         H_I: np.ndarray,
         hw_B: np.ndarray,
     ) -> None:
-        bodies = [target, *modules]
+        self.target, self.modules, self.points = target, modules, points
+        self._mass_properties()
+        self.q = np.asarray(q_IT, dtype=float).copy()
+        self.H = np.asarray(H_I, dtype=float).copy()
+        self.hw = np.asarray(hw_B, dtype=float).reshape(len(modules), 3).copy()
+        self.X = np.asarray(r_I, dtype=float) + Rotation.from_quat(self.q).apply(self.c_T)
+        self.V = np.asarray(v_I, dtype=float).copy()
+
+    def _mass_properties(self) -> None:
+        """Mass, composite centre ``c_T``, inertia ``J_T`` (and inverse) about it, the
+        modules' ``R_TB`` and ``p_T``, from the bodies and point masses."""
+        bodies = [self.target, *self.modules]
+        points = self.points
         m_pts = points[:, 0] if len(points) else np.zeros(0)
         self.mass = float(sum(b.mass for b in bodies) + m_pts.sum())
         com = sum(b.mass * b.p_T for b in bodies) + (m_pts[:, None] * points[:, 1:]).sum(axis=0)
@@ -170,16 +182,20 @@ class RigidAssembly:
             J += m * (d @ d * eye - np.outer(d, d))
         self.J_T = J
         self.Jinv = np.linalg.inv(J)
-        self.modules = modules
-        self.R_TB = np.array([Rotation.from_quat(b.q_TB).as_matrix() for b in modules]).reshape(
-            len(modules), 3, 3
-        )
-        self.q = np.asarray(q_IT, dtype=float).copy()
-        self.H = np.asarray(H_I, dtype=float).copy()
-        self.hw = np.asarray(hw_B, dtype=float).reshape(len(modules), 3).copy()
-        self.X = np.asarray(r_I, dtype=float) + Rotation.from_quat(self.q).apply(self.c_T)
-        self.p_T = np.array([b.p_T for b in modules], dtype=float).reshape(len(modules), 3)
-        self.V = np.asarray(v_I, dtype=float).copy()
+        M = len(self.modules)
+        self.R_TB = np.array([Rotation.from_quat(b.q_TB).as_matrix() for b in self.modules])
+        self.R_TB = self.R_TB.reshape(M, 3, 3)
+        self.p_T = np.array([b.p_T for b in self.modules], dtype=float).reshape(M, 3)
+
+    def move_module(self, k: int, p_T: np.ndarray, R_TB: np.ndarray) -> None:
+        """Module ``k`` re-seated at ``p_T`` (3,) with attitude ``R_TB`` (3, 3) (a crawl
+        step): an internal motion, so the centre of mass ``X``, its velocity and the
+        angular momentum ``H`` are kept; the composite inertia and centre follow, and with
+        them the body rate and the target's place about ``X``."""
+        b = self.modules[k]
+        self.modules[k] = Body(b.mass, b.inertia, np.asarray(p_T, dtype=float).copy(),
+                               Rotation.from_matrix(R_TB).as_quat())  # fmt: skip
+        self._mass_properties()
 
     def R_IT(self) -> np.ndarray:
         """Rotation T → I (3, 3)."""

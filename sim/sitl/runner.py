@@ -75,8 +75,7 @@ def start_latched(plant: SitlPlant) -> None:
     rg = RigidAssembly(target, mods, np.zeros((0, 4)), st.tq, st.tr, st.tv, np.zeros(3),
                        np.zeros((M, 3)))  # fmt: skip
     rg.H = R_IT.apply(rg.J_T @ w_T)
-    plant.rigid = rg
-    plant._points_T = np.array([b.p_T for b in mods])
+    plant.set_rigid(rg, np.array([b.p_T for b in mods]))
     plant.latched_at = [0.0] * M
     plant.switches.append({
         "t_s": 0.0, "model": LATCHED,
@@ -500,6 +499,16 @@ class SitlRun:
             "per_module": {str(k + 1): map_truth(p, verts, r) for k, (p, r) in maps.items()},
         }
 
+    def _crawl_report(self) -> dict[str, Any]:
+        """Crawl steps, edges crossed, distance (m) and grip energy (J) per module (zeros
+        when the modules never latched onto the rigid assembly)."""
+        c = self.plant.crawler
+        if c is None:
+            M = self.plant.n_modules
+            return {"steps": [0] * M, "edges_crossed": [0] * M, "distance_m": [0.0] * M,
+                    "grip_energy_j": [0.0] * M}  # fmt: skip
+        return c.summary()
+
     def summary(self) -> dict[str, Any]:
         """The run's results (``summary.json``)."""
         from sim.sitl.outputs import ballistic
@@ -558,6 +567,7 @@ class SitlRun:
             "map_coverage": max(cov) if cov else None,
             "map_coverage_per_module": {str(k + 1): _coverage(self.modules[k]) for k in range(3)},
             "map": truth,
+            "crawl": self._crawl_report(),
             "inflated_modules": inflated,
             **bc,
             "delta_v_used_mps": {

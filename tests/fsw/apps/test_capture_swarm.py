@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from fsw.apps.adcs import Adcs
 from fsw.apps.capture import CaptureSequencer
@@ -100,7 +101,10 @@ def test_phases_follow_the_sensor_history() -> None:
     assert r.mode is Mode.LATCHED and r.gripper.engaged == 1
     r.tick(52)
     assert r.mode is Mode.MAPPING  # LATCHED_DWELL_S = 5 s
-    r.coverage = 0.45
+    r.coverage = 0.97
+    r.tick(2)
+    assert r.mode is Mode.MAPPING  # MAP_DONE_COVERAGE = 0.98 of the team's map cells
+    r.coverage = 0.98
     r.tick(2)
     assert r.mode is Mode.DISPOSAL
     done = [e.args["phase"] for e in r.core.events.records() if e.name == "PHASE_DONE"]
@@ -242,3 +246,27 @@ def test_swarm_is_deterministic() -> None:
     """Same inputs, same transition times (message handling and timeouts use only the
     clock and the received messages)."""
     assert run_swarm(10.0, 20.0) == run_swarm(10.0, 20.0)
+
+
+def test_map_claims_travel_in_the_heartbeats_and_lapse_with_a_lost_peer() -> None:
+    """Each module's map claim and mapped cells reach the others in its heartbeat; a
+    module that goes silent stops counting: its claim and cells lapse (taken over)."""
+    rigs = [Rig(m, swarm_enabled=True) for m in (1, 2, 3)]
+    swarms = [r.swarm for r in rigs]
+    swarms[1].set_map_claim(7, 0b1010)
+    swarms[2].set_map_claim(None, 1 << 40)
+    alive = {1, 2, 3}
+    for _ in range(round(3.0 / DT)):
+        for r in rigs:
+            r.tick()
+        connect(rigs, alive)
+    assert swarms[0].peer_map_claims() == {2: 7}
+    assert swarms[0].peer_map_done() == 0b1010 | (1 << 40)
+    alive.discard(2)
+    for _ in range(round(8.0 / DT)):
+        for r in rigs:
+            r.tick()
+        connect(rigs, alive)
+    assert swarms[0].peer_map_claims() == {} and swarms[0].peer_map_done() == 1 << 40
+    with pytest.raises(ValueError, match="out of range"):
+        swarms[0].set_map_claim(300, 0)

@@ -99,7 +99,7 @@ def test_the_configuration_chooses_the_app_set() -> None:
                      memory_transports(rig), key=KEY)  # fmt: skip
     assert set(m.apps) == set(names) and "disposal" not in m.core.scheduler.tasks
     assert not any(k.startswith("disposal.") for k in m.telemetry())
-    with pytest.raises(ValidationError, match=r"'capture' needs \['swarm'\]"):
+    with pytest.raises(ValidationError, match=r"'crawl' needs \['swarm'\]"):
         FlightConfig.model_validate({"apps": {"enabled": [n for n in names if n != "swarm"]}})
     with pytest.raises(ValidationError, match=r"unknown app.*'dance'"):
         FlightConfig.model_validate({"apps": {"enabled": ["dance"]}})
