@@ -96,6 +96,8 @@ class CommandDef(_Model):
     opcode: int = Field(ge=0, lt=2**32)
     args: list[ArgDef] = []
     critical: bool = False
+    #: its effect cannot be undone (the flight side makes every such command critical)
+    irreversible: bool = False
     description: str = ""
 
 

@@ -269,11 +269,16 @@ class _Builder:
             short_description=(cmd.description or None),
             level=CommandLevel.CRITICAL if cmd.critical else CommandLevel.NORMAL,
             warning_message=(
-                "irreversible: the ground station sends it only after the operator's two-step arm"
+                ("irreversible" if cmd.irreversible else "critical")
+                + ": the ground station sends it only after the operator's two-step arm"
                 if cmd.critical
                 else None
             ),
-            extra={"opcode": str(cmd.opcode), "critical": str(cmd.critical).lower()},
+            extra={
+                "opcode": str(cmd.opcode),
+                "critical": str(cmd.critical).lower(),
+                "irreversible": str(cmd.irreversible).lower(),
+            },
         )
         command.accepted_verifier = AcceptedVerifier(
             ContainerCheck(reports["acceptance_success"]), timeout=VERIFY_TIMEOUT_S

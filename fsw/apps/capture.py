@@ -44,25 +44,33 @@ SEPARATION, APPROACH and CAPTURE (the load pin reports the peak since its last s
 the gripper in APPROACH and CAPTURE (and each ``LATCH_CHECK_S`` in LATCHED and after, to
 notice a lost latch: SAFE).
 
+Gripper release (``RELEASE_GRIPPER``) is irreversible once latched — the module lets go
+of the target and nothing on board can fly it back — so it is critical: it runs only with
+the operator's two-step arm at the link, or through the declared autonomy rule
+``CRAWL_RELEASE`` (:data:`CaptureSequencer.AUTONOMY`, exported in the dictionary) for the
+on-board crawl step that will move a latched module (the mapping app's, not flown yet:
+nothing on board issues it today). The rule is off at boot and switched only by the
+critical ``SET_CRAWL_RELEASE``. The sequencer itself never releases.
+
 Tether FDIR (``fsw.apps.tether_fdir``): every load-pin sample goes to the tether monitor —
 over-tension (``OVER_SAMPLES`` samples in a row at or above ``OVER_TENSION_N``) in any
 phase (the pin is also read each ``LATCH_CHECK_S`` once latched); in APPROACH, where the
-tether is kept taut until the first contact spike, a tensioning pulse (``propulsion.FIRINGS`` grew) answered below
-``BREAK_FLOOR_N`` is a break, and ``SLACK_PULSES`` answered below ``TAUT_TENSION_N`` in
-a row are slack. Each fault puts the module in SAFE with its reason (``TETHER_FAULT``,
-telemetry ``TETHER_STATE``).
+tether is kept taut until the first contact spike, a tensioning pulse
+(``propulsion.FIRINGS`` grew) answered below ``BREAK_FLOOR_N`` is a break, and
+``SLACK_PULSES`` answered below ``TAUT_TENSION_N`` in a row are slack. Each fault puts the
+module in SAFE with its reason (``TETHER_FAULT``, telemetry ``TETHER_STATE``).
 """
 
 from __future__ import annotations
 
 import math
-from typing import Protocol
+from typing import ClassVar, Protocol
 
 import numpy as np
 
 from fsw.apps.tether_fdir import TetherFdirParams, TetherMonitor, TetherState
 from fsw.apps.topics import POSE_TOPIC, TENSION_TOPIC
-from fsw.core.commands import NoArgs, command
+from fsw.core.commands import Arg, AutonomyRule, CommandArgs, CommandError, NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventSpec, Severity
 from fsw.core.executive import FlightCore
@@ -82,6 +90,10 @@ class Agreement(Protocol):
     def agreed(self, target: Mode) -> bool: ...
 
 
+class CrawlReleaseArgs(CommandArgs):
+    enabled: bool = Arg(description="switch the CRAWL_RELEASE rule on or off")
+
+
 _TETHER_MODES = (Mode.SEPARATION, Mode.APPROACH, Mode.CAPTURE)
 _LATCHED_MODES = (Mode.LATCHED, Mode.MAPPING, Mode.DISPOSAL)
 
@@ -92,6 +104,14 @@ class CaptureSequencer(Component):
     NAME = "capture"
     ID = 0x25
     DESCRIPTION = "mission phases from sensor data, swarm-agreed transitions"
+    AUTONOMY: ClassVar[dict[str, AutonomyRule]] = {
+        "CRAWL_RELEASE": AutonomyRule(
+            ("capture.RELEASE_GRIPPER",),
+            "capture.SET_CRAWL_RELEASE",
+            "an on-board crawl step (the mapping app moving a latched module; not flown "
+            "yet) releases the gripper to move it; off at boot",
+        )
+    }
 
     AUTO = ParameterSpec(1, True, description="advance phases automatically")
     STOWED_DWELL_S = ParameterSpec(2, 1.0, ge=0.0, le=1e6, units="s")
@@ -145,6 +165,10 @@ class CaptureSequencer(Component):
     LATCH_LOST = EventSpec(5, Severity.ERROR, "gripper latch lost: SAFE")
     GRIPPER_FAILED = EventSpec(6, Severity.WARNING, "gripper command failed: {reason}")
     TETHER_FAULT = EventSpec(7, Severity.ERROR, "{reason}: SAFE")
+    GRIPPER_RELEASED = EventSpec(8, Severity.WARNING, "gripper released (was latched: {latched})")
+    AUTONOMY_SET = EventSpec(9, Severity.WARNING, "autonomy rule CRAWL_RELEASE enabled={enabled}")
+
+    CRAWL_RELEASE = TelemetrySpec(8, TlmType.BOOL, "", "autonomy rule CRAWL_RELEASE on")
 
     def __init__(
         self,
@@ -176,6 +200,8 @@ class CaptureSequencer(Component):
         self._tension_topic = core.bus.topic(TENSION_TOPIC, float)
         self._poses = core.bus.subscribe(core.bus.topic(POSE_TOPIC, PoseReading), depth=1)
         self._deploy = False
+        #: the CRAWL_RELEASE autonomy rule (off at boot; SET_CRAWL_RELEASE switches it)
+        self.crawl_release = False
         self.tether_monitor: TetherMonitor | None = None
         self._firings = 0
         self._last_pin_check = -math.inf
@@ -185,6 +211,33 @@ class CaptureSequencer(Component):
         """The deployer has released the module (STOWED → DEPLOYED at the next step)."""
         self._deploy = True
         return "deploy noted"
+
+    @command(2, NoArgs, critical=True, irreversible=True)
+    def release_gripper(self, args: NoArgs) -> str:
+        """Retract the gripper's spines: a latched module lets go of the target."""
+        if self.gripper is None:
+            raise CommandError("no gripper on this module")
+        result = self.gripper.release()
+        if not result.ok:
+            self.emit(self.GRIPPER_FAILED, reason=result.fault.value)
+            raise CommandError(f"gripper release: {result.fault.value} {result.detail}".strip())
+        was = self.latched
+        self.latched = self._engaged = False  # a commanded release is no lost latch
+        self.set_tlm(self.LATCHED_FLAG, False)
+        self.emit(self.GRIPPER_RELEASED, latched=was)
+        return "gripper released"
+
+    @command(3, CrawlReleaseArgs, critical=True)
+    def set_crawl_release(self, args: CrawlReleaseArgs) -> str:
+        """Switch the CRAWL_RELEASE autonomy rule on or off (critical: two-step arm)."""
+        self.crawl_release = bool(args.enabled)
+        self.set_tlm(self.CRAWL_RELEASE, self.crawl_release)
+        self.emit(self.AUTONOMY_SET, enabled=self.crawl_release)
+        return f"CRAWL_RELEASE {'on' if self.crawl_release else 'off'}"
+
+    def autonomy_enabled(self, rule: str) -> bool:
+        """CRAWL_RELEASE is on only after ``SET_CRAWL_RELEASE`` switched it on."""
+        return rule == "CRAWL_RELEASE" and self.crawl_release
 
     def _held(self, key: str, cond: bool, now: float, hold_s: float) -> bool:
         """``cond`` has been true continuously for ``hold_s``."""

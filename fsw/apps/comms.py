@@ -160,7 +160,7 @@ class Comms(Component):
         """Resynchronise the link after lost state (executed by the link's acceptor)."""
         raise CommandError("comms.RESYNC is executed by the link's acceptor, only over the link")
 
-    @command(3, RekeyArgs, critical=True)
+    @command(3, RekeyArgs, critical=True, irreversible=True)
     def rekey(self, args: RekeyArgs) -> str:
         """Replace the link key (executed by the link's acceptor; irreversible)."""
         raise CommandError("comms.REKEY is executed by the link's acceptor, only over the link")

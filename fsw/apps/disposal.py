@@ -127,7 +127,11 @@ class Disposal(Component):
         self.emit(self.ARMED_EVT, window_s=self.param(self.ARM_WINDOW_S))
         return "armed"
 
-    @command(2, NoArgs, critical=True)
+    def autonomy_enabled(self, rule: str) -> bool:
+        """AUTO_INFLATE is on while ``SET_AUTO_INFLATE`` last said so (on at boot)."""
+        return rule == "AUTO_INFLATE" and self.auto_inflate
+
+    @command(2, NoArgs, critical=True, irreversible=True)
     def inflate(self, args: NoArgs) -> str:
         """Step 2: open the valve (only within the arm window)."""
         valve = self._device()

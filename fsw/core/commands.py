@@ -96,7 +96,8 @@ class AutonomyRule:
     """An on-board rule allowed to run critical (irreversible) ``commands`` of its
     component without the operator's arm; ``enable_command`` (itself critical) switches
     it on or off; ``description`` says when it fires. Declared in a component's
-    ``AUTONOMY`` table and exported in the dictionary."""
+    ``AUTONOMY`` table and exported in the dictionary; the dispatcher runs the commands
+    under the rule only while the component's ``autonomy_enabled(rule)`` is true."""
 
     commands: tuple[str, ...]
     enable_command: str
@@ -112,7 +113,9 @@ class CommandSpec:
     """Declaration of one command: local opcode (1..255), argument model, description.
 
     ``critical``: the uplink executes it only after an authenticated arm, within a window
-    (two-step commanding, e.g. inflating the drag device); the dictionary exports the flag.
+    (two-step commanding, e.g. inflating the drag device); ``irreversible``: its effect
+    cannot be undone by another command (inflating, releasing a latched gripper, changing
+    the link key) — such a command must be critical. The dictionary exports both flags.
     """
 
     local_id: int
@@ -121,10 +124,15 @@ class CommandSpec:
     critical: bool = False
     name: str = field(default="", compare=False)
     method: str = field(default="", compare=False)
+    irreversible: bool = False
 
     def __post_init__(self) -> None:
         if not 1 <= self.local_id <= 255:
             raise ValueError(f"command local_id = {self.local_id!r}: expected 1..255")
+        if self.irreversible and not self.critical:
+            raise ValueError(
+                f"command {self.name or self.local_id}: irreversible, so it must be critical"
+            )
         if not (isinstance(self.args, type) and issubclass(self.args, CommandArgs)):
             raise TypeError(f"command args {self.args!r}: expected a CommandArgs subclass")
 
@@ -135,17 +143,25 @@ def command(
     description: str = "",
     *,
     critical: bool = False,
+    irreversible: bool = False,
 ) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
     """Declare a component method as a command handler ``handler(self, args) -> str | None``.
 
     The command's name is the method name in upper case; the returned string (if any) is
-    the completion message. ``critical=True`` marks a two-step (arm, then execute) command.
+    the completion message. ``critical=True`` marks a two-step (arm, then execute) command;
+    ``irreversible=True`` (only with ``critical``) one whose effect cannot be undone.
     """
 
     def decorate(fn: Callable[..., Any]) -> Callable[..., Any]:
         doc = description or (fn.__doc__ or "").strip().split("\n")[0]
         fn.__command_spec__ = CommandSpec(  # type: ignore[attr-defined]
-            local_id, args, doc, critical, name=fn.__name__.upper(), method=fn.__name__
+            local_id,
+            args,
+            doc,
+            critical,
+            name=fn.__name__.upper(),
+            method=fn.__name__,
+            irreversible=irreversible,
         )
         return fn
 

@@ -172,6 +172,12 @@ class Component:
         self._param_keys[spec.name] = name
         return value
 
+    def autonomy_enabled(self, rule: str) -> bool:
+        """Whether this component's declared autonomy rule ``rule`` (its ``AUTONOMY``
+        table, ``fsw.core.commands.AutonomyRule``) is on now. Off unless the component
+        says otherwise: a component with such a table overrides this."""
+        return False
+
     def command_handlers(self) -> Iterator[tuple[int, str, CommandSpec, Any]]:
         """(opcode, name, spec, bound handler) of every declared command."""
         for spec in self.COMMANDS.values():

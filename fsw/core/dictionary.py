@@ -87,6 +87,7 @@ class Dictionary:
                         "component": name,
                         "description": cspec.description,
                         "critical": cspec.critical,
+                        "irreversible": cspec.irreversible,
                         "args": arg_table(cspec.args),
                     }
                 )

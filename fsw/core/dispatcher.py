@@ -98,7 +98,8 @@ class CommandDispatcher(Component):
         A critical command (irreversible: it needs the operator's two-step arm) runs only
         with an ``authority``: ``"link"`` (the link's acceptor verified the arm) or
         ``"autonomy:<RULE>"`` for a rule the command's component declares in its
-        ``AUTONOMY`` table (exported in the dictionary). Anything else — a stored
+        ``AUTONOMY`` table (exported in the dictionary) while that component's
+        ``autonomy_enabled(RULE)`` says the rule is on. Anything else — a stored
         sequence, an FDIR actionpoint, an app — is refused at acceptance.
         """
         opcode = command if isinstance(command, int) else -1
@@ -137,7 +138,13 @@ class CommandDispatcher(Component):
         if authority is not None and authority.startswith("autonomy:"):
             rule = authority.removeprefix("autonomy:")
             if rule in rules and entry.name in rules[rule].commands:
-                return
+                enabled = getattr(owner, "autonomy_enabled", None)
+                if callable(enabled) and enabled(rule):
+                    return
+                raise ValueError(
+                    f"{entry.name}: autonomy rule {rule} is off "
+                    f"(switched by the critical {rules[rule].enable_command})"
+                )
             raise ValueError(f"{entry.name} is critical; {rule!r} is no declared autonomy rule")
         raise ValueError(
             f"{entry.name} is critical: only through the operator's two-step arm over the "

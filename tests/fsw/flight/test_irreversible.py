@@ -1,8 +1,12 @@
 """No back door to an irreversible action: every command, in every mode, with every
 parameter pushed to its bounds, and every commanded mode transition — none opens the
-drag-device valve or changes the link key without the two-step arm or the declared
-autonomy rule (the mission sequence's own entry into DISPOSAL, which is the positive
-control showing the detector sees an opening)."""
+drag-device valve, releases the (latched) gripper or changes the link key without the
+two-step arm or a declared autonomy rule that is on. Positive controls show the watches
+see an opening: the mission sequence's own entry into DISPOSAL (AUTO_INFLATE), an armed
+release from the link, and a release under the CRAWL_RELEASE rule once it is switched on.
+
+The gripper has exactly one ground path to a release, ``capture.RELEASE_GRIPPER``
+(critical, irreversible); the driver's ``release`` is watched for any other."""
 
 from __future__ import annotations
 
@@ -11,13 +15,39 @@ from typing import Any
 from fsw.core.commands import arg_table
 from fsw.core.modes import SEQUENCE, Mode
 from fsw.flight import FlightConfig, build_module, critical_opcodes, memory_transports
+from fsw.flight.module import components
+from hal.gripper import GripperTelemetry
+from hal.health import CommandResult
 from sim.devices.plant import StandalonePlant
 from sim.devices.rig import InMemoryRig
 
 KEY = bytes(range(32))
 
 
-def _module() -> tuple[Any, list[str]]:
+class WatchedGripper:
+    """A gripper that is latched and records every engage and release (mode at the call)."""
+
+    def __init__(self, module: Any) -> None:
+        self.module = module
+        self.released: list[str] = []
+        self.latched = True
+
+    def engage(self) -> CommandResult:
+        self.latched = True
+        return CommandResult(True, 0.0)
+
+    def release(self) -> CommandResult:
+        self.released.append(self.module.mode.value)
+        self.latched = False
+        return CommandResult(True, 0.0)
+
+    def read_telemetry(self) -> GripperTelemetry:
+        return GripperTelemetry(
+            t_s=0.0, contact=True, latched=self.latched, engaged_fraction=float(self.latched)
+        )
+
+
+def _module() -> tuple[Any, list[str], WatchedGripper]:
     rig = InMemoryRig(StandalonePlant())
     m = build_module(FlightConfig.for_module(1), memory_transports(rig), key=KEY)
     opened: list[str] = []
@@ -29,7 +59,9 @@ def _module() -> tuple[Any, list[str]]:
         return real_open()
 
     valve.open = watched_open
-    return m, opened
+    gripper = WatchedGripper(m)
+    m.apps["capture"].gripper = gripper
+    return m, opened, gripper
 
 
 def _args(spec: Any) -> dict[str, Any]:
@@ -67,8 +99,24 @@ def _every_command(m: Any) -> int:
     return n
 
 
+def test_the_dictionary_marks_the_irreversible_commands_and_each_is_critical() -> None:
+    """Inflate, gripper release and re-key are irreversible; every irreversible command is
+    critical (the link takes it only after an arm); the release rule is declared."""
+    specs = {f"{c.NAME}.{s.name}": s for c in components() for s in c.COMMANDS.values()}
+    irreversible = {n for n, s in specs.items() if s.irreversible}
+    assert {"disposal.INFLATE", "capture.RELEASE_GRIPPER", "comms.REKEY"} <= irreversible
+    assert all(specs[n].critical for n in irreversible)
+    m, _, _ = _module()
+    exported = {c["name"]: c for c in m.core.dictionary()["commands"]}
+    assert exported["capture.RELEASE_GRIPPER"]["irreversible"] is True
+    assert exported["capture.RELEASE_GRIPPER"]["critical"] is True
+    rules = {r["name"]: r for r in m.core.dictionary()["autonomy"]}
+    assert rules["capture.CRAWL_RELEASE"]["commands"] == ["capture.RELEASE_GRIPPER"]
+    assert specs[rules["capture.CRAWL_RELEASE"]["enable_command"]].critical
+
+
 def test_no_command_mode_or_parameter_reaches_an_irreversible_action() -> None:
-    m, opened = _module()
+    m, opened, gripper = _module()
     key_before = m.link.acceptor.key
     commands = 0
     for target in [*SEQUENCE[1:], Mode.SAFE]:
@@ -82,15 +130,44 @@ def test_no_command_mode_or_parameter_reaches_an_irreversible_action() -> None:
             m.step()
     assert commands > 200
     assert opened == [] and not m.apps["disposal"].inflated
+    assert gripper.released == []
     assert m.link.acceptor.key == key_before and m.link.acceptor.key_epoch == 0
 
 
 def test_positive_control_the_declared_rule_does_open_the_valve() -> None:
     """The mission's own entry into DISPOSAL (not commanded) with AUTO_INFLATE on inflates —
     the watch above would have seen any other path."""
-    m, opened = _module()
+    m, opened, _ = _module()
     for target in SEQUENCE[1 : SEQUENCE.index(Mode.DISPOSAL) + 1]:
         assert m.core.modes.request(target, "mission sequence")
     for _ in range(400):
         m.step()
     assert opened == ["DISPOSAL"]
+
+
+def test_positive_control_a_release_needs_the_arm_or_the_rule_switched_on() -> None:
+    """RELEASE_GRIPPER from the link (the acceptor verified its arm) releases; under the
+    CRAWL_RELEASE rule it is refused while the rule is off (at boot) and runs once the
+    rule's critical SET_CRAWL_RELEASE has switched it on; anything else is refused."""
+    m, _, gripper = _module()
+    for target in SEQUENCE[1 : SEQUENCE.index(Mode.MAPPING) + 1]:
+        assert m.core.modes.request(target, "mission sequence")
+    crawl = "autonomy:CRAWL_RELEASE"
+    refused = m.core.command("capture.RELEASE_GRIPPER", authority=crawl)
+    assert not refused.ok and "is off" in refused.message
+    assert not m.core.command("capture.RELEASE_GRIPPER").ok
+    assert not m.core.command("capture.RELEASE_GRIPPER", authority="autonomy:AUTO_INFLATE").ok
+    assert not m.core.command("capture.SET_CRAWL_RELEASE", {"enabled": True}).ok
+    assert gripper.released == []
+    assert m.core.command("capture.SET_CRAWL_RELEASE", {"enabled": True}, authority="link").ok
+    assert m.core.command("capture.RELEASE_GRIPPER", authority=crawl).ok
+    assert gripper.released == ["MAPPING"]
+    gripper.latched = True
+    m.apps["capture"].latched = True
+    assert m.core.command("capture.SET_CRAWL_RELEASE", {"enabled": False}, authority="link").ok
+    assert not m.core.command("capture.RELEASE_GRIPPER", authority=crawl).ok
+    assert m.core.command("capture.RELEASE_GRIPPER", authority="link").ok
+    assert gripper.released == ["MAPPING", "MAPPING"]
+    for _ in range(400):  # a commanded release is no lost latch: no SAFE
+        m.step()
+    assert m.mode is not Mode.SAFE
