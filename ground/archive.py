@@ -482,6 +482,17 @@ class Archive:
         rows = self.db.execute(sql + " ORDER BY t_s, rowid", params)
         return [dict(zip(keys, r, strict=True)) for r in rows]
 
+    def last_event(self, name: str, module: int) -> dict[str, Any] | None:
+        """The event ``name`` (``component.NAME``) from ``module`` archived last (arrival
+        order, not on-board time: a rebooted module's clock starts again), or None."""
+        row = self.db.execute(
+            "SELECT module, t_s, event_id, name, severity, text FROM events "
+            "WHERE module = ? AND name = ? ORDER BY rowid DESC LIMIT 1",
+            (module, name),
+        ).fetchone()
+        keys = ("module", "t_s", "event_id", "name", "severity", "text")
+        return None if row is None else dict(zip(keys, row, strict=True))
+
     def packets(self, module: int | None = None) -> list[dict[str, Any]]:
         sql = "SELECT module, apid, seq_count, service, subtype, t_s, rx_t_s, late FROM packets"
         params: tuple[Any, ...] = ()

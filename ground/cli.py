@@ -60,6 +60,51 @@ def register(top: Any, bench: Any) -> None:
     )
     p.set_defaults(handler=_send)
 
+    p = sub.add_parser(
+        "rekey",
+        help="change a module's link key: --arm, then send, then --install after LINK_REKEYED",
+    )
+    p.add_argument("module", type=int, help=MODULE_HELP)
+    p.add_argument(
+        "--new-key",
+        required=True,
+        metavar="PATH",
+        help="the new key file (--arm writes a fresh one, mode 0600, if absent)",
+    )
+    p.add_argument(
+        "--arm", action="store_true", help="step 1: send the arm of comms.REKEY for this new key"
+    )
+    p.add_argument(
+        "--install",
+        action="store_true",
+        help="step 3, once the module reported comms.LINK_REKEYED: the new key "
+        "replaces the module's key file (atomic, 0600) and its sequence numbers "
+        "restart at 1; nothing is sent",
+    )
+    p.add_argument(
+        "--archive",
+        default=None,
+        help="--install: archive that must hold the module's LINK_REKEYED event",
+    )
+    _uplink_options(p)
+    p.set_defaults(handler=_rekey)
+
+    p = sub.add_parser("resync", help="unlock a module's link: comms.RESYNC with its boot's nonce")
+    p.add_argument("module", type=int, help=MODULE_HELP)
+    p.add_argument(
+        "--nonce",
+        type=int,
+        default=None,
+        help="the nonce of the module's comms.LINK_RESYNC_REQUIRED event",
+    )
+    p.add_argument(
+        "--archive",
+        default=None,
+        help="take the nonce from the module's last LINK_RESYNC_REQUIRED there",
+    )
+    _uplink_options(p)
+    p.set_defaults(handler=_resync)
+
     p = sub.add_parser("ingest", help="archive a received downlink byte stream (KISS)")
     p.add_argument("input", help="file holding the bytes received from the radio")
     p.add_argument("--module", type=int, required=True, help=MODULE_HELP)
@@ -146,6 +191,50 @@ def register(top: Any, bench: Any) -> None:
 
 
 # ------------------------------------------------------------------ helpers
+def _uplink_options(p: Any) -> None:
+    """The options of every command that builds a telecommand (as ``send`` has them)."""
+    p.add_argument("--dictionary", default=None, help=DICTIONARY_HELP)
+    p.add_argument("--key-file", default=None, help="the module's (current) key file")
+    p.add_argument("--seq-file", default=None, help="telecommand sequence state (JSON)")
+    p.add_argument(
+        "--link", default=None, help="where the frame goes: a pyserial URL or file:PATH (appends)"
+    )
+    p.add_argument("--baud", type=int, default=9600, help="serial link bit rate (default 9600)")
+    p.add_argument(
+        "--dry-run",
+        action="store_true",
+        help="print the frame as hex; send nothing and use no sequence number",
+    )
+
+
+def _sequences(args: argparse.Namespace) -> Any:
+    """The ground's sequence store (``--seq-file``, ``$BOLAS_GROUND_STATE`` or the default);
+    detached (no number used) for ``--dry-run``."""
+    from ground.station import SequenceStore
+
+    seq_path = args.seq_file or os.environ.get("BOLAS_GROUND_STATE") or DEFAULT_SEQ_FILE
+    sequences = SequenceStore(Path(seq_path).expanduser())
+    return sequences.detached() if args.dry_run else sequences
+
+
+def _uplink_result(args: argparse.Namespace, uplink: Any) -> dict[str, Any]:
+    """What ``send`` reports for one built frame; sends it unless ``--dry-run``."""
+    result: dict[str, Any] = {
+        "ok": True,
+        "module": uplink.module,
+        "kind": uplink.kind,
+        "command": uplink.command,
+        "args": [v for _, v in uplink.args],
+        "sequence_number": uplink.sequence_number,
+        "frame_bytes": len(uplink.frame),
+        "airtime_s_at_9600": len(uplink.frame) * 8 / 9600,
+        "frame_hex": uplink.frame.hex(),
+    }
+    if not args.dry_run:
+        result["sent_to"] = _write_link(args.link, uplink.frame, args.baud)
+    return result
+
+
 def _dictionary(path: str | None) -> Any:
     from ground.dictionary import Dictionary
 
@@ -210,7 +299,7 @@ def _keygen(args: argparse.Namespace) -> dict[str, Any]:
 def _send(args: argparse.Namespace) -> dict[str, Any]:
     from drivers.ccsds.keys import load_key
     from ground.dictionary import Dictionary
-    from ground.station import GroundStation, SequenceStore
+    from ground.station import GroundStation
 
     if not args.dry_run and not args.link:
         raise ValueError("--link: no link given; pass --link URL or --dry-run")
@@ -219,31 +308,131 @@ def _send(args: argparse.Namespace) -> dict[str, Any]:
     else:
         dictionary = _dictionary(args.dictionary)
     key = load_key(args.module, key_file=args.key_file)
-    seq_path = args.seq_file or os.environ.get("BOLAS_GROUND_STATE") or DEFAULT_SEQ_FILE
-    sequences = SequenceStore(Path(seq_path).expanduser())
-    if args.dry_run:
-        sequences = sequences.detached()
-    station = GroundStation(dictionary, {args.module: key}, sequences=sequences)
+    station = GroundStation(dictionary, {args.module: key}, sequences=_sequences(args))
     if args.command.lower() == "ping":
         if args.args:
             raise ValueError("ping takes no arguments")
         uplink = station.ping(args.module)
     else:
         uplink = station.command(args.module, args.command, args.args, arm=args.arm)
-    result: dict[str, Any] = {
-        "ok": True,
-        "module": uplink.module,
-        "kind": uplink.kind,
-        "command": uplink.command,
-        "args": [v for _, v in uplink.args],
-        "sequence_number": uplink.sequence_number,
-        "frame_bytes": len(uplink.frame),
-        "airtime_s_at_9600": len(uplink.frame) * 8 / 9600,
-        "frame_hex": uplink.frame.hex(),
-    }
-    if not args.dry_run:
-        result["sent_to"] = _write_link(args.link, uplink.frame, args.baud)
+    return _uplink_result(args, uplink)
+
+
+def _rekey(args: argparse.Namespace) -> dict[str, Any]:
+    """The three steps of a re-key (docs/link-keys.md, "Re-keying")."""
+    from drivers.ccsds.keys import (
+        generate_key,
+        key_file_path,
+        load_key,
+        read_key_file,
+        write_key_file,
+    )
+    from ground.station import GroundStation
+
+    if args.arm and args.install:
+        raise ValueError("--arm and --install: one step at a time (arm, send, install)")
+    if not args.install and not args.dry_run and not args.link:
+        raise ValueError("--link: no link given; pass --link URL or --dry-run")
+    new_path = Path(args.new_key).expanduser()
+    try:
+        old_path: Path | None = key_file_path(args.module, key_file=args.key_file)
+    except ValueError:  # the key is in the environment (or nowhere: load_key says so)
+        old_path = None
+    if old_path is not None and new_path.resolve() == old_path.resolve():
+        raise ValueError(f"--new-key {str(new_path)!r} is the module's current key file")
+    if args.install:
+        return _install_key(args, new_path, read_key_file(new_path))
+    old = load_key(args.module, key_file=args.key_file)
+    created = False
+    if args.arm and not new_path.exists():
+        if not args.dry_run:
+            write_key_file(new_path, generate_key())
+            created = True
+        else:
+            raise ValueError(f"--new-key {str(new_path)!r} does not exist (a dry run writes none)")
+    elif not new_path.exists():
+        raise FileNotFoundError(
+            f"--new-key {str(new_path)!r} does not exist: send the arm first (--arm writes it)"
+        )
+    new = read_key_file(new_path)
+    dictionary = _dictionary(args.dictionary)
+    station = GroundStation(dictionary, {args.module: old}, sequences=_sequences(args))
+    result = _uplink_result(args, station.rekey(args.module, new, arm=args.arm))
+    result["new_key_file"] = str(new_path)
+    result["new_key_written"] = created
+    result["next"] = (
+        f"within the arm window: bolas ground rekey {args.module} --new-key {new_path} --link …"
+        if args.arm
+        else f"when comms.LINK_REKEYED arrives: bolas ground rekey {args.module} "
+        f"--new-key {new_path} --install --archive …"
+    )
     return result
+
+
+def _install_key(args: argparse.Namespace, new_path: Path, new: bytes) -> dict[str, Any]:
+    """Step 3: after the module's LINK_REKEYED, the new key replaces the old key file."""
+    from drivers.ccsds.keys import key_file_path, write_key_file
+
+    if not args.archive:
+        raise ValueError(
+            "--install: pass --archive PATH holding the module's comms.LINK_REKEYED event "
+            "(install the new key only once the module has switched to it)"
+        )
+    with _archive(args.archive) as archive:
+        seen = archive.last_event("comms.LINK_REKEYED", args.module)
+    if seen is None:
+        raise ValueError(
+            f"--archive {args.archive!r}: no comms.LINK_REKEYED event from module "
+            f"{args.module}; keep the old key until the module reports it"
+        )
+    target = key_file_path(args.module, key_file=args.key_file)
+    result: dict[str, Any] = {
+        "ok": True, "module": args.module, "installed": str(target), "event": seen["text"],
+        "sequence_restarts_at": 1, "dry_run": bool(args.dry_run),
+    }  # fmt: skip
+    if args.dry_run:
+        return result
+    write_key_file(target, new, overwrite=True)
+    sequences = _sequences(args)
+    sequences.restart(args.module)
+    new_path.unlink()
+    return result
+
+
+def _resync(args: argparse.Namespace) -> dict[str, Any]:
+    """``comms.RESYNC`` with the nonce given or read from the archive."""
+    from drivers.ccsds.keys import load_key
+    from ground.station import GroundStation
+
+    if not args.dry_run and not args.link:
+        raise ValueError("--link: no link given; pass --link URL or --dry-run")
+    if (args.nonce is None) == (args.archive is None):
+        raise ValueError("--nonce N or --archive PATH: give exactly one (where the nonce is)")
+    nonce = args.nonce if args.nonce is not None else _archived_nonce(args.archive, args.module)
+    if not 0 <= nonce < 2**63:
+        raise ValueError(f"--nonce {nonce}: expected 0 .. 2^63-1")
+    key = load_key(args.module, key_file=args.key_file)
+    station = GroundStation(_dictionary(args.dictionary), {args.module: key},
+                            sequences=_sequences(args))  # fmt: skip
+    result = _uplink_result(args, station.resync(args.module, nonce))
+    result["nonce"] = nonce
+    return result
+
+
+def _archived_nonce(path: str, module: int) -> int:
+    """The nonce in module ``module``'s last ``comms.LINK_RESYNC_REQUIRED`` event."""
+    import re
+
+    with _archive(path) as archive:
+        event = archive.last_event("comms.LINK_RESYNC_REQUIRED", module)
+    if event is None:
+        raise ValueError(
+            f"--archive {path!r}: no comms.LINK_RESYNC_REQUIRED event from module {module}"
+        )
+    found = re.search(r"nonce=(\d+)", str(event["text"]))
+    if found is None:
+        raise ValueError(f"--archive {path!r}: no nonce in the event text {event['text']!r}")
+    return int(found.group(1))
 
 
 def _ingest(args: argparse.Namespace) -> dict[str, Any]:

@@ -22,6 +22,7 @@ from pathlib import Path
 from typing import Any
 
 from drivers.ccsds import pus
+from drivers.ccsds.auth import check_key_strength, rekey_salt, wrap_key
 from drivers.ccsds.beacon import Beacon, beacon_apid, parse_beacon, peek_beacon
 from drivers.ccsds.errors import DecodeCounters, DecodeError, DecodeReason
 from drivers.ccsds.framing import KissDeframer, encode_frame
@@ -35,6 +36,10 @@ from drivers.ccsds.packets import (
 )
 from ground.archive import Archive
 from ground.dictionary import Dictionary
+
+#: the link's own commands (``fsw.apps.comms``; executed by the module's acceptor)
+RESYNC_COMMAND = "comms.RESYNC"
+REKEY_COMMAND = "comms.REKEY"
 
 
 class SequenceStore:
@@ -69,12 +74,22 @@ class SequenceStore:
         if seq >= 2**64:
             raise ValueError(f"module {module}: sequence numbers exhausted; re-key the module")
         self._next[str(module)] = seq + 1
+        self._write()
+        return seq
+
+    def restart(self, module: int) -> None:
+        """Start ``module``'s numbers again at the first one. Only after a re-key the module
+        confirmed (``comms.LINK_REKEYED``): its window under the new key is empty, and no
+        number under the old key can be built any more (the old key file is replaced)."""
+        self._next[str(module)] = self._start
+        self._write()
+
+    def _write(self) -> None:
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             tmp = self.path.with_suffix(".tmp")
             tmp.write_text(json.dumps(self._next))
             os.replace(tmp, self.path)
-        return seq
 
 
 @dataclass(frozen=True, slots=True)
@@ -177,6 +192,23 @@ class GroundStation:
         return self._build(
             module, 8, pus.PERFORM_FUNCTION, payload, "function", cmd.name, wire_args
         )
+
+    def rekey(self, module: int, new_key: bytes, *, arm: bool = False) -> Uplink:
+        """``comms.REKEY`` (with ``arm=True``: its TC[8,200] arm) carrying ``new_key``
+        wrapped under the module's current key (``drivers.ccsds.auth.wrap_key``, salt
+        :func:`~drivers.ccsds.auth.rekey_salt`: the arm and the command carry the same
+        argument); the command is authenticated under the current key. ValueError for a
+        weak new key or one equal to the current key."""
+        old = self._key(module)
+        new_key = check_key_strength(new_key, "new key")
+        if new_key == old:
+            raise ValueError(f"new key for module {module} equals its current key")
+        wrapped = wrap_key(old, new_key, salt=rekey_salt(old, new_key))
+        return self.command(module, REKEY_COMMAND, {"wrapped_key": wrapped}, arm=arm)
+
+    def resync(self, module: int, nonce: int) -> Uplink:
+        """``comms.RESYNC`` with the nonce of the module's ``LINK_RESYNC_REQUIRED`` event."""
+        return self.command(module, RESYNC_COMMAND, {"nonce": int(nonce)})
 
     def ping(self, module: int) -> Uplink:
         return self._build(module, 17, pus.PING, b"", "ping", None, [])

@@ -107,6 +107,15 @@ def wrap_key(old_key: bytes, new_key: bytes, salt: bytes | None = None) -> str:
     return (salt + wrapped + _wrap_check(new_key)).hex()
 
 
+def rekey_salt(old_key: bytes, new_key: bytes) -> bytes:
+    """The salt the ground wraps ``new_key`` with: HMAC-SHA256(old_key, "bolas-rekey-salt"
+    || new_key), first 16 bytes. Deterministic, so the arm (whose digest covers the
+    argument) and the re-key command, built by separate runs, carry the same argument;
+    one per key pair, and nobody without the old key can compute it."""
+    mac = hmac.new(bytes(old_key), b"bolas-rekey-salt" + bytes(new_key), hashlib.sha256)
+    return mac.digest()[:_WRAP_SALT_LEN]
+
+
 def unwrap_key(old_key: bytes, text: str) -> bytes:
     """Inverse of :func:`wrap_key`; ValueError if the text or the key it holds is bad."""
     try:

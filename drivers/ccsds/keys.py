@@ -90,17 +90,74 @@ def load_key(
 
 
 def write_key_file(path: str | os.PathLike[str], key: bytes, *, overwrite: bool = False) -> Path:
-    """Write ``key`` as hex to ``path`` with mode 0600 (created so, never world-readable)."""
+    """Write ``key`` as hex to ``path``, mode 0600 from its creation (never world-readable),
+    atomically: a temporary file in the same folder is written and fsynced, then linked
+    into place (``overwrite=False``: refused if ``path`` exists) or renamed over it
+    (``overwrite=True``), and the folder is fsynced — a crash leaves the old file or the
+    new one, never a partial key."""
     p = Path(path)
     repo = _inside_git_tree(p)
     if repo is not None:
         raise ValueError(f"refusing to write a key inside the git working tree {str(repo)!r}")
-    flags = os.O_WRONLY | os.O_CREAT | (os.O_TRUNC if overwrite else os.O_EXCL)
+    if p.exists() and not overwrite:
+        raise ValueError(f"key file {str(p)!r} exists; pass --force to replace it")
+    tmp = p.with_name(f".{p.name}.{secrets.token_hex(4)}.tmp")
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
     try:
-        fd = os.open(p, flags, 0o600)
-    except FileExistsError:
-        raise ValueError(f"key file {str(p)!r} exists; pass --force to replace it") from None
-    with os.fdopen(fd, "w") as handle:
-        handle.write(key.hex() + "\n")
-    os.chmod(p, 0o600)
+        with os.fdopen(fd, "w") as handle:
+            handle.write(key.hex() + "\n")
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(tmp, 0o600)
+        if overwrite:
+            os.replace(tmp, p)
+        else:
+            try:
+                os.link(tmp, p)  # atomic and never clobbers a file that appeared meanwhile
+            except FileExistsError:
+                msg = f"key file {str(p)!r} exists; pass --force to replace it"
+                raise ValueError(msg) from None
+    finally:
+        tmp.unlink(missing_ok=True)
+    _fsync_folder(p.parent)
     return p
+
+
+def _fsync_folder(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def key_file_path(
+    module: int,
+    *,
+    key_file: str | os.PathLike[str] | None = None,
+    env: Mapping[str, str] | None = None,
+) -> Path:
+    """The key file :func:`load_key` reads for ``module`` (same lookup order); ValueError
+    when the key comes from ``BOLAS_KEY_<m>`` (no file to replace) or from nowhere."""
+    env = os.environ if env is None else env
+    if key_file is not None:
+        return Path(key_file)
+    if f"BOLAS_KEY_{module}" in env:
+        raise ValueError(
+            f"BOLAS_KEY_{module}: the key comes from the environment, not a file; "
+            f"pass --key-file PATH (or set BOLAS_KEY_FILE_{module} / BOLAS_KEY_DIR) to install "
+            "the new key, and update the environment yourself"
+        )
+    if f"BOLAS_KEY_FILE_{module}" in env:
+        return Path(env[f"BOLAS_KEY_FILE_{module}"])
+    if "BOLAS_KEY_DIR" in env:
+        return Path(env["BOLAS_KEY_DIR"]) / key_file_name(module)
+    raise ValueError(
+        f"no key file for module {module}: pass --key-file PATH or set BOLAS_KEY_FILE_{module} "
+        "or BOLAS_KEY_DIR"
+    )
