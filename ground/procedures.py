@@ -169,7 +169,8 @@ def parse_procedure(data: Mapping[str, Any], source: str = "procedure") -> Proce
 def load_procedure(path: str | Path) -> Procedure:
     p = Path(path)
     if not p.is_file():
-        raise FileNotFoundError(f"procedure file {str(p)!r} does not exist")
+        what = "is a folder, not a file" if p.is_dir() else "does not exist"
+        raise FileNotFoundError(f"procedure file {str(p)!r} {what}")
     try:
         data = tomllib.loads(p.read_text())
     except tomllib.TOMLDecodeError as error:

@@ -20,12 +20,14 @@ def cmd_run(args: argparse.Namespace) -> dict[str, Any]:
     """Run one scene to its horizon and summarise it (see ``sim.physics.capture``)."""
     from sim.physics.compile import compile_scene
     from sim.physics.run import simulate
-    from sim.scenes import load_scene
+    from sim.scenes.loader import load_scene_checked
 
     overrides = parse_overrides(args.set)
     if args.horizon is not None:
         overrides["horizon_s"] = args.horizon
-    scene = load_scene(args.scene, overrides)
+    scene = load_scene_checked(args.scene, overrides)
+    if args.out:  # before the run: an --out that cannot be a folder is bad input (exit 2)
+        Path(args.out).mkdir(parents=True, exist_ok=True)
     model, state = compile_scene(scene)
     result = simulate(model, state, samples=scene.output.samples, raise_on_guard=False)
     summary: dict[str, Any] = dict(result.summary)

@@ -5,8 +5,11 @@ from __future__ import annotations
 import hashlib
 import json
 import tomllib
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+
+from pydantic import ValidationError
 
 from sim.scenes.schema import Scene
 
@@ -53,6 +56,30 @@ def load_scene(name_or_path: str | Path, overrides: dict[str, Any] | None = None
     if overrides:
         data = _merge(data, overrides)
     return Scene.model_validate(data)
+
+
+def describe_validation(
+    where: str, error: ValidationError, names: Mapping[str, str] | None = None
+) -> str:
+    """One line per problem of a pydantic ``error``: ``where: FIELD = VALUE: why``, the
+    field as a dotted path (or its name in ``names``, e.g. the command-line option) and the
+    value given (omitted for a missing field)."""
+    parts = []
+    for e in error.errors():
+        loc = ".".join(str(p) for p in e["loc"]) or "value"
+        loc = (names or {}).get(loc, loc)
+        given = "" if e["type"] == "missing" else f" = {e.get('input')!r}"
+        parts.append(f"{loc}{given}: {e['msg']}")
+    return f"{where}: " + "; ".join(parts)
+
+
+def load_scene_checked(name_or_path: str | Path, overrides: dict[str, Any] | None = None) -> Scene:
+    """:func:`load_scene` for a user-facing edge: a validation error becomes a
+    ``ValueError`` naming the scene (file or built-in), each field and its value."""
+    try:
+        return load_scene(name_or_path, overrides)
+    except ValidationError as error:
+        raise ValueError(describe_validation(f"scene {str(name_or_path)!r}", error)) from None
 
 
 def scene_sha256(scene: Any) -> str:

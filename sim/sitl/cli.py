@@ -14,29 +14,21 @@ from typing import Any
 
 def cmd_sitl(args: argparse.Namespace) -> dict[str, Any]:
     """Fly the mission of SPEC.md §1 in simulation (see ``sim.sitl.runner``)."""
-    from sim.sitl.config import SitlConfig, parse_fault
+    from pydantic import ValidationError
+
+    from sim.scenes.loader import describe_validation
+    from sim.sitl.config import parse_fault
     from sim.sitl.runner import SitlRun
 
     faults = tuple(parse_fault(f) for f in args.fault or [])
     procedure = Path(args.procedure) if args.procedure else None
-    if procedure is not None and not procedure.exists():
-        raise FileNotFoundError(f"--procedure {str(procedure)!r}: no such file")
-    cfg = SitlConfig(
-        scene=args.scene,
-        seed=args.seed,
-        start=args.start,
-        coast_s=args.coast,
-        mapping_s=args.mapping,
-        disposal_s=args.disposal,
-        max_s=args.max_s,
-        capture_timeout_s=args.capture_timeout,
-        faults=faults,
-        procedure=procedure,
-        plots=not args.no_plots,
-        flight="harness" if args.harness else "auto",
-        flight_params=parse_params(args.param),
-        required_coverage=args.required_coverage,
-    )
+    if procedure is not None and not procedure.is_file():
+        what = "a folder, not a file" if procedure.is_dir() else "no such file"
+        raise FileNotFoundError(f"--procedure {str(procedure)!r}: {what}")
+    try:
+        cfg = _config(args, faults, procedure)
+    except ValidationError as error:
+        raise ValueError(describe_validation("bolas sitl", error, OPTION_OF_FIELD)) from None
     out = Path(args.out)
     forwarder = None
     if args.yamcs:  # before anything runs: an unreachable Yamcs is an error, exit 2
@@ -56,7 +48,10 @@ def cmd_sitl(args: argparse.Namespace) -> dict[str, Any]:
                 f"Yamcs at {endpoint.url} did not connect its TM link to port "
                 f"{endpoint.tm_port} within 60 s (see bolas ground yamcs --tm-port)"
             )
-    run = SitlRun(cfg, out, progress=not args.quiet)
+    try:
+        run = SitlRun(cfg, out, progress=not args.quiet)
+    except ValidationError as error:  # the scene's own fields
+        raise ValueError(describe_validation(f"scene {args.scene!r}", error)) from None
     if forwarder is not None:
         run.ground.station.forwarders.append(forwarder)
         bridge = YamcsTcBridge(args.yamcs_tc_port, run.ground.station.dictionary)
@@ -74,6 +69,37 @@ def cmd_sitl(args: argparse.Namespace) -> dict[str, Any]:
     truth = {k: v for k, v in summary["map"].items() if k != "per_module"}
     fdir = summary["fdir"]["faults"]
     return {**{k: summary[k] for k in keep}, "map": truth, "fdir": fdir, "out": str(out)}
+
+
+#: SitlConfig field → the option that sets it (for error messages)
+OPTION_OF_FIELD = {
+    "seed": "--seed", "coast_s": "--coast", "mapping_s": "--mapping",
+    "disposal_s": "--disposal", "max_s": "--max-s", "capture_timeout_s": "--capture-timeout",
+    "required_coverage": "--required-coverage", "flight_params": "--param",
+    "procedure": "--procedure", "faults": "--fault", "start": "--start",
+}  # fmt: skip
+
+
+def _config(args: argparse.Namespace, faults: tuple[Any, ...], procedure: Path | None) -> Any:
+    """The run's ``SitlConfig`` from the options (pydantic ``ValidationError`` if bad)."""
+    from sim.sitl.config import SitlConfig
+
+    return SitlConfig(
+        scene=args.scene,
+        seed=args.seed,
+        start=args.start,
+        coast_s=args.coast,
+        mapping_s=args.mapping,
+        disposal_s=args.disposal,
+        max_s=args.max_s,
+        capture_timeout_s=args.capture_timeout,
+        faults=faults,
+        procedure=procedure,
+        plots=not args.no_plots,
+        flight="harness" if args.harness else "auto",
+        flight_params=parse_params(args.param),
+        required_coverage=args.required_coverage,
+    )
 
 
 def parse_params(items: list[str]) -> dict[str, Any]:

@@ -24,7 +24,7 @@ from drivers.ccsds.framing import KissDeframer, encode_frame
 from ground.archive import Archive
 from ground.dictionary import Dictionary
 from ground.link import LinkConfig, RadioLink
-from ground.procedures import ProcedureRunner, StationLink, load_procedure
+from ground.procedures import ProcedureRunner, StationLink, check_procedure, load_procedure
 from ground.station import GroundStation
 
 
@@ -58,7 +58,8 @@ class GroundSegment:
         self._deframers = {m: KissDeframer() for m in mods}
         self.runner: ProcedureRunner | None = None
         if procedure is not None:
-            self.runner = ProcedureRunner(load_procedure(procedure), self.station_link)
+            checked = _checked(procedure, self.station, mods)
+            self.runner = ProcedureRunner(checked, self.station_link)
         #: called with ``t_s`` at every ground step (live consoles: the Yamcs TC bridge)
         self.consoles: list[Any] = []
         self.downlinked = dict.fromkeys(mods, 0)
@@ -114,3 +115,18 @@ class GroundSegment:
     def close(self) -> None:
         self.archive.commit()
         self.archive.close()
+
+
+def _checked(path: str | Path, station: GroundStation, modules: list[int]) -> Any:
+    """The procedure of ``path``, checked before the run against the flight dictionary
+    (commands, arguments, channels) and this run's modules; ValueError naming the file,
+    each step, field and value otherwise."""
+    procedure = load_procedure(path)
+    problems = check_procedure(procedure, station.dictionary)
+    for i, step in enumerate(procedure.steps, start=1):
+        module = getattr(step, "module", None)
+        if module is not None and module not in modules:
+            problems.append(f"step {i}: module = {module}: this run flies modules {modules}")
+    if problems:
+        raise ValueError(f"--procedure {str(path)!r}: " + "; ".join(problems))
+    return procedure

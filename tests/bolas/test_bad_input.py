@@ -41,6 +41,10 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         "nothex_key": d / "nothex.key",
         "text": d / "archive.txt",
         "plan_bad": d / "plan.toml",
+        "proc_unknown": d / "proc_unknown.toml",
+        "proc_module": d / "proc_module.toml",
+        "proc_args": d / "proc_args.toml",
+        "proc_time": d / "proc_time.toml",
     }
     out["garbage"].write_bytes(GARBAGE)
     out["badtoml"].write_text("[core\nmodule_id = = 1\n")
@@ -53,6 +57,12 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     out["scene_nan"].write_text("horizon_s = nan\n")
     out["proc_bad"].write_text('[[step]]\naction = "explode"\n')
     out["proc_empty"].write_text("")
+    send = 'name = "x"\n[[steps]]\naction = "send"\n'
+    out["proc_unknown"].write_text(send + 'module = 1\ncommand = "no.SUCH_CMD"\n')
+    out["proc_module"].write_text(send + 'module = 7\ncommand = "cmd.NOOP"\n')
+    out["proc_args"].write_text(send + 'module = 1\ncommand = "modes.SET_MODE"\n'
+                                'args = {mode = "WARP"}\n')  # fmt: skip
+    out["proc_time"].write_text('name = "x"\n[[steps]]\naction = "delay"\nduration_s = "soon"\n')
     for name, text in (
         ("weak_key", "00" * 32),
         ("short_key", "ab" * 16),
@@ -73,7 +83,7 @@ def files(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     return out
 
 
-def _cases(f: dict[str, Path], tmp: Path) -> list[tuple[list[str], str]]:
+def _cases(f: dict[str, Path], tmp: Path) -> list[tuple[list[str], str | tuple[str, ...]]]:
     g, b, dr = str(f["garbage"]), str(f["badtoml"]), str(f["dir"])
     dic = ["--dictionary", str(f["dictionary"])]
     key = str(f["good_key"])
@@ -161,6 +171,44 @@ def _cases(f: dict[str, Path], tmp: Path) -> list[tuple[list[str], str]]:
         (["sitl", "--out", str(tmp / "s"), "--fault", "gremlins@3"], "gremlins"),
         (["hil", "serve", "--config", g], "garbage"),
         (["hil", "serve", "--config", missing], "no_such_file"),
+        # bolas sim run: scene file and option values
+        (["sim", "run", missing], "no_such_file"),
+        (["sim", "run", g], "garbage"),
+        (["sim", "run", b], "bad.toml"),
+        (["sim", "run", dr], "a_folder"),
+        (["sim", "run", str(f["deep"])], "deep.toml"),
+        (["sim", "run", str(f["scene_unknown"])], ("scene_unknown.toml", "not_a_field = 3")),
+        (["sim", "run", str(f["scene_nan"])], ("scene_nan.toml", "horizon_s = nan")),
+        (["sim", "run", "no-such-builtin-scene"], "no-such-builtin-scene"),
+        (["sim", "run", "capture-still", "--horizon", "-1"], ("capture-still", "horizon_s = -1")),
+        (["sim", "run", "capture-still", "--horizon", "nan"], "horizon_s = nan"),
+        (["sim", "run", "capture-still", "--horizon", "abc"], "abc"),
+        (["sim", "run", "capture-still", "--set", "{bad"], ("--set", "{bad")),
+        (["sim", "run", "capture-still", "--set", '{"nope": 1}'], "nope = 1"),
+        (["sim", "run", "capture-still", "--set", '{"integrator": {"dt_s": -1}}'],
+         "integrator.dt_s = -1"),
+        (["sim", "run", "capture-still", "--out", str(f["garbage"] / "x")], "garbage.bin"),
+        # bolas sitl --procedure FILE (checked before the run) and option values
+        (["sitl", "--out", str(tmp / "p1"), "--procedure", missing], "no_such_file"),
+        (["sitl", "--out", str(tmp / "p2"), "--procedure", g], "garbage"),
+        (["sitl", "--out", str(tmp / "p3"), "--procedure", b], "bad.toml"),
+        (["sitl", "--out", str(tmp / "p4"), "--procedure", dr], ("a_folder", "folder")),
+        (["sitl", "--out", str(tmp / "p5"), "--procedure", str(f["deep"])], "deep.toml"),
+        (["sitl", "--out", str(tmp / "p6"), "--procedure", str(f["proc_bad"])], "explode"),
+        (["sitl", "--out", str(tmp / "p7"), "--procedure", str(f["proc_unknown"])],
+         ("proc_unknown.toml", "step 1", "no.SUCH_CMD")),
+        (["sitl", "--out", str(tmp / "p8"), "--procedure", str(f["proc_module"])],
+         ("proc_module.toml", "step 1", "module = 7")),
+        (["sitl", "--out", str(tmp / "p9"), "--procedure", str(f["proc_args"])],
+         ("proc_args.toml", "'mode' = 'WARP'")),
+        (["sitl", "--out", str(tmp / "p10"), "--procedure", str(f["proc_time"])],
+         ("proc_time.toml", "duration_s = 'soon'")),
+        (["sitl", "--out", str(tmp / "p11"), "--seed", "-1"], "--seed = -1"),
+        (["sitl", "--out", str(tmp / "p12"), "--max-s", "-5"], "--max-s = -5"),
+        (["sitl", "--out", str(tmp / "p13"), "--required-coverage", "2"],
+         "--required-coverage = 2"),
+        (["sitl", str(f["scene_unknown"]), "--out", str(tmp / "p14")],
+         ("scene_unknown.toml", "not_a_field = 3")),
     ]  # fmt: skip
 
 
@@ -179,7 +227,8 @@ def test_fifty_and_more_bad_inputs_exit_2_with_a_message(
             wrong.append((argv, f"raised {type(error).__name__}: {error}"))
             continue
         err = capsys.readouterr().err
-        if code != 2 or "Traceback" in err or (needle and needle not in err):
+        needles = (needle,) if isinstance(needle, str) else needle
+        if code != 2 or "Traceback" in err or not all(n in err for n in needles):
             wrong.append((argv, code, err[-300:]))
     assert not wrong, "\n".join(map(str, wrong))
 

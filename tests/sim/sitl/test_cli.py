@@ -15,7 +15,7 @@ from bolas.cli import main
         (["--fault", "explode=1"], "unknown fault"),
         (["--fault", "lose-module=7@3"], "lose-module=ID@T"),
         (["--procedure", "/nonexistent/p.toml"], "--procedure"),
-        (["--max-s", "-1"], "max_s"),
+        (["--max-s", "-1"], "--max-s = -1.0"),
     ],
 )
 def test_bad_input_exit_2(
