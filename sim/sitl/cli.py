@@ -155,7 +155,8 @@ def register(top: argparse._SubParsersAction, bench: argparse._SubParsersAction)
         default=[],
         help="lose-module=ID@T | radio-outage=T0-T1 | wheel-stuck=ID[:AXIS][@T] | "
         "nozzle-stuck-open=ID[@T] | nozzle-dead=ID | battery-cell=ID[@T] | "
-        "tether-break=ID@T | tether-slack=ID@T | tether-snag=ID@T",
+        "tether-break=ID@T | tether-slack=ID@T | tether-snag=ID@T | crosslink-impostor=T | "
+        "crosslink-replay=T",
     )
     p.add_argument(
         "--start",

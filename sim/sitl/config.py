@@ -18,7 +18,11 @@ Fault flags (``--fault``, repeatable), times in seconds of scene time:
   sees 5 % of the load a taut tether would carry (the plant's dynamics keep the taut
   tether: the fault is in what reaches the pin);
 - ``tether-snag=ID@T``: from T module ID's tether is caught: its load pin reads a held
-  950 N (the plant's dynamics leave the snag load out).
+  950 N (the plant's dynamics leave the snag load out);
+- ``crosslink-impostor=T``: at T an attacker on the UHF channel transmits, in every
+  module's name, a heartbeat it forged without the swarm key (``sim.sitl.attack``);
+- ``crosslink-replay=T``: at T the attacker re-transmits every genuine heartbeat it has
+  heard so far.
 """
 
 from __future__ import annotations
@@ -32,8 +36,11 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 MODULE_IDS = (1, 2, 3)
 FAULT_KINDS = (
     "lose-module", "radio-outage", "wheel-stuck", "nozzle-stuck-open", "nozzle-dead",
-    "battery-cell", "tether-break", "tether-slack", "tether-snag",
+    "battery-cell", "tether-break", "tether-slack", "tether-snag", "crosslink-impostor",
+    "crosslink-replay",
 )  # fmt: skip
+#: faults of the whole channel: a time, no module
+_CHANNEL_KINDS = ("crosslink-impostor", "crosslink-replay")
 
 _NUM = r"([0-9]+(?:\.[0-9]*)?(?:[eE][-+]?[0-9]+)?)"
 
@@ -45,7 +52,8 @@ class Fault(BaseModel):
 
     kind: Literal[
         "lose-module", "radio-outage", "wheel-stuck", "nozzle-stuck-open", "nozzle-dead",
-        "battery-cell", "tether-break", "tether-slack", "tether-snag",
+        "battery-cell", "tether-break", "tether-slack", "tether-snag", "crosslink-impostor",
+        "crosslink-replay",
     ]  # fmt: skip
     module: int | None = Field(default=None, ge=1, le=3)
     axis: int = Field(default=0, ge=0, le=2)
@@ -57,13 +65,15 @@ class Fault(BaseModel):
         if self.kind == "radio-outage":
             if self.until_s is None or not self.until_s > self.t_s:
                 raise ValueError(f"radio-outage: end {self.until_s} must be after start {self.t_s}")
-        elif self.module is None:
+        elif self.module is None and self.kind not in _CHANNEL_KINDS:
             raise ValueError(f"{self.kind}: a module id (1, 2 or 3) is required")
         return self
 
     def label(self) -> str:
         if self.kind == "radio-outage":
             return f"radio-outage={self.t_s:g}-{self.until_s:g}"
+        if self.kind in _CHANNEL_KINDS:
+            return f"{self.kind}={self.t_s:g}"
         axis = f":{self.axis}" if self.kind == "wheel-stuck" else ""
         return f"{self.kind}={self.module}{axis}@{self.t_s:g}"
 
@@ -81,6 +91,8 @@ def parse_fault(text: str) -> Fault:
         "tether-break": "tether-break=ID@T",
         "tether-slack": "tether-slack=ID@T",
         "tether-snag": "tether-snag=ID@T",
+        "crosslink-impostor": "crosslink-impostor=T",
+        "crosslink-replay": "crosslink-replay=T",
     }
     if kind not in forms or not sep:
         raise ValueError(
@@ -96,6 +108,8 @@ def parse_fault(text: str) -> Fault:
         "tether-break": rf"^([123])@{_NUM}$",
         "tether-slack": rf"^([123])@{_NUM}$",
         "tether-snag": rf"^([123])@{_NUM}$",
+        "crosslink-impostor": rf"^{_NUM}$",
+        "crosslink-replay": rf"^{_NUM}$",
     }
     m = re.match(patterns[kind], value)
     if m is None:
@@ -106,6 +120,8 @@ def parse_fault(text: str) -> Fault:
     fields: dict[str, object]
     if kind == "radio-outage":
         fields = {"t_s": float(g[0]), "until_s": float(g[1])}
+    elif kind in _CHANNEL_KINDS:
+        fields = {"t_s": float(g[0])}
     elif kind in ("lose-module", "tether-break", "tether-slack", "tether-snag"):
         fields = {"module": int(g[0]), "t_s": float(g[1])}
     elif kind == "wheel-stuck":

@@ -35,6 +35,7 @@ from sim.devices.wheel import WheelBank
 from sim.physics.compile import compile_scene
 from sim.progress import Progress
 from sim.scenes.loader import load_scene, scene_sha256
+from sim.sitl.attack import ATTACK_KINDS, CrosslinkAttacker
 from sim.sitl.config import SitlConfig
 from sim.sitl.flight import FlightHandle, make_module
 from sim.sitl.groundlink import GroundSegment, sitl_key
@@ -168,6 +169,10 @@ class SitlRun:
             (out / "telemetry.sqlite").unlink(missing_ok=True)
         self.ground = GroundSegment(self.modules[0].core.dictionary(), self.ids, archive,
                                     config.seed, outages, config.procedure)  # fmt: skip
+        #: the crosslink attacker of the crosslink-* faults (None: no attack in this run)
+        self.attacker = (
+            CrosslinkAttacker() if any(f.kind in ATTACK_KINDS for f in config.faults) else None
+        )
         for k, rig in enumerate(self.rigs):
             rig.radio.on_air_tx = self._make_tx(k + 1)
         self._set_live()
@@ -216,9 +221,13 @@ class SitlRun:
     def _make_tx(self, mid: int):
         """Over the air: the ground downlink and every other live module (crosslink)."""
 
+        attacker = self.attacker
+
         def tx(packet: bytes, power_dbm: float) -> None:
             if not self.alive[mid - 1]:
                 return
+            if attacker is not None:
+                attacker.listen(mid, packet)
             self.ground.on_air(mid, self.t, packet)
             for k, rig in enumerate(self.rigs):
                 if k != mid - 1 and self.alive[k]:
@@ -306,6 +315,11 @@ class SitlRun:
                 self.plant.pin_fraction[k] = 0.05
             elif f.kind == "tether-snag":
                 self.plant.pin_extra_n[k] = 950.0
+            elif f.kind in ATTACK_KINDS and self.attacker is not None:
+                for packet in self.attacker.frames(f.kind, self.t):
+                    for j, other in enumerate(self.rigs):
+                        if self.alive[j]:
+                            other.radio.deliver(packet)
             elif f.kind == "battery-cell":
                 bm = rig.battery.model
                 bm.p = bm.p.model_copy(update={"cells_series": max(1, bm.p.cells_series - 1)})
@@ -566,6 +580,7 @@ class SitlRun:
             "plant_switches": self.plant.switches,
             "faults": self.fault_log,
             "fdir": _fdir_report(self.modules, self.fault_log),
+            "crosslink_attack": self._attack_report(),
             "ground": self.ground.report(),
             "peak_tension_n": self.plant.peak_tension_n(),
             "telemetry_sha256": self.tlm_hash.hexdigest(),
@@ -574,6 +589,20 @@ class SitlRun:
             "wall_s": wall,
             "real_time_factor": self.t / wall if wall > 0 else None,
         }
+
+    def _attack_report(self) -> dict[str, Any] | None:
+        """The crosslink attack's frames sent by kind and the crosslink messages each
+        module's swarm app rejected (``swarm.XL_REJECTED``); None without an attack."""
+        if self.attacker is None:
+            return None
+        rejected: dict[str, Any] = {}
+        for h in self.modules:
+            try:
+                rejected[str(h.module_id)] = h.core.telemetry.channel("swarm.XL_REJECTED").value
+            except ValueError:  # no swarm app (harness): nothing authenticates
+                rejected[str(h.module_id)] = None
+        return {"sent": dict(self.attacker.sent), "rejected": rejected,
+                "heard": len(self.attacker.heard)}  # fmt: skip
 
 
 #: flight FDIR events (component, event name) and the injected fault kind each answers
