@@ -17,8 +17,8 @@ from hal.health import CommandResult
 @dataclass(frozen=True, slots=True, kw_only=True)
 class GripperTelemetry(Reading):
     """``contact``: the spine pad touches a surface (contact switch); ``latched``: the
-    spines are engaged and holding; ``stepping``: a crawl step is under way (released on
-    purpose); ``engaged_fraction`` 0..1 of spines that hold; ``motor_current_a``
+    spines are engaged and holding; ``stepping``: a crawl step is under way (the pads move in
+    turn: the module keeps hold, with part of its spines); ``engaged_fraction`` 0..1 of spines that hold; ``motor_current_a``
     actuator current."""
 
     contact: bool = False
@@ -40,9 +40,10 @@ class Gripper(Device, Protocol):
         ...
 
     def step(self, turn_rad: float, length_m: float) -> CommandResult:
-        """One crawl step over the surface: release, turn ``turn_rad`` (about the
-        surface normal, right-handed) and swing ``length_m`` along the new heading,
-        engage again (``stepping`` until it holds)."""
+        """One crawl step over the surface: turn ``turn_rad`` (about the surface
+        normal, right-handed) and move ``length_m`` along the new heading, the spine pads
+        lifted and set down in turn so the module keeps hold (``stepping`` until the last
+        pad is engaged again). Not a release: that is :meth:`release`."""
         ...
 
     def read_telemetry(self) -> GripperTelemetry:

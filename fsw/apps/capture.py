@@ -42,8 +42,13 @@ the tether load pin (``hal.tether``), published on ``tether.tension`` for propul
 range from the vision app's ``vision.pose``. The tether is read every step in
 SEPARATION, APPROACH and CAPTURE (the load pin reports the peak since its last sample),
 the gripper in APPROACH and CAPTURE (and each ``LATCH_CHECK_S`` in LATCHED and after, to
-notice a lost latch: SAFE; a crawl step the mapping app commanded, ``stepping``, is no
-lost latch).
+notice a lost latch: SAFE; the gripper's ``stepping`` flag during a crawl step is no
+lost latch either).
+
+Gripper release (``RELEASE_GRIPPER``) is irreversible once latched — the module lets go
+of the target and nothing on board can fly it back — so it is critical: it runs only with
+the operator's two-step arm at the link. Nothing on board releases: the sequencer never
+does, and a crawl step (``fsw.apps.crawl``) moves the spine pads in turn, keeping hold.
 
 Tether FDIR (``fsw.apps.tether_fdir``): every load-pin sample goes to the tether monitor —
 over-tension (``OVER_SAMPLES`` samples in a row at or above ``OVER_TENSION_N``) in any
@@ -63,7 +68,7 @@ import numpy as np
 
 from fsw.apps.tether_fdir import TetherFdirParams, TetherMonitor, TetherState
 from fsw.apps.topics import POSE_TOPIC, TENSION_TOPIC
-from fsw.core.commands import NoArgs, command
+from fsw.core.commands import CommandError, NoArgs, command
 from fsw.core.component import Component
 from fsw.core.events import EventSpec, Severity
 from fsw.core.executive import FlightCore
@@ -93,7 +98,6 @@ class CaptureSequencer(Component):
     NAME = "capture"
     ID = 0x25
     DESCRIPTION = "mission phases from sensor data, swarm-agreed transitions"
-
     AUTO = ParameterSpec(1, True, description="advance phases automatically")
     STOWED_DWELL_S = ParameterSpec(2, 1.0, ge=0.0, le=1e6, units="s")
     DETUMBLE_HOLD_S = ParameterSpec(3, 2.0, ge=0.0, le=3600.0, units="s")
@@ -148,6 +152,8 @@ class CaptureSequencer(Component):
     LATCH_LOST = EventSpec(5, Severity.ERROR, "gripper latch lost: SAFE")
     GRIPPER_FAILED = EventSpec(6, Severity.WARNING, "gripper command failed: {reason}")
     TETHER_FAULT = EventSpec(7, Severity.ERROR, "{reason}: SAFE")
+    GRIPPER_RELEASED = EventSpec(8, Severity.WARNING, "gripper released (was latched: {latched})")
+
 
     def __init__(
         self,
@@ -189,6 +195,21 @@ class CaptureSequencer(Component):
         """The deployer has released the module (STOWED → DEPLOYED at the next step)."""
         self._deploy = True
         return "deploy noted"
+
+    @command(2, NoArgs, critical=True, irreversible=True)
+    def release_gripper(self, args: NoArgs) -> str:
+        """Retract the gripper's spines: a latched module lets go of the target."""
+        if self.gripper is None:
+            raise CommandError("no gripper on this module")
+        result = self.gripper.release()
+        if not result.ok:
+            self.emit(self.GRIPPER_FAILED, reason=result.fault.value)
+            raise CommandError(f"gripper release: {result.fault.value} {result.detail}".strip())
+        was = self.latched
+        self.latched = self._engaged = False  # a commanded release is no lost latch
+        self.set_tlm(self.LATCHED_FLAG, False)
+        self.emit(self.GRIPPER_RELEASED, latched=was)
+        return "gripper released"
 
     def _held(self, key: str, cond: bool, now: float, hold_s: float) -> bool:
         """``cond`` has been true continuously for ``hold_s``."""

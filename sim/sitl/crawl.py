@@ -2,9 +2,9 @@
 
 A module on the surface is a *stance*: the face it grips (index into the target's face
 planes ``n_f · x + d_f ≤ 0``, ``T`` frame), the grip point ``s`` on that face and a unit
-heading ``h`` in the face's plane. A step (``CrawlParams``, assumed gait: release, swing,
-re-latch) first turns the heading about the face normal by ``turn_rad``, then moves the
-grip point ``length_m`` along it on the surface: straight on the face, and across an edge
+heading ``h`` in the face's plane. A step (``CrawlParams``, assumed gait: the spine pads
+lifted and set down in turn, hold kept) first turns the heading about the face normal by
+``turn_rad``, then moves the grip point ``length_m`` along it on the surface: straight on the face, and across an edge
 onto the next face by unfolding — the heading is rotated about the edge by the dihedral
 angle (the rotation taking the old face's normal to the new one's), the shortest path
 over the edge. On a convex polyhedron this always stays on the surface; a path through a
@@ -37,7 +37,7 @@ class CrawlParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
-    step_s: float = Field(default=4.0, gt=0.0, description="one step: release, swing, engage")
+    step_s: float = Field(default=4.0, gt=0.0, description="one step, pads moved in turn")
     max_step_m: float = Field(default=0.15, gt=0.0, description="longest step")
     grip_energy_j: float = Field(default=2.0, ge=0.0, description="energy of one step")
     standoff_m: float = Field(default=0.05, ge=0.0, description="body centre above the face")
@@ -190,7 +190,7 @@ class Crawler:
     ``start(k, t_s, turn_rad, length_m)`` begins a step of module ``k`` (refused while one
     is under way); ``advance(t_s)`` re-seats every module whose step has ended
     (``RigidAssembly.move_module``: the module's pose jumps to the new stance at the end of
-    the step, the body being released meanwhile). A module's first stance is the one
+    the step; the pads hold it meanwhile). A module's first stance is the one
     under its latched pose (``SurfaceWalker.nearest_stance``). Counted per module: steps,
     edges crossed, surface distance walked (m), grip energy (J).
     """

@@ -12,8 +12,9 @@ target (the plant's contact state) or once latched; ENGAGE arms the spines, and 
 latches at the first instant it is engaged and in contact (then ``Latched``,
 ``EngagedFraction`` 1); RELEASE retracts (a latched module stays latched in the plant:
 the rigid assembly cannot let go — logged by the plant if it ever happens). STEP (action 3)
-starts a crawl step in the plant (``sim.sitl.crawl``: turn, swing, re-engage over
-``step_s``): meanwhile ``Stepping``, not ``Latched``, and the motor draws 0.3 A; a step
+starts a crawl step in the plant (``sim.sitl.crawl``: the pads turn and move in turn over
+``step_s``, keeping hold): meanwhile ``Stepping`` with ``Latched`` and half the spines
+engaged, and the motor draws 0.3 A; a step
 the plant cannot take (not latched on the assembly, already stepping) answers ``Fault``.
 Load pin *(assumed conditioner)*: peak-hold — each sample reports the largest tension of
 the arm's last segment at the module's attachment since the previous sample, N (0 once
@@ -65,11 +66,12 @@ class GripperEmulator(Emulator):
             refused = not self.view.crawl_step(math.radians(s["Turn"]), float(s["StepLength"]))
         plant, k = self.view.plant, self.view.k
         stepping = self.view.crawling()
-        latched = plant.latched_at[k] is not None and not stepping
+        latched = plant.latched_at[k] is not None
         return [("GRIPPER_TLM", {
             "Contact": int(latched or plant.in_contact(k)), "Latched": int(latched),
             "Fault": int(refused), "Stepping": int(stepping),
-            "EngagedFraction": 1.0 if latched else (0.2 if self.engaged else 0.0),
+            "EngagedFraction": (0.5 if stepping else 1.0) if latched
+            else (0.2 if self.engaged else 0.0),
             "MotorCurrent": 0.3 if stepping else (0.05 if self.engaged and not latched else 0.0),
         })]  # fmt: skip
 
