@@ -17,9 +17,9 @@ from hal.health import CommandResult
 @dataclass(frozen=True, slots=True, kw_only=True)
 class GripperTelemetry(Reading):
     """``contact``: the spine pad touches a surface (contact switch); ``latched``: the
-    spines are engaged and holding; ``stepping``: a crawl step is under way (the pads move in
-    turn: the module keeps hold, with part of its spines); ``engaged_fraction`` 0..1 of spines that hold; ``motor_current_a``
-    actuator current."""
+    spines are engaged and holding; ``stepping``: a crawl step is under way (the pads move
+    in turn: the module keeps hold, with part of its spines); ``engaged_fraction`` 0..1 of
+    spines that hold; ``motor_current_a`` actuator current."""
 
     contact: bool = False
     latched: bool = False

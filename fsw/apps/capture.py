@@ -154,7 +154,6 @@ class CaptureSequencer(Component):
     TETHER_FAULT = EventSpec(7, Severity.ERROR, "{reason}: SAFE")
     GRIPPER_RELEASED = EventSpec(8, Severity.WARNING, "gripper released (was latched: {latched})")
 
-
     def __init__(
         self,
         core: FlightCore,

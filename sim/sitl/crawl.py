@@ -4,10 +4,10 @@ A module on the surface is a *stance*: the face it grips (index into the target'
 planes ``n_f · x + d_f ≤ 0``, ``T`` frame), the grip point ``s`` on that face and a unit
 heading ``h`` in the face's plane. A step (``CrawlParams``, assumed gait: the spine pads
 lifted and set down in turn, hold kept) first turns the heading about the face normal by
-``turn_rad``, then moves the grip point ``length_m`` along it on the surface: straight on the face, and across an edge
-onto the next face by unfolding — the heading is rotated about the edge by the dihedral
-angle (the rotation taking the old face's normal to the new one's), the shortest path
-over the edge. On a convex polyhedron this always stays on the surface; a path through a
+``turn_rad``, then moves the grip point ``length_m`` along it on the surface: straight on
+the face, and across an edge onto the next face by unfolding — the heading is rotated
+about the edge by the dihedral angle (the rotation taking the old face's normal to the
+new one's), the shortest path over the edge. On a convex polyhedron this always stays on the surface; a path through a
 vertex leaves by one of the faces there.
 
 Body pose of a stance *(assumed mount)*: the module stands ``standoff_m`` above the grip
