@@ -7,8 +7,8 @@ lifted and set down in turn, hold kept) first turns the heading about the face n
 ``turn_rad``, then moves the grip point ``length_m`` along it on the surface: straight on
 the face, and across an edge onto the next face by unfolding — the heading is rotated
 about the edge by the dihedral angle (the rotation taking the old face's normal to the
-new one's), the shortest path over the edge. On a convex polyhedron this always stays on the surface; a path through a
-vertex leaves by one of the faces there.
+new one's), the shortest path over the edge. On a convex polyhedron this always stays on
+the surface; a path through a vertex leaves by one of the faces there.
 
 Body pose of a stance *(assumed mount)*: the module stands ``standoff_m`` above the grip
 point along the face normal ``n`` (half the 1U edge: its gripper face on the surface) and
