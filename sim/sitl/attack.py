@@ -19,7 +19,6 @@ their swarm app's ``XL_REJECTED`` count, reported by the runner's summary.
 from __future__ import annotations
 
 import hashlib
-import hmac
 from dataclasses import dataclass, field
 
 from drivers.ccsds import pus
@@ -27,6 +26,7 @@ from drivers.ccsds.errors import DecodeError
 from drivers.ccsds.packets import TM_SOURCE_DATA_OFFSET, parse_tm, peek_tm
 from drivers.ccsds.source import TelemetrySource
 from drivers.packet_link import CROSSLINK_SID
+from fsw.apps.swarm import CrosslinkSecurity
 
 ATTACK_KINDS = ("crosslink-impostor", "crosslink-replay")
 #: the impostor's made-up key (it does not know the swarm key)
@@ -80,12 +80,12 @@ def forge(module: int, genuine: bytes, t_s: float, key: bytes = IMPOSTOR_KEY) ->
         return None
     if not isinstance(report, pus.HousekeepingReport) or len(report.samples) < 5:
         return None
-    samples = [list(s) for s in report.samples]
-    phase, _, counter = (int(samples[i][2]) for i in range(3))
+    samples = [list(s) for s in report.samples]  # content fields, then sequence and tag
+    phase = int(samples[0][2])
     samples[1][2] = min(phase + 1, 254)  # "ready for the next phase"
-    samples[3][2] = int(samples[3][2]) + SEQ_JUMP
-    text = f"bolas-xl|{module}|{samples[3][2]}|{phase}|{samples[1][2]}|{counter}".encode()
-    samples[4][2] = hmac.new(key, text, hashlib.sha256).digest()[:16].hex()
+    samples[-2][2] = int(samples[-2][2]) + SEQ_JUMP
+    content = tuple(int(x[2]) for x in samples[:-2])
+    samples[-1][2] = CrosslinkSecurity(key).tag(module, int(samples[-2][2]), content)
     return TelemetrySource(module).housekeeping(
         t_s, [(int(c), str(w), v) for c, w, v in samples], CROSSLINK_SID
     )

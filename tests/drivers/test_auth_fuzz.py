@@ -276,8 +276,8 @@ class CrosslinkFuzz:
     @staticmethod
     def _key(samples: Any) -> tuple[int, ...]:
         """What the swarm takes from a heartbeat: content and crosslink sequence."""
-        values = [s[2] for s in samples]
-        return (int(values[0]), int(values[1]), int(values[2]), int(values[3]))
+        values = [s[2] for s in samples]  # content fields, then sequence and tag
+        return (*(int(v) for v in values[:-2]), int(values[-2]))
 
     def _state(self) -> tuple[Any, ...]:
         peers = tuple(sorted((k, p.phase, p.ready_for, p.seq) for k, p in self.swarm.peers.items()))
@@ -298,7 +298,8 @@ class CrosslinkFuzz:
         peer = self.swarm.peers[2]
         xl_seq = self.swarm.security.highest[2]  # type: ignore[union-attr]
         taken = (MODE_INDEX[peer.phase], 255 if peer.ready_for is None
-                 else MODE_INDEX[peer.ready_for], peer.seq, xl_seq)  # fmt: skip
+                 else MODE_INDEX[peer.ready_for], peer.seq,
+                 255 if peer.claim is None else peer.claim, peer.done_mask, xl_seq)  # fmt: skip
         self.wrong += taken not in self.signed or taken in self.taken
         self.taken.add(taken)
         return True
@@ -306,16 +307,17 @@ class CrosslinkFuzz:
     def forge(self, rng: random.Random, samples: list[Any]) -> bytes:
         """A well-formed heartbeat with one field changed (tag kept): content, crosslink
         sequence, the tag itself, or the claimed sender."""
-        s = [list(x) for x in samples]
-        field_ = rng.randrange(5)
-        if field_ < 3:
+        s = [list(x) for x in samples]  # content fields, then sequence and tag
+        n_content = len(s) - 2
+        field_ = rng.randrange(n_content + 2)
+        if field_ < n_content:
             s[field_][2] = (int(s[field_][2]) + rng.randint(1, 5)) % 256
-        elif field_ == 3:
-            s[3][2] = int(s[3][2]) + rng.randint(1, 2**20)
+        elif field_ == n_content:
+            s[-2][2] = int(s[-2][2]) + rng.randint(1, 2**20)
         else:
-            tag = bytearray(bytes.fromhex(str(s[4][2])))
+            tag = bytearray(bytes.fromhex(str(s[-1][2])))
             tag[rng.randrange(len(tag))] ^= 1 << rng.randrange(8)
-            s[4][2] = tag.hex()
+            s[-1][2] = tag.hex()
         src = TelemetrySource(3) if rng.random() < 0.2 else self.source
         return src.housekeeping(self.t, [tuple(x) for x in s], CROSSLINK_SID)
 

@@ -50,7 +50,7 @@ def test_yamcs_loads_the_mdb_and_holds_every_channel_command_and_event(
     # report, the beacon
     per_module = n_structures + len(flight.events) + 7 + 1
     assert counts.containers == MODULES * per_module + 5
-    assert len(flight.commands) == 32 and len(flight.telemetry) == 99 and len(flight.events) == 82
+    assert len(flight.commands) == 33 and len(flight.telemetry) == 99 and len(flight.events) == 83
 
 
 def test_yamcs_refuses_a_broken_xtce_with_its_reason(instance: Path, tmp_path: Path) -> None:

@@ -136,7 +136,7 @@ def test_no_command_mode_or_parameter_reaches_an_irreversible_action() -> None:
             m.step()
     assert commands > 200
     assert opened == [] and not m.apps["disposal"].inflated
-    assert gripper.released == [] and gripper.steps  # the crawl stepped, never released
+    assert gripper.released == []
     assert m.link.acceptor.key == key_before and m.link.acceptor.key_epoch == 0
 
 
@@ -149,6 +149,17 @@ def test_positive_control_the_declared_rule_does_open_the_valve() -> None:
     for _ in range(400):
         m.step()
     assert opened == ["DISPOSAL"]
+
+
+def test_the_crawl_steps_in_mapping_and_never_releases() -> None:
+    """The crawl app's steps (pads in turn, hold kept) reach the watched gripper in MAPPING
+    — the watch sees the crawl — and none of them is a release."""
+    m, _, gripper = _module()
+    for target in SEQUENCE[1 : SEQUENCE.index(Mode.MAPPING) + 1]:
+        assert m.core.modes.request(target, "mission sequence")
+    for _ in range(100):
+        m.step()
+    assert gripper.steps and gripper.released == []
 
 
 def test_positive_control_a_release_needs_the_arm() -> None:
