@@ -3,10 +3,15 @@
 ``sitl_report(run, summary, path)`` for a SITL run: the summary (scene, content hash,
 seed, version, result, peak tension), a per-module phase timeline, titled plots (tension
 with its every-step peak; the zoomed capture window: tension, strain, penetration;
-angular rates; wheel momentum; battery; link: packets per 10 s and sequence gaps; map
-coverage), and an interactive 3D replay of the capture (tether nodes, modules, target
-box), steppable with the ``◀ step`` / ``step ▶`` buttons (ids ``replay-prev``,
-``replay-next``; the frame time shown in ``#replay-time``) or the slider.
+angular rates; wheel momentum; battery; link: packets per 10 s and sequence gaps, with a
+table of frames sent, delivered, lost and corrupted, the loss fraction and the mean rate
+per module and direction; map coverage), the map in 3D (the live modules' map points in
+the target frame, coloured by module, over the true target's edges; the true coverage
+``#map-coverage`` and RMS ``#map-rms-m`` of ``summary.json``), the crawl per module
+(steps, edges crossed, distance, grip energy), and an interactive 3D replay of the
+capture (tether nodes, modules, target box), steppable with the ``◀ step`` /
+``step ▶`` buttons (ids ``replay-prev``, ``replay-next``; the frame time shown in
+``#replay-time``) or the slider.
 
 Every value drawn is one the run computed (``sim.sitl.outputs.plotted_series``); the
 peak tension shown (``#peak-tension-n``, its ``data-value``) is ``summary.json``'s.
@@ -22,6 +27,7 @@ from typing import Any
 import numpy as np
 
 STYLES = ("solid", "dash", "dot")
+COLORS = ("#1f77b4", "#d62728", "#2ca02c")  # one per module
 CSS = """
 body{font-family:system-ui,sans-serif;margin:1.5em auto;max-width:1100px;color:#222}
 h1{font-size:1.4em} h2{font-size:1.1em;margin-top:1.6em;border-bottom:1px solid #ccc}
@@ -116,6 +122,20 @@ def _timeline(run: Any, subtitle: str) -> Any:
     return fig
 
 
+def _edges_trace(vertices: np.ndarray, edges: Any, name: str = "target") -> Any:
+    """The target's edges as one 3D line trace: ``vertices`` (V, 3) in the frame drawn
+    [m], ``edges`` (E, 2) vertex index pairs (each edge a segment, None between them)."""
+    import plotly.graph_objects as go
+
+    v = np.asarray(vertices, dtype=float)
+    xyz: list[list[float | None]] = [[], [], []]
+    for a, b in edges:
+        for c in range(3):
+            xyz[c] += [float(v[a, c]), float(v[b, c]), None]
+    return go.Scatter3d(x=xyz[0], y=xyz[1], z=xyz[2], mode="lines", name=name,
+                        line={"color": "#666", "width": 3})  # fmt: skip
+
+
 def _replay(
     frames: list[tuple[float, np.ndarray, np.ndarray]],
     model: Any,
@@ -133,15 +153,7 @@ def _replay(
 
     def traces(i: int) -> list[Any]:
         _, x, pose = frames[i]
-        v = Rotation.from_quat(pose[3:]).apply(m.vertices) + pose[:3]
-        ex: list[float | None] = []
-        ey: list[float | None] = []
-        ez: list[float | None] = []
-        for a, b in m.edges:
-            for arr, c in ((ex, 0), (ey, 1), (ez, 2)):
-                arr += [float(v[a, c]), float(v[b, c]), None]
-        out = [go.Scatter3d(x=ex, y=ey, z=ez, mode="lines", name="target",
-                            line={"color": "#666", "width": 3})]  # fmt: skip
+        out = [_edges_trace(Rotation.from_quat(pose[3:]).apply(m.vertices) + pose[:3], m.edges)]
         for k in range(m.n_modules):
             idx = m.arm_points(k)
             out.append(go.Scatter3d(x=x[idx, 0].tolist(), y=x[idx, 1].tolist(),
@@ -248,6 +260,141 @@ def _link(run: Any, subtitle: str) -> Any:
         height=330,
     )
     return fig
+
+
+def _grid(table_id: str, header: list[str], rows: list[tuple[int, list[tuple[str, Any]]]]) -> str:
+    """A per-module table: ``rows`` of (module id, [(key, value), ...]) under ``header``
+    (the first column the module); each value's cell carries ``data-key``
+    ("<table_id>.<key>.<module>") and ``data-value`` (its JSON) for scripts and tests."""
+    out = [f"<table id='{table_id}'><tr>", *[f"<th>{html.escape(h)}</th>" for h in header], "</tr>"]
+    for mid, cells in rows:
+        out.append(f"<tr><td>module {mid}</td>")
+        for key, value in cells:
+            shown = f"{value:.6g}" if isinstance(value, float) else str(value)
+            out.append(
+                f"<td data-key='{table_id}.{key}.{mid}' "
+                f"data-value='{html.escape(json.dumps(value))}'>{html.escape(shown)}</td>"
+            )
+        out.append("</tr>")
+    out.append("</table>")
+    return "".join(out)
+
+
+def _link_table(summary: dict[str, Any]) -> str:
+    """Per module and direction: frames sent, delivered, lost (random, in an outage),
+    corrupted (bit errors, dropped by the CRC), the loss fraction and the mean rate sent
+    [bit/s over the simulated time]; from ``summary["ground"]["links"]``."""
+    sim_s = float(summary.get("sim_s") or 0.0)
+    rows = []
+    for m, both in sorted(summary["ground"]["links"].items(), key=lambda kv: int(kv[0])):
+        cells: list[tuple[str, Any]] = []
+        for way in ("downlink", "uplink"):
+            st = both[way]
+            lost = int(st["lost_random"]) + int(st["lost_outage"])
+            sent = int(st["sent"])
+            cells += [
+                (f"{way}_sent", sent),
+                (f"{way}_delivered", int(st["delivered"])),
+                (f"{way}_lost", lost),
+                (f"{way}_corrupted", int(st["corrupted"])),
+                (f"{way}_loss", (lost + int(st["corrupted"])) / sent if sent else 0.0),
+            ]
+            if way == "downlink":
+                rate = 8.0 * int(st["bytes_sent"]) / sim_s if sim_s > 0 else 0.0
+                cells.append(("downlink_rate_bps", rate))
+        rows.append((int(m), cells))
+    header = [
+        "module",
+        "downlink frames sent",
+        "delivered",
+        "lost",
+        "corrupted",
+        "loss",
+        "mean rate sent [bit/s]",
+        "uplink frames sent",
+        "delivered",
+        "lost",
+        "corrupted",
+        "loss",
+    ]
+    return _grid("link", header, rows)
+
+
+def map_points(run: Any) -> dict[int, np.ndarray]:
+    """The live modules' flight map points, by module id: (K, 3) each, target frame T [m]
+    (each module's mapping app's ``map.points()``; a lost module's map is left out, as
+    the SITL's map truth leaves it out)."""
+    out: dict[int, np.ndarray] = {}
+    for k, h in enumerate(run.modules):
+        app = getattr(h.obj, "apps", {}).get("mapping")
+        if run.alive[k] and app is not None and hasattr(app, "map"):
+            out[run.ids[k]] = np.asarray(app.map.points(), dtype=float).reshape(-1, 3)
+    return out
+
+
+def _map_view(run: Any, summary: dict[str, Any], subtitle: str) -> Any:
+    """The union of the live modules' map points (T frame), coloured by module, with the
+    true target's edges; titled with the true coverage and RMS of ``summary["map"]``."""
+    import plotly.graph_objects as go
+
+    model = run.plant.model
+    fig = go.Figure([_edges_trace(model.vertices, model.edges, "true target")])
+    for mid, pts in map_points(run).items():
+        fig.add_trace(
+            go.Scatter3d(
+                x=pts[:, 0],
+                y=pts[:, 1],
+                z=pts[:, 2],
+                mode="markers",
+                name=f"module {mid} map ({len(pts)} points)",
+                meta={"module": mid},
+                marker={"size": 2, "color": COLORS[(mid - 1) % 3]},
+            )
+        )
+    truth = summary["map"]
+    rms = truth.get("rms_m")
+    rms_text = "—" if rms is None else f"{1e3 * rms:.1f} mm"
+    fig.update_layout(
+        title=f"mapped surface (target frame T): true coverage {truth['coverage']:.3f}, "
+        f"RMS {rms_text}, {truth['points']} points<br><sub>{subtitle}</sub>",
+        height=560,
+        scene={
+            "xaxis": {"title": "x_T [m]"},
+            "yaxis": {"title": "y_T [m]"},
+            "zaxis": {"title": "z_T [m]"},
+            "aspectmode": "data",
+        },
+    )
+    return fig
+
+
+def _map_section(run: Any, summary: dict[str, Any], subtitle: str) -> list[str]:
+    """The 3D map, its truth figures (``#map-coverage``, ``#map-rms-m``: summary.json's
+    values) and the crawl table (steps, edges crossed, distance [m], grip energy [J])."""
+    truth = summary["map"]
+    rows = [
+        ("true coverage", truth["coverage"]),
+        ("required coverage", truth["required_coverage"]),
+        ("RMS to the true surface [m]", truth.get("rms_m")),
+        ("p95 to the true surface [m]", truth.get("p95_m")),
+        ("map points", truth["points"]),
+    ]
+    ids = {"true coverage": "map-coverage", "RMS to the true surface [m]": "map-rms-m"}
+    crawl = summary["crawl"]
+    keys = (
+        ("steps", "steps"),
+        ("edges_crossed", "edges crossed"),
+        ("distance_m", "distance [m]"),
+        ("grip_energy_j", "grip energy [J]"),
+    )
+    crawl_rows = [(mid, [(key, crawl[key][k]) for key, _ in keys]) for k, mid in enumerate(run.ids)]
+    return [
+        "<h2>Map</h2>",
+        _fig_html(_map_view(run, summary, subtitle), "map3d"),
+        _table(rows, ids),
+        "<h2>Crawl</h2>",
+        _grid("crawl", ["module", *(label for _, label in keys)], crawl_rows),
+    ]
 
 
 def sitl_report(run: Any, summary: dict[str, Any], path: Path) -> Path:
@@ -387,7 +534,11 @@ def sitl_report(run: Any, summary: dict[str, Any], path: Path) -> Path:
         )
     )
     body.append("<h2>Plots</h2>")
-    body += [_fig_html(f, name) for name, f in figs]
+    for name, f in figs:
+        body.append(_fig_html(f, name))
+        if name == "link":
+            body.append(_link_table(summary))
+    body += _map_section(run, summary, sub)
     if run.capture_frames:
         frames = [(t, x, pose) for t, x, pose, _ in run.capture_frames]
         fig, times = _replay(frames, run.plant.model, sub)
