@@ -562,7 +562,7 @@ def physics_report(result: Any, scene: Any, summary: dict[str, Any], path: Path)
             ("description", scene.description), ("captured", summary.get("captured")),
             ("peak tension [N]", summary["peak_tension_n"]),
             ("simulated [s]", float(t[-1]) if len(t) else 0.0),
-            ("wall [s]", result.wall_s), ("steps", result.steps)]  # fmt: skip
+            ("steps", result.steps), *_wall_rows(result, summary)]  # fmt: skip
     body = [f"<h1>Bolas plant run — {html.escape(scene.name)}</h1>", "<h2>Summary</h2>",
             _table(rows, {"peak tension [N]": "peak-tension-n"})]  # fmt: skip
     peak = np.full(len(t), summary["peak_tension_n"])
@@ -586,6 +586,20 @@ def physics_report(result: Any, scene: Any, summary: dict[str, Any], path: Path)
     body += ["<h2>Replay</h2>", *_replay_html(fig, times)]
     path.write_text(_page(f"Bolas plant run {scene.name}", body), encoding="utf-8")
     return path
+
+
+def _wall_rows(result: Any, summary: dict[str, Any]) -> list[tuple[str, Any]]:
+    """The wall time [s] of a plant run's parts (``bolas sim run``'s ``summary["wall"]``;
+    the integration alone without it)."""
+    wall = summary.get("wall")
+    if not wall:
+        return [("integration wall [s]", result.wall_s)]
+    return [
+        ("compile wall [s]", wall["compile_s"]),
+        ("kernel warm-up wall [s]", wall["warm_up_s"]),
+        ("run wall [s]", wall["run_s"]),
+        ("of it integration [s]", wall["integrate_s"]),
+    ]
 
 
 def campaign_report(
