@@ -61,7 +61,7 @@ def test_progress_with_eta_and_quiet(tmp_path: Path, capsys) -> None:
     lines = [ln for ln in captured.err.splitlines() if ln.startswith("sim run ")]
     assert "\r" not in captured.err and len(lines) >= 2, captured.err
     assert all("/0.2 sim s" in ln and "ETA ~" in ln for ln in lines)
-    assert "100.0 %" in lines[-1]
+    assert "100.0 %" in lines[-1] and "100.0 %" not in lines[0]  # lines during the run
     wall = data["wall"]
     parts = wall["compile_s"] + wall["warm_up_s"] + wall["run_s"] + wall["outputs_s"]
     assert wall["integrate_s"] <= wall["run_s"] and wall["outputs_s"] > 0.0
@@ -86,7 +86,8 @@ def test_progress_reaches_a_pipe_while_running() -> None:
         while not line.startswith("sim run "):
             line = proc.stderr.readline()
             assert line, "stderr closed before any progress line"
-        assert "ETA ~" in line and proc.poll() is None  # still running
+        assert "ETA ~" in line and "100.0 %" not in line  # written during the run
+        assert proc.poll() is None
     finally:
         proc.kill()
         proc.wait()
