@@ -4,21 +4,34 @@
         --vary "approach.speed_m_s=uniform(1,20)" --runs N [--seed S] \\
         [--workers K | --scheduler tcp://HOST:PORT] --out DIR
     bolas campaign SCENE ... --out DIR --case I      # re-run case I alone, compare
-    bolas campaign rerun DIR --case I                # the same from the stored spec
+    bolas campaign --rerun DIR --case I              # the same from the stored spec
     bolas bench campaign                             # cases per minute, 1 and 2 workers
 
 A finished campaign (every case on disk) exits 0 whatever its capture rate; an
 interrupted one exits 1 (rerun the same command to resume); bad input exits 2. A re-run
 case that does not reproduce its record exits 1.
+
+``bolas campaign rerun DIR --case I`` (the folder after a scene named "rerun") is the
+old spelling of ``--rerun DIR``: it still works, with a deprecation warning on stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 from typing import Any
 
 from sim.scenes.overrides import parse_overrides
+
+log = logging.getLogger("bolas.campaign")
+
+#: options that describe a campaign to run, so have no place beside ``--rerun``
+SPEC_OPTIONS = ("scene", "vary", "runs", "seed", "workers", "scheduler", "out", "set",
+                "horizon")  # fmt: skip
+DEPRECATED_RERUN = (
+    "'bolas campaign rerun DIR' is deprecated and will go: use 'bolas campaign --rerun DIR'"
+)
 
 
 def _spec(args: argparse.Namespace, folder: Path) -> Any:
@@ -41,15 +54,21 @@ def _spec(args: argparse.Namespace, folder: Path) -> Any:
 def cmd_campaign(args: argparse.Namespace) -> dict[str, Any]:
     from sim.campaign import engine, store
 
-    if args.scene == "rerun":
-        if args.dir is None or args.case is None:
-            raise ValueError("rerun: usage is 'bolas campaign rerun DIR --case I'")
-        return engine.rerun_case(Path(args.dir), args.case)
+    if args.scene == "rerun" and args.dir is not None and args.rerun is None:
+        log.warning(DEPRECATED_RERUN)
+        args.rerun, args.scene, args.dir = args.dir, None, None
+    if args.rerun is not None:
+        return _rerun(args)
     if args.dir is not None:
         raise ValueError(
             f"unexpected argument {args.dir!r}: give the folder with --out "
-            "(a second positional argument is only for 'bolas campaign rerun DIR')"
+            "(to re-run a case of a stored campaign: --rerun DIR --case I)"
         )
+    if args.scene is None:
+        raise ValueError("SCENE: required (a built-in scene name or a TOML path), "
+                         "unless --rerun DIR")  # fmt: skip
+    if args.scene == "rerun" and not Path(args.scene).exists():
+        raise ValueError("'rerun' is not a scene: to re-run a case, --rerun DIR --case I")
     if args.out is None:
         raise ValueError("--out: required (the campaign folder; a rerun resumes it)")
     if args.workers is not None and args.workers < 1:
@@ -83,6 +102,20 @@ def cmd_campaign(args: argparse.Namespace) -> dict[str, Any]:
         }
 
 
+def _rerun(args: argparse.Namespace) -> dict[str, Any]:
+    """``--rerun DIR --case I``: case I of the campaign stored in DIR, from its stored
+    spec, compared with its record (``ok`` false when it does not reproduce)."""
+    from sim.campaign import engine
+
+    if args.case is None:
+        raise ValueError(f"--rerun {args.rerun}: --case I required (the case to re-run)")
+    given = [f"--{name}" if name != "scene" else f"SCENE {args.scene!r}"
+             for name in SPEC_OPTIONS if getattr(args, name) is not None]  # fmt: skip
+    if given:
+        raise ValueError(f"--rerun {args.rerun}: the stored spec is used; drop {', '.join(given)}")
+    return engine.rerun_case(Path(args.rerun), args.case)
+
+
 def cmd_bench(args: argparse.Namespace) -> dict[str, Any]:
     from sim.campaign.bench import cases_per_minute
 
@@ -101,8 +134,20 @@ def register(top: Any, bench: Any) -> None:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    p.add_argument("scene", help="built-in scene name or TOML path; or 'rerun' (then DIR)")
-    p.add_argument("dir", nargs="?", default=None, help="with 'rerun': the campaign folder")
+    p.add_argument(
+        "scene",
+        nargs="?",
+        default=None,
+        help="built-in scene name or TOML path (none with --rerun)",
+    )
+    p.add_argument("dir", nargs="?", default=None, help=argparse.SUPPRESS)  # old 'rerun DIR'
+    p.add_argument(
+        "--rerun",
+        default=None,
+        metavar="DIR",
+        help="re-run --case I of the campaign stored in DIR, from its stored spec, "
+        "and compare it with its record",
+    )
     p.add_argument(
         "--vary",
         action="append",

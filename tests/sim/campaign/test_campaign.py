@@ -169,7 +169,9 @@ def test_torn_record_reruns_and_other_arguments_are_refused(
 
 def test_cli_campaign_rerun_and_bad_input(tmp_path, capsys: pytest.CaptureFixture) -> None:
     """``bolas campaign`` end to end: a 4-case run (exit 0), ``--case 2`` on the same
-    command and ``rerun DIR --case 2`` reproduce (exit 0), a bad spec exits 2 naming it."""
+    command, ``--rerun DIR --case 2`` and its old spelling ``rerun DIR --case 2`` (with a
+    deprecation warning) reproduce (exit 0); ``--rerun`` without ``--case`` or beside a
+    spec option, a bad spec, and "rerun" as a scene are bad input (exit 2, named)."""
     from bolas.cli import main
 
     out = tmp_path / "cli"
@@ -183,8 +185,19 @@ def test_cli_campaign_rerun_and_bad_input(tmp_path, capsys: pytest.CaptureFixtur
     assert page.count("<tr><td>") == 4 and str(out / "report.html") in result["files"]
     assert main([*args, "--case", "2"]) == 0
     assert json.loads(capsys.readouterr().out)["reproduced"] is True
-    assert main(["campaign", "rerun", str(out), "--case", "2", "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["reproduced"] is True
+    assert main(["campaign", "--rerun", str(out), "--case", "2", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["reproduced"] is True and "deprecated" not in captured.err
+    assert main(["campaign", "rerun", str(out), "--case", "2", "--json"]) == 0  # old spelling
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["reproduced"] is True
+    assert "deprecated" in captured.err and "--rerun DIR" in captured.err
+    assert main(["campaign", "--rerun", str(out)]) == 2
+    assert "--case I required" in capsys.readouterr().err
+    assert main(["campaign", "--rerun", str(out), "--case", "2", "--runs", "3"]) == 2
+    assert "the stored spec is used; drop --runs" in capsys.readouterr().err
+    assert main(["campaign", "rerun", "--case", "2", "--out", str(out)]) == 2
+    assert "'rerun' is not a scene" in capsys.readouterr().err
     bad = ["campaign", SCENE, "--vary", "target.spin_deg_s=uniform(10,0)", "--runs", "2",
            "--out", str(tmp_path / "bad")]  # fmt: skip
     assert main(bad) == 2
