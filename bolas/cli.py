@@ -13,15 +13,17 @@ dependencies.
 This module adds the options every leaf command shares and renders the result:
 ``--json`` (the result goes to stdout as JSON and nothing else does; without it, as
 readable text), ``-v``/``--verbose`` (repeatable), ``-q``/``--quiet`` (warnings only, no
-progress: handlers read ``args.quiet``) and ``--log-level``; ``bolas --version``. Messages go
-through stdlib ``logging`` to stderr; a command with an output folder (``--out DIR``) also
-logs everything (DEBUG) to ``DIR/bolas.log``. stdout is line-buffered, so a pipe or a
-log file sees each line as it is written; a closed pipe (``bolas … | head``) ends the
-command quietly. ``bolas completion bash|zsh|tcsh`` prints a shell completion script
-(shtab). Exit status (DESIGN.md): 0 success; 1 when the result says
-``"ok": false`` (a run that failed what it checked); 2 bad input — a handler raises
-``ValueError`` (pydantic's ``ValidationError`` is one) or ``FileNotFoundError`` with a
-message naming the field and the value.
+progress: handlers read ``args.quiet``) and ``--log-level``; ``bolas --version``.
+Messages go through stdlib ``logging`` to stderr; a command with an output folder
+(``--out DIR``) also logs everything (DEBUG) to ``DIR/bolas.log``. The handlers live as
+long as the command: ``main`` removes and closes them when it returns, and the stderr
+one writes to the ``sys.stderr`` of the moment, so commands run in-process leave no
+handler behind. stdout is line-buffered, so a pipe or a log file sees each line as it is
+written; a closed pipe (``bolas … | head``) ends the command quietly. ``bolas completion
+bash|zsh|tcsh`` prints a shell completion script (shtab). Exit status (DESIGN.md): 0
+success; 1 when the result says ``"ok": false`` (a run that failed what it checked); 2
+bad input — a handler raises ``ValueError`` (pydantic's ``ValidationError`` is one) or
+``FileNotFoundError`` with a message naming the field and the value.
 """
 
 from __future__ import annotations
@@ -225,18 +227,47 @@ class _FolderLog(logging.FileHandler):
         super().emit(record)
 
 
-def setup_logging(args: argparse.Namespace) -> Path | None:
-    """stderr at the level ``-v``/``-q``/``--log-level`` ask for (default INFO); with an
-    output folder, ``DIR/bolas.log`` at DEBUG. Returns the log file, if any."""
-    level = args.log_level or (
-        "WARNING" if args.quiet else ("DEBUG" if args.verbose >= 2 else "INFO")
-    )
+class _Stderr(logging.StreamHandler):
+    """A handler that writes to whatever ``sys.stderr`` is when a record comes (a test's
+    captured stream, since closed, is never kept)."""
+
+    @property
+    def stream(self) -> Any:
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, _value: Any) -> None:  # StreamHandler.__init__ / setStream
+        pass
+
+
+#: the root logger's level before the first ``setup_logging`` (restored on teardown)
+_root_level: list[int] = []
+
+
+def teardown_logging() -> None:
+    """Remove and close the handlers ``setup_logging`` added (the log file complete on
+    disk) and give the root logger its level back: a command run in-process (as the
+    tests do) leaves no handler behind."""
     root = logging.getLogger()
     for h in list(root.handlers):
         if getattr(h, "_bolas", False):
             root.removeHandler(h)
             h.close()
-    console = logging.StreamHandler(sys.stderr)
+    if _root_level:
+        root.setLevel(_root_level.pop())
+
+
+def setup_logging(args: argparse.Namespace) -> Path | None:
+    """stderr at the level ``-v``/``-q``/``--log-level`` ask for (default INFO); with an
+    output folder, ``DIR/bolas.log`` at DEBUG. Returns the log file, if any. The handlers
+    stay until ``teardown_logging`` (``main`` calls it when the command returns)."""
+    level = args.log_level or (
+        "WARNING" if args.quiet else ("DEBUG" if args.verbose >= 2 else "INFO")
+    )
+    teardown_logging()
+    root = logging.getLogger()
+    _root_level.append(root.level)
+    console = _Stderr()
     fmt = "%(levelname)s %(name)s: %(message)s" if args.verbose else "%(message)s"
     console.setFormatter(logging.Formatter(fmt))
     console.setLevel(level)
@@ -263,6 +294,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _main(argv)
     except BrokenPipeError:
         return _closed_pipe()
+    finally:
+        teardown_logging()
 
 
 def _main(argv: Sequence[str] | None) -> int:

@@ -144,6 +144,7 @@ def test_log_levels(tmp_path: Any, capsys: pytest.CaptureFixture[str]) -> None:
     cli.setup_logging(args)
     logging.getLogger("bolas.test").debug("shown")
     assert "shown" in capsys.readouterr().err
+    cli.teardown_logging()
 
 
 def test_progress_lines_in_a_pipe_with_eta() -> None:
@@ -163,3 +164,39 @@ def test_progress_lines_in_a_pipe_with_eta() -> None:
     assert len(lines) == 5 and "\r" not in stream.getvalue()
     assert bar.eta_s() == pytest.approx(50.0)
     assert "50.0 %" in bar.line() and "ETA ~0:50" in bar.line()
+
+
+def test_no_dead_logging_handler_after_in_process_commands(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Any
+) -> None:
+    """The CLI's main run twice in-process, each time with a captured stderr that is
+    closed after it (as a test's capture is): each command's messages reach its own
+    stderr and log file, and afterwards nothing writes to the closed streams: no
+    "Logging error" on the real stderr, no handler of the CLI left on the root logger."""
+    import io
+    import logging
+    import sys
+
+    def register(top: argparse._SubParsersAction, bench: argparse._SubParsersAction) -> None:
+        probe = top.add_parser("probe")
+        probe.add_argument("--out", default=None)
+        probe.set_defaults(handler=lambda a: logging.getLogger("bolas.probe").info("inside"))
+
+    monkeypatch.setattr(
+        cli.importlib,
+        "import_module",
+        lambda name: type("M", (), {"register": staticmethod(register)}),
+    )
+    monkeypatch.setattr(cli, "COMMAND_MODULES", ("probe",))
+    real = io.StringIO()
+    for k in range(2):
+        captured = io.StringIO()
+        monkeypatch.setattr(sys, "stderr", captured)
+        assert cli.main(["probe", "--out", str(tmp_path / f"o{k}")]) == 0
+        assert "inside" in captured.getvalue()
+        captured.close()
+        monkeypatch.setattr(sys, "stderr", real)
+        logging.getLogger("bolas.later").warning("a message after the command")
+        assert "inside" in (tmp_path / f"o{k}" / cli.LOG_FILE).read_text()
+    assert not [h for h in logging.getLogger().handlers if getattr(h, "_bolas", False)]
+    assert "Logging error" not in real.getvalue()
