@@ -198,5 +198,5 @@ def test_no_dead_logging_handler_after_in_process_commands(
         monkeypatch.setattr(sys, "stderr", real)
         logging.getLogger("bolas.later").warning("a message after the command")
         assert "inside" in (tmp_path / f"o{k}" / cli.LOG_FILE).read_text()
-    assert not [h for h in logging.getLogger().handlers if getattr(h, "_bolas", False)]
     assert "Logging error" not in real.getvalue()
+    assert not [h for h in logging.getLogger().handlers if getattr(h, "_bolas", False)]
