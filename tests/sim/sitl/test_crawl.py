@@ -176,3 +176,19 @@ def test_crawling_maps_more_of_the_target_than_standing_still() -> None:
     assert s["map"]["coverage"] > still["map"]["coverage"] + 0.1
     assert s["map"]["rms_m"] <= 0.01
     assert all(e > 0 for e in crawl["grip_energy_j"])
+
+
+def test_with_a_module_lost_the_others_take_its_share_over() -> None:
+    """Issue 17's goal with one module lost before mapping: module 2 goes silent 1.3 s into
+    MAPPING; its claims and cells lapse, modules 1 and 3 crawl on and map at least 75 % of
+    the true surface within the 600 s mapping phase."""
+    from sim.sitl.config import SitlConfig, parse_fault
+    from sim.sitl.runner import SitlRun
+
+    cfg = SitlConfig(start="latched", max_s=615.0, mapping_s=600.0, plots=False,
+                     faults=(parse_fault("lose-module=2@12"),))  # fmt: skip
+    s = SitlRun(cfg, None, progress=False).run()
+    assert s["lost_modules"] == [2]
+    steps = s["crawl"]["steps"]
+    assert steps[1] <= 1 and min(steps[0], steps[2]) >= 50
+    assert s["map"]["coverage"] >= 0.75 and s["map"]["rms_m"] <= 0.01
