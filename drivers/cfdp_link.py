@@ -249,6 +249,9 @@ class PduReader:
         if pdu.pdu_header.crc_flag == CrcFlag.NO_CRC:
             self._reject("pdu:no_crc")
             return None
+        if pdu.packet_len != len(raw):  # the parser reads its own length, ignores a tail
+            self._reject("pdu:length")
+            return None
         return pdu
 
 

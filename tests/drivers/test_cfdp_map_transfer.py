@@ -224,3 +224,13 @@ def test_downlink_does_not_depend_on_where_the_store_is(tmp_path: Path) -> None:
 def test_source_name_must_stay_inside_the_store(tmp_path: Path, name: str) -> None:
     with pytest.raises(ValueError, match="inside the store"):
         FileSender(2, tmp_path).put(name, "x.bmap", 0.0)
+
+
+def test_a_pdu_with_bytes_behind_it_is_refused(tmp_path: Path) -> None:
+    """cfdp-py parses a PDU by its own length field and ignores what follows: the reader
+    refuses a PDU whose bytes run on (counted as ``pdu:length``)."""
+    pdus = _recorded_pdus(tmp_path)[:-1]
+    reader = PduReader(2, downlink=True)
+    assert all(reader.parse_pdu(p) is not None for p in pdus)
+    assert all(reader.parse_pdu(p + b"\x00") is None for p in pdus)
+    assert reader.rejected == {"pdu:length": len(pdus)}
