@@ -2,9 +2,20 @@
 
 Reference: ``data/plant_reference.npz``, recorded by ``reference_data.py`` (see there for
 when and from what). It guards restructuring, not physics: a change meant to alter the
-physics re-records it. Positions within 1e-12 m up to 0.25 s, latch steps identical."""
+physics re-records it. Positions within 1e-12 m up to 0.25 s, latch steps identical.
+
+The cases are run the way the reference was recorded: all in one fresh process. In a
+process where other code has already called the fast-math kernels, numba may reuse a
+specialisation compiled for other array layouts (a C-contiguous array converts to an
+``A``-layout signature), which rounds differently; the chaotic tether-free scene then
+drifts 1e-4 m from its recording by 0.25 s (seen once in a two-worker suite)."""
 
 from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,12 +23,26 @@ import pytest
 from tests.sim.physics.reference_data import DATA, METHODS, SCENES, record_case
 
 REF = np.load(DATA)
+ROOT = Path(__file__).resolve().parents[3]
+
+
+@pytest.fixture(scope="module")
+def fresh(tmp_path_factory: pytest.TempPathFactory) -> dict[str, np.ndarray]:
+    """Every case, recorded now by ``reference_data.py`` in a process of its own."""
+    out = tmp_path_factory.mktemp("reference") / "now.npz"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    script = ROOT / "tests" / "sim" / "physics" / "reference_data.py"
+    subprocess.run([sys.executable, str(script), str(out)], env=env, check=True,
+                   capture_output=True, timeout=1800)  # fmt: skip
+    return dict(np.load(out))
 
 
 @pytest.mark.parametrize("scene", SCENES)
 @pytest.mark.parametrize("method", METHODS)
-def test_positions_and_latches_match_the_recorded_reference(scene: str, method: str) -> None:
-    x, latch = record_case(scene, method)
+def test_positions_and_latches_match_the_recorded_reference(
+    scene: str, method: str, fresh: dict[str, np.ndarray]
+) -> None:
+    x, latch = fresh[f"{scene}/{method}/x"], fresh[f"{scene}/{method}/latch_step"]
     ref_x = REF[f"{scene}/{method}/x"]
     ref_latch = REF[f"{scene}/{method}/latch_step"]
     assert x.shape == ref_x.shape
