@@ -6,10 +6,9 @@ capture-spin, tether-snap and tether-free and each integrator, every point posit
 (nodes, then modules) at ``TIMES_S`` and the step at which each module latched (-1: not
 latched by the last time). Re-recorded (one process) at the change to the contact depth
 inside the target (entry-side faces, ``sim.physics.kernels.contact_depth``), which moved
-every target scene and, at the floating-point level, the fast-math implicit Euler paths of
-the scenes without one; first recorded at d4278e1, before the Model/Data split, which it
-held to 1e-12 m. Re-record only when the physics is meant to
-change. Every case runs at the scene's own step (no substeps).
+every target scene; first recorded at d4278e1, before the Model/Data split, which it held
+to 1e-12 m. Re-record only when the physics is meant to change, and in a fresh process
+(``test_reference`` says why). Every case runs at the scene's own step (no substeps).
 """
 
 from __future__ import annotations

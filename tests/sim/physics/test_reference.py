@@ -5,10 +5,11 @@ when and from what). It guards restructuring, not physics: a change meant to alt
 physics re-records it. Positions within 1e-12 m up to 0.25 s, latch steps identical.
 
 The cases are run the way the reference was recorded: all in one fresh process. In a
-process where other code has already called the fast-math kernels, numba may reuse a
-specialisation compiled for other array layouts (a C-contiguous array converts to an
-``A``-layout signature), which rounds differently; the chaotic tether-free scene then
-drifts 1e-4 m from its recording by 0.25 s (seen once in a two-worker suite)."""
+two-worker suite, where other tests had run the fast-math kernels in the same process
+first, the implicit-Euler tether scenes came out 7e-12 m and 1.3e-4 m (the chaotic
+tether-free one) off their recording by 0.25 s: the rounding of those kernels depends on
+which compiled specialisations the process holds (most likely one for another array
+layout, to which a C-contiguous call converts), not only on the code."""
 
 from __future__ import annotations
 
