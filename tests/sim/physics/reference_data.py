@@ -9,7 +9,8 @@ inside the target (entry-side faces, ``sim.physics.kernels.contact_depth``), whi
 every target scene (and, at the rounding level, the implicit-Euler tether scenes, whose
 fast-math kernels are compiled with the contact code inlined); first recorded at
 d4278e1, before the Model/Data split, which it held to 1e-12 m. Re-record only when the
-physics is meant to change, and in a fresh process (``test_reference`` says why). Every case runs at the scene's own step (no substeps).
+physics is meant to change, and in a fresh process (``test_reference`` says why). Every
+case runs at the scene's own step (no substeps).
 """
 
 from __future__ import annotations
