@@ -43,8 +43,7 @@ from drivers.packet_link import CROSSLINK_SID, RadioPacketLink
 from fsw.apps.swarm import CrosslinkSecurity, Swarm
 from fsw.core.executive import FlightCore
 from fsw.core.modes import Mode
-from hal.devices.radio import RadioPacket
-from hal.health import CommandResult
+from tests.drivers.test_packet_link_peek import ListRadio
 
 N_INPUTS = 100_000
 KEY = bytes(range(7, 39))
@@ -232,21 +231,6 @@ def test_acceptor_property_only_genuine_fresh_tcs_pass(seed: int, items: list[An
 
 
 # ----------------------------------------------------------------------- crosslink
-@dataclass
-class ListRadio:
-    """A radio whose received packets are whatever the test put in ``rx``."""
-
-    rx: list[bytes] = field(default_factory=list)
-
-    def receive_packets(self) -> list[RadioPacket]:
-        out, self.rx = [RadioPacket(d, 0.0) for d in self.rx], []
-        return out
-
-    def send_packet(self, data: bytes) -> CommandResult:
-        return CommandResult(True, 0.0)
-
-    def set_beacon(self, enabled: bool, period_s: float, payload: bytes) -> CommandResult:
-        return CommandResult(True, 0.0)
 
 
 class CrosslinkFuzz:
